@@ -1,0 +1,304 @@
+"""Scene: the deployment area, obstacles, sensor nodes and home, read from GeoJSON (WGS84).
+
+Everything a user can get wrong is checked here, before any planning, so that a bad file gives one
+line naming the file, the feature and the problem.  Geometries stay in lon/lat; longitudes are
+unwrapped (continuous across the antimeridian, possibly beyond 180) so shapely sees the true shape.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+from shapely.geometry import MultiPolygon, Polygon, box
+from shapely.geometry.base import BaseGeometry
+
+from geo.errors import InputError
+from geo.frame import LocalFrame
+
+ROLES = ("area", "obstacle", "node", "home")
+_WGS84_NAMES = {
+    "urn:ogc:def:crs:ogc:1.3:crs84",
+    "urn:ogc:def:crs:ogc::crs84",
+    "crs84",
+    "ogc:crs84",
+    "epsg:4326",
+    "urn:ogc:def:crs:epsg::4326",
+    "urn:ogc:def:crs:epsg:4326",
+    "http://www.opengis.net/def/crs/ogc/1.3/crs84",
+    "http://www.opengis.net/def/crs/epsg/0/4326",
+}
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A deployment area C with its obstacles, nodes and home point, in WGS84 lon/lat."""
+
+    source: str
+    area: Polygon | MultiPolygon
+    obstacles: tuple[Polygon, ...]
+    nodes: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    node_ids: tuple[Any, ...] = ()
+    home: tuple[float, float] | None = None
+    repairs: tuple[str, ...] = ()
+
+    def frame(self) -> LocalFrame:
+        """The local metric frame centred on the area."""
+        return LocalFrame.centred_on(self.area)
+
+
+@dataclass
+class _Feature:
+    """One parsed feature: where it came from, its role and its lon/lat geometry."""
+
+    where: str
+    role: str | None
+    kind: str
+    coords: Any
+    props: dict[str, Any]
+
+
+def _fail(where: str, what: str) -> InputError:
+    return InputError(f"{where}: {what}")
+
+
+def _read_json(path: Path) -> Any:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not JSON: not UTF-8 text") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{path}: not JSON: {exc.msg} at line {exc.lineno}") from None
+
+
+def _check_crs(path: Path, doc: dict[str, Any]) -> None:
+    crs = doc.get("crs")
+    if crs is None:
+        return
+    name = ""
+    if isinstance(crs, dict):
+        props = crs.get("properties") or {}
+        name = str(props.get("name", "")) if isinstance(props, dict) else ""
+    if name.strip().lower() not in _WGS84_NAMES:
+        raise InputError(
+            f"{path}: crs {name or crs!r} is not WGS84: GeoJSON must be in WGS84 lon/lat "
+            "(RFC 7946); reproject it, e.g. ogr2ogr -t_srs EPSG:4326"
+        )
+
+
+def _features(path: Path) -> list[_Feature]:
+    doc = _read_json(path)
+    if not isinstance(doc, dict) or doc.get("type") != "FeatureCollection":
+        kind = doc.get("type") if isinstance(doc, dict) else type(doc).__name__
+        raise InputError(f"{path}: not a GeoJSON FeatureCollection (type is {kind!r})")
+    _check_crs(path, doc)
+    feats = doc.get("features")
+    if not isinstance(feats, list):
+        raise InputError(f"{path}: FeatureCollection has no 'features' list")
+    out = []
+    for i, f in enumerate(feats):
+        where = f"{path}: feature {i}"
+        if not isinstance(f, dict) or not isinstance(f.get("geometry"), dict):
+            raise _fail(where, "has no geometry object")
+        props = f.get("properties") or {}
+        if not isinstance(props, dict):
+            raise _fail(where, "properties is not an object")
+        role = props.get("role")
+        if role is not None and role not in ROLES:
+            raise _fail(where, f"unknown role {role!r} (expected one of {', '.join(ROLES)})")
+        if props.get("name"):
+            where += f" ({props['name']})"
+        g = f["geometry"]
+        out.append(_Feature(where, role, str(g.get("type")), g.get("coordinates"), props))
+    return out
+
+
+def _position(where: str, p: Any) -> tuple[float, float]:
+    if not isinstance(p, (list, tuple)) or len(p) < 2:
+        raise _fail(where, f"position {p!r} is not [lon, lat]")
+    try:
+        lon, lat = float(p[0]), float(p[1])
+    except (TypeError, ValueError):
+        raise _fail(where, f"position {p!r} is not numeric") from None
+    if not (math.isfinite(lon) and math.isfinite(lat)):
+        raise _fail(where, f"position {p!r} is not finite (NaN or infinity)")
+    if not (-180.0 <= lon <= 180.0 and -90.0 <= lat <= 90.0):
+        raise _fail(where, f"position {p!r} is out of range (lon -180..180, lat -90..90)")
+    return lon, lat
+
+
+def _rings(where: str, coords: Any) -> list[np.ndarray]:
+    if not isinstance(coords, list) or not coords:
+        raise _fail(where, "polygon has no rings")
+    rings = []
+    for k, ring in enumerate(coords):
+        label = "exterior ring" if k == 0 else f"hole {k}"
+        if not isinstance(ring, list) or len(ring) < 4:
+            n = len(ring) if isinstance(ring, list) else 0
+            raise _fail(where, f"{label} has {n} positions; a ring needs at least 4")
+        pts = np.array([_position(where, p) for p in ring])
+        if not np.array_equal(pts[0], pts[-1]):
+            raise _fail(where, f"{label} is not closed (first and last positions differ)")
+        rings.append(pts)
+    return rings
+
+
+def _polygons(f: _Feature) -> list[list[np.ndarray]]:
+    """A Polygon or MultiPolygon feature as a list of polygons, each a list of rings."""
+    if f.kind == "Polygon":
+        return [_rings(f.where, f.coords)]
+    if f.kind == "MultiPolygon":
+        if not isinstance(f.coords, list) or not f.coords:
+            raise _fail(f.where, "MultiPolygon has no polygons")
+        return [_rings(f.where, c) for c in f.coords]
+    raise _fail(f.where, f"a {f.role or 'polygon'} must be a Polygon or MultiPolygon, not {f.kind}")
+
+
+def _point(f: _Feature) -> tuple[float, float]:
+    if f.kind != "Point":
+        raise _fail(f.where, f"a {f.role} must be a Point, not {f.kind}")
+    return _position(f.where, f.coords)
+
+
+def _to_shapely(
+    where: str, polys: list[list[np.ndarray]], unwrap: bool, fix: bool, repairs: list[str]
+) -> Polygon | MultiPolygon:
+    def ring(r: np.ndarray) -> np.ndarray:
+        lon = np.where(r[:, 0] < 0.0, r[:, 0] + 360.0, r[:, 0]) if unwrap else r[:, 0]
+        return np.column_stack([lon, r[:, 1]])
+
+    parts = [Polygon(ring(rs[0]), [ring(h) for h in rs[1:]]) for rs in polys]
+    geom: Polygon | MultiPolygon = parts[0] if len(parts) == 1 else MultiPolygon(parts)
+    if geom.is_valid:
+        return geom
+    reason = shapely.is_valid_reason(geom)
+    if not fix:
+        raise _fail(where, f"invalid polygon: {reason} (use --fix-geometry to repair it)")
+    fixed = _polygonal(shapely.make_valid(geom))
+    if fixed.is_empty:
+        raise _fail(where, f"invalid polygon ({reason}) has no area left after repair")
+    repairs.append(
+        f"{where}: repaired ({reason}); {len(parts)} -> {len(_parts(fixed))} polygon(s), "
+        f"area {geom.area:.3g} -> {fixed.area:.3g} square degrees"
+    )
+    return fixed
+
+
+def _polygonal(g: BaseGeometry) -> Polygon | MultiPolygon:
+    """Keep only the polygonal parts of make_valid's output."""
+    polys = [p for p in _parts(g) if isinstance(p, Polygon) and not p.is_empty]
+    return polys[0] if len(polys) == 1 else MultiPolygon(polys)
+
+
+def _parts(g: BaseGeometry) -> list[BaseGeometry]:
+    return list(g.geoms) if hasattr(g, "geoms") else [g]
+
+
+def _unwrap_needed(features: Sequence[_Feature]) -> bool:
+    lons: list[float] = []
+
+    def walk(c: Any) -> None:
+        if isinstance(c, list) and c and isinstance(c[0], (int, float)):
+            lons.append(float(c[0]))
+        elif isinstance(c, list):
+            for x in c:
+                walk(x)
+
+    for f in features:
+        walk(f.coords)
+    finite = [x for x in lons if math.isfinite(x)]
+    return bool(finite) and max(finite) - min(finite) > 180.0
+
+
+def _bounds_area(geoms: Sequence[BaseGeometry], margin: float) -> Polygon:
+    """The bounding box of all inputs in the local frame, grown by margin metres, in lon/lat."""
+    everything = shapely.union_all([g.envelope for g in geoms])
+    frame = LocalFrame.centred_on(everything.envelope)
+    x0, y0, x1, y1 = frame.geometry_to_local(everything).bounds
+    local = box(x0 - margin, y0 - margin, x1 + margin, y1 + margin)
+    return frame.geometry_to_wgs84(local)
+
+
+def load_scene(
+    path: str | Path,
+    obstacle_files: Sequence[str | Path] = (),
+    area_from_bounds: float | None = None,
+    fix_geometry: bool = False,
+) -> Scene:
+    """Read and validate a scene; raise InputError with one line on anything wrong."""
+    path = Path(path)
+    main = _features(path)
+    extra = [f for p in obstacle_files for f in _features(Path(p))]
+    unwrap = _unwrap_needed(main + extra)
+    repairs: list[str] = []
+
+    def shape(f: _Feature) -> Polygon | MultiPolygon:
+        return _to_shapely(f.where, _polygons(f), unwrap, fix_geometry, repairs)
+
+    areas = [f for f in main if f.role == "area"]
+    labelled = any(f.role is not None for f in main)
+    unlabelled_polys = [f for f in main if f.role is None and f.kind in ("Polygon", "MultiPolygon")]
+    obstacles_f = [f for f in main if f.role == "obstacle"] + extra
+    if area_from_bounds is not None:
+        if area_from_bounds < 0 or not math.isfinite(area_from_bounds):
+            raise InputError(f"{path}: --area-from-bounds must be a margin >= 0 m")
+        if areas:
+            raise _fail(areas[0].where, "has role 'area' but --area-from-bounds makes the area")
+        obstacles_f = obstacles_f + unlabelled_polys
+        if not obstacles_f:
+            raise InputError(f"{path}: --area-from-bounds needs at least one polygon")
+    elif not labelled and len(unlabelled_polys) == 1:
+        areas = unlabelled_polys
+    elif not labelled and len(unlabelled_polys) > 1:
+        raise InputError(
+            f"{path}: {len(unlabelled_polys)} polygons and no 'role' properties: say which is the "
+            "area (role: area), or use --area-from-bounds M to take their bounding box"
+        )
+    if area_from_bounds is None and not areas:
+        raise InputError(f"{path}: no deployment area (a Polygon feature with role 'area')")
+    if len(areas) > 1:
+        raise _fail(areas[1].where, f"is a second area (the first is {areas[0].where})")
+
+    obstacles: list[Polygon] = []
+    for f in obstacles_f:
+        # Obstacles are solid (the paper's assumption 3): a courtyard cannot be reached anyway.
+        obstacles.extend(Polygon(p.exterior) for p in _parts(shape(f)))
+    if area_from_bounds is not None:
+        area: Polygon | MultiPolygon = _bounds_area(obstacles, area_from_bounds)
+    else:
+        raw_area = shape(areas[0])
+        shells = [Polygon(p.exterior) for p in _parts(raw_area)]
+        obstacles.extend(Polygon(h) for p in _parts(raw_area) for h in p.interiors)
+        area = shells[0] if len(shells) == 1 else MultiPolygon(shells)
+
+    nodes, ids, homes = [], [], []
+    for i, f in enumerate(main):
+        if f.role == "node" or (f.role is None and f.kind == "Point" and not labelled):
+            lon, lat = _point(f)
+            nodes.append((lon + 360.0 if unwrap and lon < 0 else lon, lat))
+            ids.append(f.props.get("id", i))
+        elif f.role == "home":
+            lon, lat = _point(f)
+            homes.append((lon + 360.0 if unwrap and lon < 0 else lon, lat))
+    if len(homes) > 1:
+        raise InputError(f"{path}: {len(homes)} home points; give at most one")
+    return Scene(
+        source=str(path),
+        area=area,
+        obstacles=tuple(obstacles),
+        nodes=np.array(nodes, dtype=float).reshape(-1, 2),
+        node_ids=tuple(ids),
+        home=homes[0] if homes else None,
+        repairs=tuple(repairs),
+    )
+

@@ -1,0 +1,1 @@
+"""MAVLink missions, vehicles, logs and the command line."""

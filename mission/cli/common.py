@@ -1,0 +1,103 @@
+"""What every command shares: atomic output files, JSON reports, progress on stderr."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import tempfile
+from collections.abc import Iterable, Iterator
+from dataclasses import asdict, is_dataclass
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+
+from geo.errors import InputError
+
+T = TypeVar("T")
+
+
+def to_jsonable(value: Any) -> Any:
+    """numpy scalars and arrays, dataclasses, tuples and paths as plain JSON values."""
+    if is_dataclass(value) and not isinstance(value, type):
+        return to_jsonable(asdict(value))
+    if isinstance(value, dict):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return to_jsonable(value.tolist())
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def dumps(report: Any) -> str:
+    """JSON text of a report; refuses NaN and infinity, which JSON cannot carry."""
+    return json.dumps(to_jsonable(report), indent=1, allow_nan=False)
+
+
+def atomic_write(path: str | Path, data: str | bytes) -> None:
+    """Write a file through a temporary sibling and a rename: never a partial output file."""
+    path = Path(path)
+    directory = path.parent if str(path.parent) else Path(".")
+    if not directory.is_dir():
+        raise InputError(f"{path}: cannot write: directory {directory} does not exist")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    except OSError as exc:
+        raise InputError(f"{path}: cannot write: {exc.strerror or exc}") from None
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data.encode("utf-8") if isinstance(data, str) else data)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except OSError as exc:
+        os.unlink(tmp)
+        raise InputError(f"{path}: cannot write: {exc.strerror or exc}") from None
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+def check_writable(path: str | Path) -> None:
+    """Fail early, before long work, if an output file could not be written."""
+    path = Path(path)
+    directory = path.parent if str(path.parent) else Path(".")
+    if not directory.is_dir():
+        raise InputError(f"{path}: cannot write: directory {directory} does not exist")
+    if not os.access(directory, os.W_OK):
+        raise InputError(f"{path}: cannot write: directory {directory} is not writable")
+    if path.is_dir():
+        raise InputError(f"{path}: cannot write: it is a directory")
+
+
+def emit_report(report: Any, as_json: bool, report_file: str | None = None) -> None:
+    """Print the machine-readable report on stdout (--json) and/or into a file (--report)."""
+    text = dumps(report)
+    if report_file:
+        atomic_write(report_file, text + "\n")
+    if as_json:
+        sys.stdout.write(text + "\n")
+
+
+def progress(items: Iterable[T], desc: str, total: int | None = None) -> Iterator[T]:
+    """Iterate with a progress bar on stderr when stderr is a terminal."""
+    from tqdm import tqdm
+
+    yield from tqdm(items, desc=desc, total=total, file=sys.stderr, disable=None, leave=False)
+
+
+def positive(text: str) -> float:
+    """argparse type: a number > 0."""
+    value = float(text)
+    if not value > 0 or value == float("inf"):
+        raise ValueError(text)
+    return value

@@ -1,0 +1,1 @@
+"""Mission file formats: .plan, .waypoints, GeoJSON."""

@@ -1,0 +1,1 @@
+"""Metric geometry only: cells, connectivity graph, global planners, local patterns, metrics."""

@@ -1,0 +1,146 @@
+"""Fixed cell decomposition: square cells classified empty / mixed / full (the paper, III.A).
+
+The grid is anchored at the south-west corner of the area's bounding box. GeoJSON coordinates
+are rounded to about a centimetre, so the area boundary gets a tolerance: a border cell that sticks
+out of the area by less than it is still inside, and the column/row counts ignore a sliver
+narrower than it. Obstacles get no tolerance: a thin pole makes its cell mixed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+from geo.errors import InputError
+from planning.workspace import Workspace
+
+OUTSIDE, EMPTY, MIXED, FULL = -1, 0, 1, 2
+STATE_NAMES = {EMPTY: "empty", MIXED: "mixed", FULL: "full"}
+
+
+@dataclass(frozen=True)
+class Grid:
+    """The cells of one decomposition. Cell id = row * ncols + col; row 0 south, col 0 west."""
+
+    origin: tuple[float, float]  # south-west corner, local metres
+    cell_size: float
+    ncols: int
+    nrows: int
+    states: np.ndarray  # (nrows * ncols,) int8: OUTSIDE (dropped), EMPTY, MIXED or FULL
+
+    @property
+    def size(self) -> int:
+        return self.ncols * self.nrows
+
+    def counts(self) -> dict[str, int]:
+        """Number of empty, mixed and full cells (dropped cells are not cells of C)."""
+        return {name: int(np.count_nonzero(self.states == s)) for s, name in STATE_NAMES.items()}
+
+    def ids_with(self, state: int) -> np.ndarray:
+        return np.flatnonzero(self.states == state)
+
+    def rows_cols(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return np.divmod(np.asarray(ids, dtype=np.int64), self.ncols)
+
+    def centres(self, ids: np.ndarray) -> np.ndarray:
+        """(k, 2) centres of the given cells."""
+        rows, cols = self.rows_cols(ids)
+        l = self.cell_size
+        return np.column_stack([self.origin[0] + (cols + 0.5) * l, self.origin[1] + (rows + 0.5) * l])
+
+    def bounds(self, ids: np.ndarray) -> np.ndarray:
+        """(k, 4) xmin, ymin, xmax, ymax of the given cells."""
+        lo = self.centres(ids) - self.cell_size / 2
+        return np.column_stack([lo, lo + self.cell_size])
+
+    def boxes(self, ids: np.ndarray) -> np.ndarray:
+        """The given cells as an array of shapely polygons."""
+        b = self.bounds(ids)
+        return shapely.box(b[:, 0], b[:, 1], b[:, 2], b[:, 3])
+
+    def cell_of(self, xy: np.ndarray) -> np.ndarray:
+        """Cell id containing each point (-1 off the grid); a point on a shared edge goes north/east."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        col = np.floor((xy[:, 0] - self.origin[0]) / self.cell_size).astype(np.int64)
+        row = np.floor((xy[:, 1] - self.origin[1]) / self.cell_size).astype(np.int64)
+        ok = (col >= 0) & (col < self.ncols) & (row >= 0) & (row < self.nrows)
+        return np.where(ok, row * self.ncols + col, -1)
+
+
+def _interior_hits(cells: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
+    """Which cells share interior with some obstacle (touching its boundary only does not count)."""
+    hit = np.zeros(len(cells), dtype=bool)
+    if len(obstacles) == 0:
+        return hit
+    tree = shapely.STRtree(obstacles)
+    pairs = tree.query(cells, predicate="intersects")
+    touch = tree.query(cells, predicate="touches")
+    n = len(obstacles)
+    interior = np.setdiff1d(pairs[0] * n + pairs[1], touch[0] * n + touch[1])
+    hit[interior // n] = True
+    return hit
+
+
+def decompose(ws: Workspace, cell_size: float, tolerance: float = 0.01) -> Grid:
+    """Classify every cell of the grid over the area's bounding box, vectorized with shapely."""
+    x0, y0, x1, y1 = ws.area.bounds
+    width, height = x1 - x0, y1 - y0
+    if not (cell_size > 0 and math.isfinite(cell_size)):
+        raise InputError(f"{ws.source}: cell size {cell_size} m must be a positive number")
+    if tolerance < 0:
+        raise InputError(f"{ws.source}: tolerance {tolerance} m must be >= 0")
+    if cell_size > min(width, height) + tolerance:
+        raise InputError(
+            f"{ws.source}: cell size {cell_size:g} m is larger than the area "
+            f"({width:.1f} m x {height:.1f} m)"
+        )
+    ncols = max(1, math.ceil((width - tolerance) / cell_size))
+    nrows = max(1, math.ceil((height - tolerance) / cell_size))
+    grid = Grid((x0, y0), float(cell_size), ncols, nrows, np.full(ncols * nrows, OUTSIDE, np.int8))
+    ids = np.arange(grid.size)
+    cells = grid.boxes(ids)
+
+    area = ws.area
+    shapely.prepare(area)
+    area_tol = shapely.buffer(area, tolerance, join_style="mitre") if tolerance > 0 else area
+    shapely.prepare(area_tol)
+    in_c = shapely.intersects(area, cells) & ~shapely.touches(area, cells)
+    inside = shapely.covers(area_tol, cells)
+    empty = in_c & inside & ~_interior_hits(cells, ws.obstacles)
+
+    states = np.full(grid.size, OUTSIDE, np.int8)
+    states[empty] = EMPTY
+    rest = np.flatnonzero(in_c & ~empty)
+    if len(rest):
+        # Full = the cell's intersection with C_free has no area. Inside C this is a prepared
+        # covers test against the obstacles; only border cells need a real intersection.
+        full = np.zeros(len(rest), dtype=bool)
+        border = ~inside[rest]
+        if len(ws.obstacles):
+            full[~border] = shapely.covers(ws.obstacle_union, cells[rest[~border]])
+            free_area = shapely.area(shapely.intersection(cells[rest[border]], ws.free))
+            full[border] = free_area <= 1e-9 * cell_size**2
+        states[rest] = np.where(full, FULL, MIXED)
+    return Grid(grid.origin, grid.cell_size, ncols, nrows, states)
+
+
+def node_counts(ws: Workspace, grid: Grid) -> dict[str, int]:
+    """Nodes total / useless (not in C_free: inside obstacles) / useful / localizable.
+
+    Localizable is the paper's one-hop measure: a useful node lying in an empty cell.
+    """
+    pts = shapely.points(ws.nodes) if len(ws.nodes) else np.array([], dtype=object)
+    useful = shapely.covers(ws.free, pts) if len(pts) else np.zeros(0, dtype=bool)
+    cell = grid.cell_of(ws.nodes)
+    in_empty = np.zeros(len(cell), dtype=bool)
+    on_grid = cell >= 0
+    in_empty[on_grid] = grid.states[cell[on_grid]] == EMPTY
+    return {
+        "total": int(len(pts)),
+        "useless": int(np.count_nonzero(~useful)),
+        "useful": int(np.count_nonzero(useful)),
+        "localizable": int(np.count_nonzero(useful & in_empty)),
+    }
