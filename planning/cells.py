@@ -18,6 +18,9 @@ from geo.errors import InputError
 from planning.workspace import Workspace
 
 OUTSIDE, EMPTY, MIXED, FULL = -1, 0, 1, 2
+# Overlaps below this many square metres are projection round-off, not geometry: a cell whose
+# edge an obstacle touches must stay empty even when the two edges differ by a nanometre.
+AREA_EPS = 1e-6
 STATE_NAMES = {EMPTY: "empty", MIXED: "mixed", FULL: "full"}
 
 
@@ -80,7 +83,9 @@ def _interior_hits(cells: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
     touch = tree.query(cells, predicate="touches")
     n = len(obstacles)
     interior = np.setdiff1d(pairs[0] * n + pairs[1], touch[0] * n + touch[1])
-    hit[interior // n] = True
+    c, o = np.divmod(interior, n)
+    overlap = shapely.area(shapely.intersection(cells[c], obstacles[o]))
+    hit[c[overlap > AREA_EPS]] = True
     return hit
 
 
@@ -107,23 +112,19 @@ def decompose(ws: Workspace, cell_size: float, tolerance: float = 0.01) -> Grid:
     shapely.prepare(area)
     area_tol = shapely.buffer(area, tolerance, join_style="mitre") if tolerance > 0 else area
     shapely.prepare(area_tol)
-    in_c = shapely.intersects(area, cells) & ~shapely.touches(area, cells)
     inside = shapely.covers(area_tol, cells)
+    in_c = inside.copy()
+    edge = np.flatnonzero(~inside & shapely.intersects(area, cells))
+    in_c[edge] = shapely.area(shapely.intersection(cells[edge], area)) > AREA_EPS
     empty = in_c & inside & ~_interior_hits(cells, ws.obstacles)
 
     states = np.full(grid.size, OUTSIDE, np.int8)
     states[empty] = EMPTY
     rest = np.flatnonzero(in_c & ~empty)
     if len(rest):
-        # Full = the cell's intersection with C_free has no area. Inside C this is a prepared
-        # covers test against the obstacles; only border cells need a real intersection.
-        full = np.zeros(len(rest), dtype=bool)
-        border = ~inside[rest]
-        if len(ws.obstacles):
-            full[~border] = shapely.covers(ws.obstacle_union, cells[rest[~border]])
-            free_area = shapely.area(shapely.intersection(cells[rest[border]], ws.free))
-            full[border] = free_area <= 1e-9 * cell_size**2
-        states[rest] = np.where(full, FULL, MIXED)
+        # Full = the cell's intersection with C_free has no area.
+        free_area = shapely.area(shapely.intersection(cells[rest], ws.free))
+        states[rest] = np.where(free_area <= AREA_EPS, FULL, MIXED)
     return Grid(grid.origin, grid.cell_size, ncols, nrows, states)
 
 

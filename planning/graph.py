@@ -53,10 +53,10 @@ class ConnectivityGraph:
     def vertex_of(self, cell_ids: np.ndarray) -> np.ndarray:
         """Vertex index of each cell id, -1 for a cell that is not an empty cell."""
         cell_ids = np.asarray(cell_ids, dtype=np.int64)
-        pos = np.searchsorted(self.cells, cell_ids)
-        pos = np.minimum(pos, max(self.n - 1, 0))
-        ok = (self.n > 0) & (self.cells[pos] == cell_ids) if self.n else np.zeros_like(cell_ids, bool)
-        return np.where(ok, pos, -1)
+        if self.n == 0:
+            return np.full(cell_ids.shape, -1, dtype=np.int64)
+        pos = np.minimum(np.searchsorted(self.cells, cell_ids), self.n - 1)
+        return np.where(self.cells[pos] == cell_ids, pos, -1)
 
     @cached_property
     def matrix(self) -> sparse.csr_matrix:
