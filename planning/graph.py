@@ -78,7 +78,8 @@ class ConnectivityGraph:
         sizes = np.bincount(labels)
         order = np.argsort(-sizes, kind="stable")
         parts = ", ".join(
-            f"#{k + 1}: {sizes[c]} cells from cell {self.cells[np.flatnonzero(labels == c)[0]]}"
+            f"#{k + 1}: {sizes[c]} cell{'s' if sizes[c] > 1 else ''} from cell "
+            f"{self.cells[np.flatnonzero(labels == c)[0]]}"
             for k, c in enumerate(order[:6])
         )
         more = f", and {count - 6} more" if count > 6 else ""

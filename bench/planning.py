@@ -1,0 +1,142 @@
+"""Planning benchmark (not a test): times every stage and the peak memory of each case.
+
+    /work/venv/bin/python bench/planning.py
+
+Cases, each in its own process so that its peak RSS is its own:
+  paper  the paper's scenario (examples/paper_fig2.geojson) at 20 m cells, every planner;
+  large  a generated 4 km x 4 km area with 200 random convex obstacles at 10 m (~160,000 cells).
+Goals on this machine: large decompose + graph + greedy < 10 s total and < 1.5 GB peak; the ant
+colony on the paper scenario at 20 m < 5 s. Baseline, measured in the same run on the same graph:
+scipy's compiled depth-first order (a lower bound for any traversal of the graph).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import time
+
+import numpy as np
+import shapely
+from _root import ROOT  # noqa: I001  (first: puts the checkout ahead of bench/)
+from scipy.sparse import csgraph
+from shapely.geometry import box
+
+from geo.scene import load_scene  # noqa: E402
+from planning.cells import decompose  # noqa: E402
+from planning.global_ import PLANNERS, aca  # noqa: E402
+from planning.graph import build_graph  # noqa: E402
+from planning.local import PATTERNS  # noqa: E402
+from planning.trajectory import complete_trajectory  # noqa: E402
+from planning.workspace import Workspace  # noqa: E402
+
+GOALS = {"large: decompose+graph+greedy": 10.0, "paper: aca": 5.0}
+MEMORY_GOAL_MB = 1536.0
+
+
+def large_workspace(seed: int = 0) -> Workspace:
+    """4 km x 4 km, 200 random convex obstacles 20-150 m across (deterministic in the seed)."""
+    rng = np.random.default_rng(seed)
+    centres = rng.uniform(0, 4000, size=(200, 2))
+    sizes = rng.uniform(20, 150, size=200)
+    obstacles = [
+        shapely.convex_hull(shapely.multipoints(c + s * (rng.random((6, 2)) - 0.5)))
+        for c, s in zip(centres, sizes)
+    ]
+    return Workspace(
+        box(0, 0, 4000, 4000), np.array(obstacles, dtype=object), source=f"generated(seed={seed})"
+    )
+
+
+def timed(label: str, times: dict[str, float], fn, *args, **kwargs):
+    t = time.perf_counter()
+    out = fn(*args, **kwargs)
+    times[label] = time.perf_counter() - t
+    return out
+
+
+def run_case(case: str) -> dict:
+    if case == "paper":
+        scene = load_scene(ROOT / "examples" / "paper_fig2.geojson")
+        ws, cell_size = Workspace.from_scene(scene, scene.frame()), 20.0
+    else:
+        seed = 0
+        while True:  # the paper's assumption 3: retry seeds until the empty cells are connected
+            ws, cell_size = large_workspace(seed), 10.0
+            if build_graph(decompose(ws, cell_size)).components()[0] == 1:
+                break
+            seed += 1
+    times: dict[str, float] = {}
+    grid = timed("decompose", times, decompose, ws, cell_size)
+    graph = timed("graph", times, build_graph, grid)
+    timed(
+        "baseline: scipy depth_first_order",
+        times,
+        csgraph.depth_first_order,
+        graph.matrix,
+        0,
+        directed=False,
+    )
+    backtracks = {}
+    for name, planner in PLANNERS.items():
+        if name == "aca" and graph.n > aca.MAX_VERTICES:
+            continue
+        walk = timed(name, times, planner, graph)
+        backtracks[name] = len(walk) - graph.n
+        timed(f"complete ({name})", times, complete_trajectory, graph, walk, PATTERNS["scan"], 5.0)
+    return {
+        "case": case,
+        "source": ws.source,
+        "cells": grid.size,
+        "vertices": graph.n,
+        "counts": grid.counts(),
+        "backtracks": backtracks,
+        "times_s": times,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    }
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--case", choices=("paper", "large"), help="run one case here and print JSON"
+    )
+    args = parser.parse_args()
+    if args.case:
+        print(json.dumps(run_case(args.case)))
+        return 0
+    results = {}
+    for case in ("paper", "large"):
+        out = subprocess.run(
+            [sys.executable, __file__, "--case", case], check=True, capture_output=True, text=True
+        )
+        results[case] = json.loads(out.stdout)
+    for case, r in results.items():
+        t = r["times_s"]
+        base = t["baseline: scipy depth_first_order"]
+        print(
+            f"{case}: {r['source']}, {r['cells']} cells, {r['vertices']} empty, {r['counts']}, "
+            f"backtracks {r['backtracks']}, peak RSS {r['peak_rss_mb']:.0f} MB"
+        )
+        for label, seconds in t.items():
+            ratio = f"{seconds / base:8.1f} x baseline" if not label.startswith("baseline") else ""
+            print(f"  {label:<36} {seconds:8.3f} s  {ratio}")
+    large, paper = results["large"]["times_s"], results["paper"]["times_s"]
+    measured = {
+        "large: decompose+graph+greedy": large["decompose"] + large["graph"] + large["greedy"],
+        "paper: aca": paper["aca"],
+    }
+    print("goals:")
+    for label, goal in GOALS.items():
+        value = measured[label]
+        print(f"  {label:<36} {value:8.3f} s  goal {goal:g} s  ratio {value / goal:.2f}")
+    peak, goal = results["large"]["peak_rss_mb"], MEMORY_GOAL_MB
+    print(f"  {'large: peak RSS':<36} {peak:8.0f} MB goal {goal:g} MB  ratio {peak / goal:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

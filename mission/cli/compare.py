@@ -1,0 +1,194 @@
+"""`mission-gen compare`: the paper's Tables 1 and 2 for one area at several cell sizes.
+
+All planners run on the same cells; the tables show the paper's units (eqs. 1-5, every move
+counted as l) beside the true metres of the planned polylines, and the paper's own figures (for
+its own, unpublished obstacle map) in brackets where the cell size is one of the paper's.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import replace
+from typing import Any
+
+from mission.cli.common import emit_report, progress
+from mission.cli.planning_args import add_planning_arguments, load
+from planning.pipeline import decomposition, plan
+
+NAMES = {"dfs": "DFS", "greedy": "greedy", "aca": "ACA"}
+# Table 1: empty, mixed, full, localizable nodes; Table 2: complete length (m) per planner.
+PAPER_TABLE1 = {50.0: (69, 30, 1, 199), 25.0: (314, 69, 17, 232), 20.0: (500, 92, 33, 243)}
+PAPER_TABLE2 = {
+    50.0: {"dfs": 46750, "greedy": 45700, "aca": 45200, "lower": 44800},
+    25.0: {"dfs": 63275, "greedy": 62775, "aca": 63325, "lower": 62775},
+    20.0: {"dfs": 74680, "greedy": 70480, "aca": 70820, "lower": 69980},
+}
+PAPER_RESOLUTION = 5.0
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_planning_arguments(parser, several=True)
+    parser.add_argument(
+        "--json",
+        action="store_true",
+        help="a list of one report per (cell size, planner) on stdout",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    scene, _frame, workspace, base = load(args)
+    reports = []
+    for cell_size in progress(args.cell_size, "cell sizes"):
+        options = replace(base, cell_size=cell_size)
+        cells = decomposition(workspace, options, scene.source)
+        for planner in args.planner:
+            reports.append(
+                plan(workspace, replace(options, planner=planner), scene.source, cells).report
+            )
+    if args.json:
+        emit_report(reports, True)
+    else:
+        print(tables(reports))
+    return 0
+
+
+def _paper(cell_size: float, resolution: float) -> dict[str, int] | None:
+    """The paper's Table 2 row, if it applies (its cell sizes, its r)."""
+    return PAPER_TABLE2.get(cell_size) if resolution == PAPER_RESOLUTION else None
+
+
+def _pct(x: float, base: float) -> str:
+    return f"{100.0 * (x - base) / base:.1f} %"
+
+
+def _bracket(value: object | None) -> str:
+    return "" if value is None else f"[{value}]"
+
+
+def _table(title: str, headers: list[str], rows: list[list[str]], left: int = 1) -> list[str]:
+    """Columns as wide as their widest entry, right-aligned but for column `left`."""
+    widths = [max(len(str(x)) for x in col) for col in zip(headers, *rows)]
+
+    def line(cells: list[str]) -> str:
+        return "  ".join(
+            c.ljust(w) if k == left else c.rjust(w) for k, (c, w) in enumerate(zip(cells, widths))
+        ).rstrip()
+
+    return [title, line(headers)] + [line(r) for r in rows]
+
+
+def _by_size(reports: list[dict[str, Any]]) -> dict[float, list[dict[str, Any]]]:
+    groups: dict[float, list[dict[str, Any]]] = {}
+    for r in reports:
+        groups.setdefault(r["cell_size_m"], []).append(r)
+    return groups
+
+
+def table1(reports: list[dict[str, Any]]) -> list[str]:
+    nodes = reports[0]["nodes"]
+    rows = []
+    for size, (r, *_) in _by_size(reports).items():
+        c, loc = r["cells"], r["nodes"]["localizable"]
+        paper = PAPER_TABLE1.get(size, (None,) * 4)
+        share = f"{100.0 * loc / nodes['useful']:.1f} %" if nodes["useful"] else "-"
+        counts = (c["empty"], c["mixed"], c["full"], loc)
+        rows.append(
+            [f"{size:g} m"] + [f"{v} {_bracket(p)}" for v, p in zip(counts, paper)] + [share]
+        )
+    title = (
+        f"Table 1: cells and localizable nodes ({nodes['total']} nodes: {nodes['useful']} useful, "
+        f"{nodes['useless']} useless); [the paper's Table 1]"
+    )
+    return _table(
+        title, ["cell", "empty", "mixed", "full", "localizable", "of useful"], rows, left=0
+    )
+
+
+def table_global(reports: list[dict[str, Any]]) -> list[str]:
+    rows = []
+    for size, group in _by_size(reports).items():
+        for r in group:
+            g, paper = r["global"], _paper(size, r["resolution_m"])
+            paper_m = round((paper[r["planner"]] - paper["lower"]) / size) if paper else None
+            rows.append(
+                [
+                    f"{size:g} m",
+                    NAMES.get(r["planner"], r["planner"]),
+                    str(g["moves"]),
+                    f"{g['backtracks']} {_bracket(paper_m)}",
+                    f"{g['paper_length_m']:.0f}",
+                    f"{g['length_m']:.1f}",
+                ]
+            )
+        rows.append(
+            [
+                f"{size:g} m",
+                "lower bound",
+                "",
+                "",
+                f"{group[0]['global']['lower_bound_m']:.0f}",
+                "(eq. 1)",
+            ]
+        )
+    title = (
+        "Global trajectory: moves, backtracks m [the paper's, from its Table 2], eq. (2) length "
+        "(every move = l) and the true centre-to-centre length"
+    )
+    return _table(title, ["cell", "planner", "moves", "m", "eq. (2) m", "true m"], rows)
+
+
+def table2(reports: list[dict[str, Any]]) -> list[str]:
+    res = reports[0]["resolution_m"]
+    rows = []
+    for size, group in _by_size(reports).items():
+        paper = _paper(size, res)
+        lower = group[0]["complete"]["paper_lower_bound_m"]
+        for r in group:
+            c, p = r["complete"], paper[r["planner"]] if paper else None
+            paper_excess = _pct(p, paper["lower"]) if paper else None
+            rows.append(
+                [
+                    f"{size:g} m",
+                    NAMES.get(r["planner"], r["planner"]),
+                    f"{c['paper_length_m']:.0f} {_bracket(p)}",
+                    f"{_pct(c['paper_length_m'], lower)} {_bracket(paper_excess)}",
+                    f"{c['length_m']:.0f}",
+                    f"{c['local_length_m']:.0f}",
+                    f"{c['transit_length_m']:.0f}",
+                    _pct(c["length_m"], lower),
+                ]
+            )
+        rows.append(
+            [
+                f"{size:g} m",
+                "lower bound",
+                f"{lower:.0f} {_bracket(paper and paper['lower'])}",
+                "(eq. 5)",
+                "",
+                "",
+                "",
+                "",
+            ]
+        )
+    title = (
+        f"Table 2: complete trajectory, {reports[0]['local'].upper()} r = {res:g} m. "
+        "Paper's units: "
+        "eq. (4) and its excess over eq. (5) [the paper's]; true metres: the planned polyline, its "
+        "local (broadcast) and transit parts, and its excess over eq. (5)"
+    )
+    headers = [
+        "cell",
+        "planner",
+        "eq. (4) m",
+        "excess",
+        "true m",
+        "local m",
+        "transit m",
+        "vs eq. (5)",
+    ]
+    return _table(title, headers, rows)
+
+
+def tables(reports: list[dict[str, Any]]) -> str:
+    """The three tables as text."""
+    return "\n".join(table1(reports) + [""] + table_global(reports) + [""] + table2(reports))

@@ -1,0 +1,113 @@
+"""The planning options `plan` and `compare` share, and the loading of the scene they name."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from geo.frame import LocalFrame
+from geo.scene import Scene, load_scene
+from mission.cli.common import non_negative, positive
+from planning.global_ import PLANNERS
+from planning.local import PATTERNS
+from planning.pipeline import PlanOptions
+from planning.workspace import Workspace
+
+DEFAULTS = PlanOptions()
+
+
+def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = False) -> None:
+    """AREA and the planning options; several=True lets --cell-size and --planner take lists
+    (compare: default 50 25 20 m and every planner)."""
+    parser.add_argument(
+        "area",
+        metavar="AREA",
+        help="GeoJSON FeatureCollection in WGS84: area, obstacles, nodes, home",
+    )
+    many = {"nargs": "+"} if several else {}
+    parser.add_argument(
+        "--cell-size",
+        type=positive,
+        default=[50.0, 25.0, 20.0] if several else DEFAULTS.cell_size,
+        metavar="M",
+        help="cell sizes l in metres (default: 50 25 20, the paper's)"
+        if several
+        else f"cell size l in metres (default {DEFAULTS.cell_size:g})",
+        **many,
+    )
+    parser.add_argument(
+        "--planner",
+        choices=list(PLANNERS),
+        default=list(PLANNERS) if several else DEFAULTS.planner,
+        help="global planners (default: all)"
+        if several
+        else f"global planner (default {DEFAULTS.planner})",
+        **many,
+    )
+    parser.add_argument(
+        "--local",
+        choices=list(PATTERNS),
+        default=DEFAULTS.local,
+        help=f"local trajectory inside each empty cell (default {DEFAULTS.local})",
+    )
+    parser.add_argument(
+        "--resolution",
+        type=positive,
+        default=DEFAULTS.resolution,
+        metavar="R",
+        help=f"local trajectory resolution r in metres (default {DEFAULTS.resolution:g})",
+    )
+    parser.add_argument(
+        "--adjacency",
+        type=int,
+        choices=(4, 8),
+        default=DEFAULTS.adjacency,
+        help="cell adjacency: 8 with diagonals (the paper's Fig. 1b, default) or 4",
+    )
+    parser.add_argument(
+        "--tolerance",
+        type=non_negative,
+        default=DEFAULTS.tolerance,
+        metavar="M",
+        help=f"area boundary tolerance in metres (default {DEFAULTS.tolerance:g})",
+    )
+    parser.add_argument(
+        "--obstacles",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="GeoJSON whose polygons are all obstacles (repeatable), e.g. OSM buildings",
+    )
+    parser.add_argument(
+        "--area-from-bounds",
+        type=non_negative,
+        metavar="M",
+        help="area = bounding box of all inputs grown by M metres; every polygon an obstacle",
+    )
+    parser.add_argument(
+        "--fix-geometry",
+        action="store_true",
+        help="repair invalid polygons with shapely's make_valid and report what changed",
+    )
+
+
+def _first(value: object) -> object:
+    return value[0] if isinstance(value, list) else value
+
+
+def load(args: argparse.Namespace) -> tuple[Scene, LocalFrame, Workspace, PlanOptions]:
+    """Read the scene the arguments name (repairs reported on stderr), project it, and the
+    PlanOptions (with lists of cell sizes or planners, the first of each)."""
+    scene = load_scene(args.area, args.obstacles, args.area_from_bounds, args.fix_geometry)
+    for line in scene.repairs:
+        print(f"mission-gen: {line}", file=sys.stderr)
+    frame = scene.frame()
+    options = PlanOptions(
+        cell_size=float(_first(args.cell_size)),
+        planner=str(_first(args.planner)),
+        local=args.local,
+        resolution=args.resolution,
+        adjacency=args.adjacency,
+        tolerance=args.tolerance,
+    )
+    return scene, frame, Workspace.from_scene(scene, frame), options

@@ -1,0 +1,117 @@
+"""Algorithm 4 end to end: workspace -> cells -> connectivity graph -> global walk -> complete
+trajectory, with the report every command prints or writes as JSON."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from geo.errors import InputError
+from planning import metrics
+from planning.cells import Grid, decompose, node_counts
+from planning.global_ import PLANNERS
+from planning.graph import ConnectivityGraph, build_graph
+from planning.local import PATTERNS
+from planning.trajectory import Trajectory, complete_trajectory
+from planning.workspace import Workspace
+
+
+@dataclass(frozen=True)
+class PlanOptions:
+    """What the user chooses: cell size l, planner, local pattern and its resolution r, ..."""
+
+    cell_size: float = 25.0
+    planner: str = "greedy"
+    local: str = "scan"
+    resolution: float = 5.0
+    adjacency: int = 8
+    tolerance: float = 0.01
+
+
+@dataclass(frozen=True)
+class Decomposition:
+    """Cells and connectivity graph of one cell size, shared by every planner run on it."""
+
+    grid: Grid
+    graph: ConnectivityGraph
+    timing_s: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """Everything later stages need: the cells, G, the flown walk, the polyline and the report."""
+
+    grid: Grid
+    graph: ConnectivityGraph
+    walk: np.ndarray  # vertex indices, the flown global walk
+    trajectory: Trajectory
+    report: dict[str, Any]
+
+
+def _check(options: PlanOptions, source: str) -> None:
+    if options.planner not in PLANNERS:
+        raise InputError(
+            f"{source}: unknown planner {options.planner!r} (one of {', '.join(PLANNERS)})"
+        )
+    if options.local not in PATTERNS:
+        raise InputError(
+            f"{source}: unknown local pattern {options.local!r} (one of {', '.join(PATTERNS)})"
+        )
+    if not options.resolution > 0:
+        raise InputError(f"{source}: resolution {options.resolution} m must be > 0")
+
+
+def decomposition(workspace: Workspace, options: PlanOptions, source: str = "") -> Decomposition:
+    """Cells and connectivity graph; refuses a graph the paper's planners cannot traverse."""
+    source = source or workspace.source
+    t0 = time.perf_counter()
+    grid = decompose(workspace, options.cell_size, options.tolerance)
+    t1 = time.perf_counter()
+    graph = build_graph(grid, options.adjacency)
+    t2 = time.perf_counter()
+    if graph.n == 0:
+        raise InputError(
+            f"{source}: at {options.cell_size:g} m cells there is no empty cell; use smaller cells"
+        )
+    graph.require_connected(source)
+    return Decomposition(grid, graph, {"decompose": t1 - t0, "graph": t2 - t1})
+
+
+def plan(
+    workspace: Workspace,
+    options: PlanOptions,
+    source: str = "",
+    decomposed: Decomposition | None = None,
+) -> PlanResult:
+    """Plan one complete trajectory. Pass `decomposed` to reuse the cells of the same cell size."""
+    source = source or workspace.source
+    _check(options, source)
+    d = decomposed or decomposition(workspace, options, source)
+    grid, graph = d.grid, d.graph
+    t0 = time.perf_counter()
+    try:
+        walk = PLANNERS[options.planner](graph, None)
+    except ValueError as exc:
+        raise InputError(f"{source}: {options.planner} planner: {exc}") from None
+    t1 = time.perf_counter()
+    trajectory = complete_trajectory(graph, walk, PATTERNS[options.local], options.resolution)
+    t2 = time.perf_counter()
+    report = {
+        "source": source,
+        "cell_size_m": grid.cell_size,
+        "adjacency": graph.adjacency,
+        "planner": options.planner,
+        "local": options.local,
+        "resolution_m": options.resolution,
+        "tolerance_m": options.tolerance,
+        "cells": grid.counts(),
+        "nodes": node_counts(workspace, grid),
+        "global": metrics.global_report(graph, walk),
+        "complete": metrics.complete_report(graph, walk, trajectory, options.resolution),
+        "grid": {"origin_local_m": list(grid.origin), "ncols": grid.ncols, "nrows": grid.nrows},
+        "timing_s": {**d.timing_s, "plan": t1 - t0, "complete": t2 - t1},
+    }
+    return PlanResult(grid, graph, walk, trajectory, report)
