@@ -14,6 +14,18 @@ FRAME_MISSION = mavlink.MAV_FRAME_MISSION  # 2: DO items (PX4 rejects them in an
 FRAME_GLOBAL_RELATIVE_ALT = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT  # 3: position items
 FRAME_GLOBAL = mavlink.MAV_FRAME_GLOBAL  # 0: AMSL, used by home on line 0 of .waypoints
 
+# Frames whose x / y are latitude / longitude (plain or 1e7 integers on the wire).
+GLOBAL_FRAMES = frozenset(
+    {
+        mavlink.MAV_FRAME_GLOBAL,
+        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+        mavlink.MAV_FRAME_GLOBAL_INT,
+        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+        mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+    }
+)
+
 FIRMWARE_AUTOPILOT = {"ardupilot": mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, "px4": mavlink.MAV_AUTOPILOT_PX4}
 
 

@@ -1,11 +1,9 @@
-"""What every command shares: atomic output files, JSON reports, progress on stderr."""
+"""What every command shares: JSON reports, progress on stderr, argument types."""
 
 from __future__ import annotations
 
 import json
-import os
 import sys
-import tempfile
 from collections.abc import Iterable, Iterator
 from dataclasses import asdict, is_dataclass
 from pathlib import Path
@@ -13,7 +11,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from geo.errors import InputError
+from mission.atomic import atomic_write
 
 T = TypeVar("T")
 
@@ -44,41 +42,6 @@ def dumps(report: Any) -> str:
     return json.dumps(to_jsonable(report), indent=1, allow_nan=False)
 
 
-def atomic_write(path: str | Path, data: str | bytes) -> None:
-    """Write a file through a temporary sibling and a rename: never a partial output file."""
-    path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
-    if not directory.is_dir():
-        raise InputError(f"{path}: cannot write: directory {directory} does not exist")
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
-    except OSError as exc:
-        raise InputError(f"{path}: cannot write: {exc.strerror or exc}") from None
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data.encode("utf-8") if isinstance(data, str) else data)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except OSError as exc:
-        os.unlink(tmp)
-        raise InputError(f"{path}: cannot write: {exc.strerror or exc}") from None
-    except BaseException:
-        os.unlink(tmp)
-        raise
-
-
-def check_writable(path: str | Path) -> None:
-    """Fail early, before long work, if an output file could not be written."""
-    path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
-    if not directory.is_dir():
-        raise InputError(f"{path}: cannot write: directory {directory} does not exist")
-    if not os.access(directory, os.W_OK):
-        raise InputError(f"{path}: cannot write: directory {directory} is not writable")
-    if path.is_dir():
-        raise InputError(f"{path}: cannot write: it is a directory")
-
-
 def emit_report(report: Any, as_json: bool, report_file: str | None = None) -> None:
     """Print the machine-readable report on stdout (--json) and/or into a file (--report)."""
     text = dumps(report)
@@ -93,6 +56,14 @@ def progress(items: Iterable[T], desc: str, total: int | None = None) -> Iterato
     from tqdm import tqdm
 
     yield from tqdm(items, desc=desc, total=total, file=sys.stderr, disable=None, leave=False)
+
+
+def non_negative(text: str) -> float:
+    """argparse type: a finite number >= 0."""
+    value = float(text)
+    if not 0 <= value < float("inf"):
+        raise ValueError(text)
+    return value
 
 
 def positive(text: str) -> float:

@@ -1,0 +1,136 @@
+"""Beacon broadcast commands: what the autopilot does at a virtual beacon, and who accepts it.
+
+A registry of small command builders: adding a way to fire the beacon is adding one entry to
+COMMANDS. Each entry knows which firmware executes it, so a mission PX4 would refuse is refused
+here, with the alternative named, before any file is written.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from geo.errors import InputError
+from mission.model import FRAME_MISSION, MissionItem
+
+MODES = ("distance", "points", "none")
+
+
+@dataclass(frozen=True)
+class BeaconSettings:
+    """How and where the beacon broadcasts (the --beacon* options)."""
+
+    mode: str = "distance"  # distance | points | none
+    every: float | None = None  # metres; distance: trigger spacing (default r); points: spacing
+    hold: float = 1.0  # seconds the vehicle waits at a virtual beacon (points)
+    command: str = "digicam"  # points: a key of COMMANDS
+    relay: int = 0
+    servo: int = 9
+    pwm: int = 1900
+    script_id: int = 1
+
+
+def _do(command: int, *params: float, p5: float = 0.0) -> MissionItem:
+    """A DO item: frame 2 (MAV_FRAME_MISSION), since PX4 rejects DO items in any other frame."""
+    p1_4 = tuple(float(p) for p in params) + (0.0,) * (4 - len(params))
+    return MissionItem(command, FRAME_MISSION, (*p1_4, float(p5), 0.0, 0.0))  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class BeaconCommand:
+    """One way of firing the beacon: the item for beacon number n, and the firmware that runs it."""
+
+    build: Callable[[BeaconSettings, int], MissionItem]
+    firmware: frozenset[str]
+    label: str
+
+
+_BOTH = frozenset({"ardupilot", "px4"})
+_ARDUPILOT = frozenset({"ardupilot"})
+
+COMMANDS: dict[str, BeaconCommand] = {
+    # One on/off cycle of the relay, as long as the hold at the beacon.
+    "relay": BeaconCommand(
+        lambda s, n: _do(mavlink.MAV_CMD_DO_REPEAT_RELAY, s.relay, 1, max(s.hold, 0.1)),
+        _ARDUPILOT,
+        "DO_REPEAT_RELAY",
+    ),
+    "servo": BeaconCommand(
+        lambda s, n: _do(mavlink.MAV_CMD_DO_SET_SERVO, s.servo, s.pwm), _ARDUPILOT, "DO_SET_SERVO"
+    ),
+    "digicam": BeaconCommand(
+        lambda s, n: _do(mavlink.MAV_CMD_DO_DIGICAM_CONTROL, p5=1), _BOTH, "DO_DIGICAM_CONTROL"
+    ),
+    # Single capture (count 1); the sequence number must grow with every capture command.
+    "image": BeaconCommand(
+        lambda s, n: _do(mavlink.MAV_CMD_IMAGE_START_CAPTURE, 0, 0, 1, n + 1),
+        _BOTH,
+        "IMAGE_START_CAPTURE",
+    ),
+    # ArduPilot hands p1..p4 to a Lua script's mission_receive(); p2 carries the beacon number.
+    "script": BeaconCommand(
+        lambda s, n: _do(mavlink.MAV_CMD_DO_SEND_SCRIPT_MESSAGE, s.script_id, n),
+        _ARDUPILOT,
+        "DO_SEND_SCRIPT_MESSAGE",
+    ),
+}
+
+
+def check_beacon(settings: BeaconSettings, firmware: str) -> None:
+    """Refuse a beacon setup the firmware would reject, naming what it accepts instead."""
+    if settings.mode not in MODES:
+        raise InputError(f"--beacon {settings.mode!r}: expected one of {', '.join(MODES)}")
+    if settings.every is not None and not settings.every > 0:
+        raise InputError(f"--beacon-every {settings.every:g}: must be > 0 m")
+    if not settings.hold >= 0:
+        raise InputError(f"--beacon-hold {settings.hold:g}: must be >= 0 s")
+    if settings.mode != "points":
+        return
+    entry = COMMANDS.get(settings.command)
+    if entry is None:
+        names = ", ".join(COMMANDS)
+        raise InputError(f"--beacon-command {settings.command!r}: expected one of {names}")
+    if firmware not in entry.firmware:
+        alternatives = [k for k, c in COMMANDS.items() if firmware in c.firmware]
+        raise InputError(
+            f"--beacon-command {settings.command}: {firmware} does not execute {entry.label}; "
+            f"use --beacon-command {' or '.join(alternatives)}"
+        )
+
+
+def beacon_item(settings: BeaconSettings, n: int) -> MissionItem:
+    """The DO item that fires virtual beacon number n (0-based) in points mode."""
+    return COMMANDS[settings.command].build(settings, n)
+
+
+def trigger_distance(distance: float, now: bool = False) -> MissionItem:
+    """DO_SET_CAM_TRIGG_DIST: fire every `distance` metres (0 stops), p3 = 1 fires once now too."""
+    return _do(mavlink.MAV_CMD_DO_SET_CAM_TRIGG_DIST, distance, 0, 1 if now else 0)
+
+
+def trigger_positions(points: np.ndarray, every: float) -> np.ndarray:
+    """Where DO_SET_CAM_TRIGG_DIST fires along a polyline: at its start (p3 = 1), then wherever
+    the vehicle gets `every` metres (straight line, as ArduPilot and PX4 measure it) from the
+    previous trigger."""
+    points = np.asarray(points, dtype=float)
+    last = points[0]
+    fired = [last]
+    for a, b in zip(points[:-1], points[1:]):
+        d = b - a
+        dd = float(d @ d)
+        while dd > 0:
+            # Exit point of the circle of radius `every` around the last trigger: larger root in t.
+            w = a - last
+            half_b, c = float(d @ w), float(w @ w) - every * every
+            t = (-half_b + math.sqrt(max(half_b * half_b - dd * c, 0.0))) / dd
+            if t > 1.0:
+                break
+            last = a + t * d
+            fired.append(last)
+            a, d = last, b - last
+            dd = float(d @ d)
+    return np.array(fired)

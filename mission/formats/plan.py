@@ -1,0 +1,198 @@
+"""QGroundControl .plan (JSON): write what QGC and MAVSDK accept, read any QGC-written plan.
+
+Facts that matter (see ../shared/notes/mavlink.md): `version` 1 and mission `version` 2 are
+integers; `geoFence` and `rallyPoints` are always present; home is `plannedHomePosition`, never an
+item; JSON has no NaN (MAVSDK refuses the `NaN` token), QGC's own spelling of NaN is `null`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+from geo.errors import InputError
+from mission.formats._checks import check_position
+from mission.model import FIRMWARE_AUTOPILOT, GLOBAL_FRAMES, FencePolygon, Mission, MissionItem
+
+GROUND_STATION = "mission-gen"
+_FIRMWARE_BY_AUTOPILOT = {v: k for k, v in FIRMWARE_AUTOPILOT.items()}
+_ALT_MODE_RELATIVE = 1
+
+
+def _param(value: float) -> float | None:
+    """A param as JSON: NaN becomes null, as QGC writes it."""
+    return None if math.isnan(value) else float(value)
+
+
+def _item_json(item: MissionItem, jump_id: int) -> dict[str, Any]:
+    return {
+        "type": "SimpleItem",
+        "command": int(item.command),
+        "frame": int(item.frame),
+        "autoContinue": bool(item.autocontinue),
+        "doJumpId": jump_id,
+        "params": [_param(p) for p in item.params],
+    }
+
+
+def plan_document(mission: Mission) -> dict[str, Any]:
+    """The .plan JSON document of a mission."""
+    return {
+        "fileType": "Plan",
+        "groundStation": GROUND_STATION,
+        "version": 1,
+        "mission": {
+            "version": 2,
+            "firmwareType": FIRMWARE_AUTOPILOT[mission.firmware],
+            "vehicleType": int(mission.vehicle_type),
+            "cruiseSpeed": float(mission.cruise_speed),
+            "hoverSpeed": float(mission.hover_speed),
+            "globalPlanAltitudeMode": _ALT_MODE_RELATIVE,
+            "plannedHomePosition": [float(v) for v in mission.home],
+            "items": [_item_json(it, i + 1) for i, it in enumerate(mission.items)],
+        },
+        "geoFence": {
+            "version": 2,
+            "circles": [],
+            "polygons": [
+                {
+                    "version": 1,
+                    "inclusion": bool(p.inclusion),
+                    "polygon": [[float(lat), float(lon)] for lat, lon in p.vertices],
+                }
+                for p in mission.fence
+            ],
+        },
+        "rallyPoints": {"version": 2, "points": [[float(v) for v in p] for p in mission.rally]},
+    }
+
+
+def dumps_plan(mission: Mission) -> str:
+    """The .plan text; allow_nan=False guarantees no NaN / Infinity token ever reaches a file."""
+    try:
+        return json.dumps(plan_document(mission), indent=4, allow_nan=False) + "\n"
+    except ValueError:
+        where = mission.source or "mission"
+        raise InputError(f"{where}: a value is infinite; cannot write a .plan") from None
+
+
+# --- reading -------------------------------------------------------------------------------
+
+
+_JSON_NAMES = {int: "an integer", list: "an array", dict: "an object"}
+
+
+def _require(where: str, obj: Any, key: str, kind: type) -> Any:
+    value = obj.get(key) if isinstance(obj, dict) else None
+    if not isinstance(value, kind) or (isinstance(value, bool) and kind is not bool):
+        raise InputError(f"{where}: '{key}' is missing or not {_JSON_NAMES[kind]}")
+    return value
+
+
+def _number(where: str, value: Any) -> float:
+    """A JSON number or null (QGC's NaN) as a float."""
+    if value is None:
+        return math.nan
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(f"{where}: {value!r} is not a number")
+    return float(value)
+
+
+def _simple_item(where: str, obj: Any) -> MissionItem:
+    if not isinstance(obj, dict):
+        raise InputError(f"{where}: not a JSON object")
+    command = _require(where, obj, "command", int)
+    frame = _require(where, obj, "frame", int)
+    params = _require(where, obj, "params", list)
+    if len(params) != 7:
+        raise InputError(f"{where}: 'params' has {len(params)} values, a SimpleItem needs 7")
+    values = tuple(_number(f"{where}: param {k + 1}", p) for k, p in enumerate(params))
+    if frame in GLOBAL_FRAMES:
+        check_position(where, values[4], values[5], values[6])
+    auto = bool(obj.get("autoContinue", True))
+    return MissionItem(command, frame, values, auto)  # type: ignore[arg-type]
+
+
+def _items(where: str, raw: list[Any]) -> list[MissionItem]:
+    """SimpleItems, and the generated items of transect complex items (survey, corridor scan)."""
+    items: list[MissionItem] = []
+    for i, obj in enumerate(raw):
+        at = f"{where} item {i}"
+        kind = obj.get("type") if isinstance(obj, dict) else None
+        if kind == "SimpleItem":
+            items.append(_simple_item(at, obj))
+        elif kind == "ComplexItem":
+            transect = obj.get("TransectStyleComplexItem")
+            sub = transect.get("Items") if isinstance(transect, dict) else None
+            if not isinstance(sub, list):
+                what = obj.get("complexItemType", "?")
+                raise InputError(f"{at}: complex item {what!r} has no generated items")
+            items.extend(_simple_item(f"{at} sub-item {k}", s) for k, s in enumerate(sub))
+        else:
+            raise InputError(f"{at}: item type {kind!r} is not SimpleItem or ComplexItem")
+    return items
+
+
+def _fence(where: str, doc: dict[str, Any]) -> tuple[FencePolygon, ...]:
+    fence = doc.get("geoFence") or {}
+    polygons = []
+    for i, poly in enumerate(fence.get("polygons", []) if isinstance(fence, dict) else []):
+        at = f"{where}: geoFence polygon {i}"
+        vertices = _require(at, poly, "polygon", list)
+        pairs = []
+        for k, v in enumerate(vertices):
+            if not isinstance(v, list) or len(v) < 2:
+                raise InputError(f"{at}: vertex {k} is not [lat, lon]")
+            lat, lon = _number(f"{at}: vertex {k}", v[0]), _number(f"{at}: vertex {k}", v[1])
+            check_position(f"{at}: vertex {k}", lat, lon, 0.0)
+            pairs.append((lat, lon))
+        polygons.append(FencePolygon(tuple(pairs), bool(poly.get("inclusion", True))))
+    return tuple(polygons)
+
+
+def _rally(where: str, doc: dict[str, Any]) -> tuple[tuple[float, float, float], ...]:
+    rally = doc.get("rallyPoints") or {}
+    points = []
+    for i, p in enumerate(rally.get("points", []) if isinstance(rally, dict) else []):
+        at = f"{where}: rally point {i}"
+        if not isinstance(p, list) or len(p) != 3:
+            raise InputError(f"{at}: not [lat, lon, alt]")
+        lat, lon, alt = (_number(at, v) for v in p)
+        check_position(at, lat, lon, alt)
+        points.append((lat, lon, alt))
+    return tuple(points)
+
+
+def parse_plan(text: str, source: str) -> Mission:
+    """A Mission from .plan text; InputError naming the file and the item on anything wrong."""
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        reason = f"{exc.msg} at line {exc.lineno}"
+        raise InputError(f"{source}: not a .plan: invalid JSON: {reason}") from None
+    if not isinstance(doc, dict) or doc.get("fileType") != "Plan":
+        raise InputError(f"{source}: not a QGroundControl .plan (fileType is not 'Plan')")
+    if _require(source, doc, "version", int) != 1:
+        raise InputError(f"{source}: .plan version {doc['version']} is not supported (expected 1)")
+    mission = _require(source, doc, "mission", dict)
+    where = f"{source}: mission"
+    if _require(where, mission, "version", int) != 2:
+        raise InputError(f"{where}: version {mission['version']} is not supported (expected 2)")
+    home = _require(where, mission, "plannedHomePosition", list)
+    if len(home) != 3:
+        raise InputError(f"{where}: plannedHomePosition is not [lat, lon, alt]")
+    home_t = tuple(_number(f"{where}: plannedHomePosition", v) for v in home)
+    check_position(f"{where}: plannedHomePosition", *home_t)
+    autopilot = mission.get("firmwareType", FIRMWARE_AUTOPILOT["ardupilot"])
+    return Mission(
+        items=tuple(_items(where, _require(where, mission, "items", list))),
+        home=home_t,  # type: ignore[arg-type]
+        firmware=_FIRMWARE_BY_AUTOPILOT.get(autopilot, "ardupilot"),
+        vehicle_type=int(mission.get("vehicleType", Mission.vehicle_type)),
+        cruise_speed=_number(f"{where}: cruiseSpeed", mission.get("cruiseSpeed", Mission.cruise_speed)),
+        hover_speed=_number(f"{where}: hoverSpeed", mission.get("hoverSpeed", Mission.hover_speed)),
+        fence=_fence(source, doc),
+        rally=_rally(source, doc),
+        source=source,
+    )

@@ -1,0 +1,232 @@
+"""Complete trajectory -> MAVLink mission items.
+
+Two steps. `build_route` turns the planner's Trajectory into a Route: the points the vehicle
+must fly through, with the virtual beacons of `--beacon points` placed on the local
+trajectories, and collinear / near-collinear points merged (never a beacon point, never a point
+where broadcasting starts or stops, never a merge that would cut through an obstacle).
+`mission_items` then writes a list of stops (one Route slice plus its transits, see sorties.py)
+as NAV_TAKEOFF, DO_CHANGE_SPEED, NAV_WAYPOINTs with their DO items, and the end action.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from pymavlink.dialects.v20 import common as mavlink
+
+from geo.errors import InputError
+from geo.frame import LocalFrame
+from mission.beacon import BeaconSettings
+from mission.model import FRAME_GLOBAL_RELATIVE_ALT, FRAME_MISSION, MissionItem
+from planning.trajectory import Trajectory
+
+END_ACTIONS = ("rtl", "land", "loiter", "none")
+
+
+@dataclass(frozen=True)
+class FlightSettings:
+    """How the vehicle flies the mission (the --altitude / --speed / --end ... options)."""
+
+    altitude: float = 30.0  # m above home
+    speed: float = 5.0  # m/s cruise
+    simplify_tolerance: float = 0.5  # m
+    end: str = "rtl"
+    firmware: str = "ardupilot"
+
+    def check(self) -> None:
+        if not self.altitude > 0:
+            raise InputError(f"--altitude {self.altitude:g}: must be > 0 m above home")
+        if not self.speed > 0:
+            raise InputError(f"--speed {self.speed:g}: must be > 0 m/s")
+        if not self.simplify_tolerance >= 0:
+            raise InputError(f"--simplify-tolerance {self.simplify_tolerance:g}: must be >= 0 m")
+        if self.end not in END_ACTIONS:
+            raise InputError(f"--end {self.end!r}: expected one of {', '.join(END_ACTIONS)}")
+
+
+@dataclass(frozen=True)
+class Route:
+    """The points to fly, in local metres, and what happens at each.
+
+    points:    (M, 2) in flying order, no two consecutive points equal.
+    cells:     (M,) the cell each point serves (as in Trajectory.cells).
+    broadcast: (M-1,) leg i belongs to a local trajectory.
+    beacon:    (M,) a virtual beacon fires at this point (--beacon points).
+    """
+
+    points: np.ndarray
+    cells: np.ndarray
+    broadcast: np.ndarray
+    beacon: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    @property
+    def leg_lengths(self) -> np.ndarray:
+        return np.hypot(*np.diff(self.points, axis=0).T)
+
+
+@dataclass(frozen=True)
+class Stop:
+    """One NAV_WAYPOINT of a sortie: where, how long to hold, and the DO items that follow it."""
+
+    xy: tuple[float, float]
+    hold: float = 0.0
+    then: tuple[MissionItem, ...] = ()
+
+
+def _dedupe(traj: Trajectory) -> Route:
+    """Drop zero-length legs: an autopilot treats them as instant arrivals, QGC shows clutter."""
+    pts = np.asarray(traj.points, dtype=float)
+    if len(pts) == 0:
+        raise InputError("the complete trajectory has no points")
+    moved = np.r_[True, np.any(np.diff(pts, axis=0) != 0.0, axis=1)]
+    keep = np.flatnonzero(moved)
+    # Leg between kept points k and k+1 broadcasts if any original leg between them does.
+    bc = np.asarray(traj.broadcast, dtype=bool)
+    cum = np.r_[0, np.cumsum(bc)]
+    broadcast = cum[keep[1:]] - cum[keep[:-1]] > 0
+    return Route(pts[keep], np.asarray(traj.cells)[keep], broadcast, np.zeros(len(keep), bool))
+
+
+def _runs(flags: np.ndarray) -> np.ndarray:
+    """(k, 2) first and last leg index of each run of consecutive True legs."""
+    edges = np.diff(np.r_[0, flags.astype(np.int8), 0])
+    return np.column_stack([np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1])
+
+
+def _beacons_every(route: Route, every: float) -> Route:
+    """Insert a virtual beacon every `every` metres along each local trajectory (broadcast run)."""
+    legs = route.leg_lengths
+    marks = np.zeros(len(route), dtype=bool)
+    ins_leg, ins_t = [np.zeros(0, np.int64)], [np.zeros(0)]
+    for first, last in _runs(route.broadcast):
+        cum = np.r_[0.0, np.cumsum(legs[first : last + 1])]
+        targets = np.arange(0.0, cum[-1] + 1e-9, every)
+        leg = np.clip(np.searchsorted(cum, targets, side="right") - 1, 0, last - first)
+        t = (targets - cum[leg]) / legs[first + leg]
+        at_start, at_end = t < 1e-9, t > 1.0 - 1e-9
+        marks[first + leg[at_start]] = True
+        marks[first + leg[at_end] + 1] = True
+        inner = ~(at_start | at_end)
+        ins_leg.append(first + leg[inner])
+        ins_t.append(t[inner])
+    leg, t = np.concatenate(ins_leg), np.concatenate(ins_t)
+    # Merge the inserted points into the sequence by their position along the polyline.
+    order = np.argsort(np.r_[np.arange(len(route), dtype=float), leg + t], kind="stable")
+    p = route.points
+    points = np.r_[p, p[leg] + t[:, None] * (p[leg + 1] - p[leg])][order]
+    starts_leg = np.r_[np.arange(len(route)), leg][order]  # the original leg each point starts
+    return Route(
+        points,
+        np.r_[route.cells, route.cells[leg]][order],
+        route.broadcast[starts_leg[:-1]],
+        np.r_[marks, np.ones(len(leg), dtype=bool)][order],
+    )
+
+
+def _segment_distances(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance of each point to the segment a-b."""
+    ab = b - a
+    denom = float(ab @ ab)
+    t = np.clip(((points - a) @ ab) / denom, 0.0, 1.0) if denom > 0 else np.zeros(len(points))
+    return np.hypot(*(points - (a + t[:, None] * ab)).T)
+
+
+def simplify(route: Route, tolerance: float, free: shapely.Geometry | None) -> Route:
+    """Merge near-collinear points: a point goes if every dropped point stays within `tolerance`
+    of the merged leg. Beacon points and broadcast on/off points stay. A merged leg that would
+    leave C_free (`free`, local metres) gets its original points back."""
+    m = len(route)
+    if m <= 2 or tolerance <= 0:
+        return route
+    fixed = route.beacon.copy()
+    fixed[[0, -1]] = True
+    fixed[1:-1] |= route.broadcast[1:] != route.broadcast[:-1]
+    pts = route.points
+    keep = [0]
+    anchor = 0
+    for j in range(1, m - 1):
+        dropped = pts[anchor + 1 : j + 1]
+        if fixed[j] or _segment_distances(dropped, pts[anchor], pts[j + 1]).max() > tolerance:
+            keep.append(j)
+            anchor = j
+    keep.append(m - 1)
+    kept = np.array(keep)
+    if free is not None:
+        merged = np.flatnonzero(np.diff(kept) > 1)
+        if len(merged):
+            ends = np.stack([pts[kept[merged]], pts[kept[merged + 1]]], axis=1)
+            lines = shapely.linestrings(ends)
+            bad = merged[~shapely.covers(free, lines)]
+            restore = [np.arange(kept[i] + 1, kept[i + 1]) for i in bad]
+            kept = np.union1d(kept, np.concatenate(restore)) if restore else kept
+    cum = np.r_[0, np.cumsum(route.broadcast)]
+    broadcast = cum[kept[1:]] - cum[kept[:-1]] > 0
+    return Route(pts[kept], route.cells[kept], broadcast, route.beacon[kept])
+
+
+def build_route(
+    traj: Trajectory, beacon: BeaconSettings, tolerance: float, free: shapely.Geometry | None
+) -> Route:
+    """The Route of a complete trajectory: virtual beacons placed, then simplified."""
+    route = _dedupe(traj)
+    if beacon.mode == "points":
+        if beacon.every is None:
+            marks = np.zeros(len(route), dtype=bool)
+            marks[:-1] |= route.broadcast
+            marks[1:] |= route.broadcast
+            route = Route(route.points, route.cells, route.broadcast, marks)
+        else:
+            route = _beacons_every(route, beacon.every)
+    return simplify(route, tolerance, free)
+
+
+# --- items ----------------------------------------------------------------------------------
+
+
+def _nav(command: int, lat: float, lon: float, alt: float, p1: float = 0.0) -> MissionItem:
+    params = (float(p1), 0.0, 0.0, 0.0, float(lat), float(lon), float(alt))
+    return MissionItem(command, FRAME_GLOBAL_RELATIVE_ALT, params)
+
+
+def end_items(end: str, lat: float, lon: float, altitude: float) -> tuple[MissionItem, ...]:
+    """The mission's last item: RTL, land or loiter at the last point, or nothing."""
+    if end == "rtl":
+        return (_nav(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, 0.0, 0.0, 0.0),)
+    if end == "land":
+        return (_nav(mavlink.MAV_CMD_NAV_LAND, lat, lon, 0.0),)
+    if end == "loiter":
+        return (_nav(mavlink.MAV_CMD_NAV_LOITER_UNLIM, lat, lon, altitude),)
+    return ()
+
+
+def mission_items(
+    stops: Sequence[Stop],
+    home_xy: tuple[float, float],
+    frame: LocalFrame,
+    flight: FlightSettings,
+    end: str,
+) -> tuple[MissionItem, ...]:
+    """Takeoff over home, set the cruise speed, fly the stops, end. Lat/lon through `frame`."""
+    xy = np.array([home_xy] + [s.xy for s in stops], dtype=float)
+    lon, lat = frame.to_wgs84(xy[:, 0], xy[:, 1])
+    alt = flight.altitude
+    items = [
+        _nav(mavlink.MAV_CMD_NAV_TAKEOFF, lat[0], lon[0], alt),
+        # p1 1 = ground speed, p3 -1 = throttle unchanged
+        MissionItem(
+            mavlink.MAV_CMD_DO_CHANGE_SPEED,
+            FRAME_MISSION,
+            (1.0, float(flight.speed), -1.0, 0.0, 0.0, 0.0, 0.0),
+        ),
+    ]
+    for k, stop in enumerate(stops, start=1):
+        items.append(_nav(mavlink.MAV_CMD_NAV_WAYPOINT, lat[k], lon[k], alt, p1=stop.hold))
+        items.extend(stop.then)
+    items.extend(end_items(end, lat[-1], lon[-1], alt))
+    return tuple(items)

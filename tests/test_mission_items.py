@@ -1,0 +1,150 @@
+"""Trajectory -> Route -> mission items, and the beacon command registry, on synthetic trajectories."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+
+from geo.errors import InputError
+from geo.frame import LocalFrame
+from mission.beacon import COMMANDS, BeaconSettings, beacon_item, check_beacon, trigger_positions
+from mission.items import FlightSettings, Stop, build_route, mission_items
+from mission.model import FRAME_GLOBAL_RELATIVE_ALT, FRAME_MISSION
+from planning.trajectory import Trajectory
+
+FRAME = LocalFrame(36.0, 120.12)
+FREE = shapely.box(-100, -100, 100, 100)
+
+
+def traj(points, broadcast=None, cells=None) -> Trajectory:
+    pts = np.asarray(points, dtype=float)
+    bc = np.ones(len(pts) - 1, bool) if broadcast is None else np.asarray(broadcast, bool)
+    return Trajectory(pts, bc, np.zeros(len(pts), np.int64) if cells is None else np.asarray(cells), np.zeros((0, 3)))
+
+
+def test_collinear_points_merge_and_near_collinear_within_tolerance() -> None:
+    line = [(x, 0.0) for x in range(0, 50, 5)]
+    r = build_route(traj(line), BeaconSettings(mode="none"), 0.5, FREE)
+    assert r.points.tolist() == [[0.0, 0.0], [45.0, 0.0]]
+    bent = [(0, 0), (10, 0.4), (20, 0)]
+    assert len(build_route(traj(bent), BeaconSettings(mode="none"), 0.5, FREE)) == 2
+    assert len(build_route(traj(bent), BeaconSettings(mode="none"), 0.3, FREE)) == 3
+    assert len(build_route(traj(bent), BeaconSettings(mode="none"), 0.0, FREE)) == 3
+    # A U-turn is not collinear even though its points lie on one line.
+    back = [(0, 0), (20, 0), (5, 0)]
+    assert len(build_route(traj(back), BeaconSettings(mode="none"), 0.5, FREE)) == 3
+
+
+def test_never_merges_across_a_broadcast_change_or_a_beacon() -> None:
+    line = [(x, 0.0) for x in range(0, 50, 5)]
+    bc = [True] * 4 + [False] * 5
+    r = build_route(traj(line, bc), BeaconSettings(mode="none"), 0.5, FREE)
+    assert r.points[:, 0].tolist() == [0, 20, 45] and r.broadcast.tolist() == [True, False]
+    r = build_route(traj(line), BeaconSettings(mode="points", every=10.0), 0.5, FREE)
+    assert r.points[:, 0].tolist() == [0, 10, 20, 30, 40, 45]
+    assert r.beacon.tolist() == [True] * 5 + [False]
+
+
+def test_a_merge_that_would_cut_an_obstacle_is_undone() -> None:
+    bent = [(0, 0), (10, 0.4), (20, 0)]
+    free = shapely.difference(FREE, shapely.box(9.9, -1, 10.1, 0.1))  # the chord would cross it
+    r = build_route(traj(bent), BeaconSettings(mode="none"), 0.5, free)
+    assert len(r) == 3
+
+
+def test_zero_length_legs_are_dropped_keeping_the_broadcast_flag() -> None:
+    r = build_route(traj([(0, 0), (0, 0), (0, 10), (10, 10)], [False, True, False]), BeaconSettings(mode="none"), 0.5, FREE)
+    assert r.points.tolist() == [[0, 0], [0, 10], [10, 10]] and r.broadcast.tolist() == [True, False]
+
+
+def test_points_mode_marks_every_local_trajectory_vertex() -> None:
+    pts = [(0, 0), (10, 0), (10, 5), (0, 5), (0, 20), (10, 20)]
+    r = build_route(traj(pts, [True, True, True, False, True]), BeaconSettings(mode="points"), 0.5, FREE)
+    assert r.beacon.tolist() == [True] * 6
+
+
+def test_beacons_every_metres_along_each_run() -> None:
+    pts = [(0, 0), (12, 0), (12, 3), (30, 3), (30, 50)]
+    r = build_route(traj(pts, [True, True, False, True]), BeaconSettings(mode="points", every=5.0), 0.0, FREE)
+    beacons = r.points[r.beacon]
+    # run 1: 15 m long from (0, 0); run 2: 47 m long from (30, 3)
+    expected = [(0, 0), (5, 0), (10, 0), (12, 3), (30, 3)] + [(30, 3 + k) for k in range(5, 50, 5)]
+    np.testing.assert_allclose(beacons, expected, atol=1e-9)
+    seg = r.points[1:] - r.points[:-1]
+    assert (np.hypot(*seg.T) > 0).all()
+    assert r.broadcast.sum() == len(r) - 2  # the one transit leg (12, 3) -> (30, 3) stays silent
+
+
+def test_items_frames_and_precision() -> None:
+    flight = FlightSettings(altitude=42.0, speed=7.0)
+    stops = [Stop((10.123456, -20.5)), Stop((30.0, 40.0), 1.5, (beacon_item(BeaconSettings(mode="points"), 0),))]
+    items = mission_items(stops, (1.0, 2.0), FRAME, flight, "rtl")
+    assert [i.command for i in items] == [22, 178, 16, 16, 203, 20]
+    assert items[1].params[:3] == (1.0, 7.0, -1.0)
+    for it in items:
+        assert it.frame == (FRAME_MISSION if it.command in (178, 203) else FRAME_GLOBAL_RELATIVE_ALT)
+        assert all(math.isfinite(p) for p in it.params)
+    assert items[0].alt == items[2].alt == 42.0 and items[3].params[0] == 1.5
+    x, y = FRAME.to_local([items[2].lon, items[0].lon], [items[2].lat, items[0].lat])
+    np.testing.assert_allclose(np.column_stack([x, y]), [(10.123456, -20.5), (1.0, 2.0)], atol=1e-6)
+
+
+@pytest.mark.parametrize("end, last", [("land", 21), ("loiter", 17), ("rtl", 20), ("none", 16)])
+def test_end_actions(end: str, last: int) -> None:
+    items = mission_items([Stop((5.0, 5.0))], (0.0, 0.0), FRAME, FlightSettings(), end)
+    assert items[-1].command == last
+    if end in ("land", "loiter"):
+        assert (items[-1].lat, items[-1].lon) == (items[-2].lat, items[-2].lon)
+
+
+def test_flight_settings_refuse_nonsense() -> None:
+    for bad, text in [
+        (FlightSettings(altitude=0), "--altitude"),
+        (FlightSettings(speed=-1), "--speed"),
+        (FlightSettings(speed=math.nan), "--speed"),
+        (FlightSettings(end="crash"), "--end"),
+    ]:
+        with pytest.raises(InputError, match=text):
+            bad.check()
+
+
+@pytest.mark.parametrize(
+    "name, command, p",
+    [
+        ("relay", 182, (3.0, 1.0, 2.0)),
+        ("servo", 183, (9.0, 1700.0, 0.0)),
+        ("digicam", 203, (0.0, 0.0, 0.0)),
+        ("image", 2000, (0.0, 0.0, 1.0)),
+        ("script", 217, (4.0, 5.0, 0.0)),
+    ],
+)
+def test_beacon_commands(name: str, command: int, p: tuple) -> None:
+    s = BeaconSettings(mode="points", command=name, hold=2.0, relay=3, pwm=1700, script_id=4)
+    item = beacon_item(s, 5)
+    assert item.command == command and item.frame == FRAME_MISSION and item.params[:3] == p
+    assert all(math.isfinite(v) for v in item.params)
+
+
+def test_firmware_refusals_name_the_alternative() -> None:
+    for name in ("relay", "servo", "script"):
+        with pytest.raises(InputError, match="px4 does not execute .*use --beacon-command digicam or image"):
+            check_beacon(BeaconSettings(mode="points", command=name), "px4")
+        check_beacon(BeaconSettings(mode="points", command=name), "ardupilot")
+    for name in ("digicam", "image"):
+        check_beacon(BeaconSettings(mode="points", command=name), "px4")
+    with pytest.raises(InputError, match="expected one of relay"):
+        check_beacon(BeaconSettings(mode="points", command="laser"), "ardupilot")
+    with pytest.raises(InputError, match="--beacon-every"):
+        check_beacon(BeaconSettings(every=-1.0), "ardupilot")
+    assert set(COMMANDS) == {"relay", "servo", "digicam", "image", "script"}
+
+
+def test_trigger_positions_use_straight_line_distance() -> None:
+    np.testing.assert_allclose(trigger_positions(np.array([[0, 0], [12, 0]]), 5.0), [(0, 0), (5, 0), (10, 0)])
+    # Around a corner the autopilot measures from the last trigger, not along the path.
+    np.testing.assert_allclose(trigger_positions(np.array([[0, 0], [4, 0], [4, 4]]), 5.0), [(0, 0), (4, 3)])
+    assert len(trigger_positions(np.array([[0, 0], [4, 0]]), 5.0)) == 1
+

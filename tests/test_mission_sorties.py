@@ -1,0 +1,149 @@
+"""Flight time, obstacle-free transits and the split into sorties, on a synthetic scene."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+
+from geo.errors import InputError
+from geo.frame import LocalFrame
+from mission.beacon import BeaconSettings
+from mission.items import FlightSettings
+from mission.sorties import Limits, Transits, build_sorties, path_time, stop_flags
+from planning.pipeline import PlanOptions, plan
+from planning.workspace import Workspace
+
+FRAME = LocalFrame(36.0, 120.12)
+AREA = shapely.box(-150, -100, 150, 100)
+# A wall with a gap in the north, and a block: transits must go around.
+OBSTACLES = [shapely.box(-45, -100, -35, 55), shapely.box(60, -30, 90, 10)]
+HOME = (-120.0, -80.0)
+
+
+@pytest.fixture(scope="module")
+def scene():
+    ws = Workspace(AREA, np.array(OBSTACLES, dtype=object), source="synthetic")
+    result = plan(ws, PlanOptions(cell_size=20.0, resolution=10.0))
+    return ws, result
+
+
+def test_path_time_trapezoid_and_stops() -> None:
+    assert path_time(np.array([[0, 0], [100, 0]]), np.zeros(2), 5.0, 2.0) == pytest.approx(100 / 5 + 5 / 2)
+    assert path_time(np.array([[0, 0], [4, 0]]), np.zeros(2), 5.0, 2.0) == pytest.approx(2 * math.sqrt(2))
+    square = np.array([[0, 0], [100, 0], [100, 100]])
+    assert path_time(square, np.zeros(3), 5.0, 2.0) == pytest.approx(2 * (20 + 2.5))
+    gentle = np.array([[0, 0], [100, 0], [100 + 100 * math.cos(0.1), 100 * math.sin(0.1)]])
+    assert path_time(gentle, np.zeros(3), 5.0, 2.0) == pytest.approx(40 + 2.5)
+    assert path_time(gentle, np.array([0, 3.0, 0]), 5.0, 2.0) == pytest.approx(2 * 22.5 + 3)
+    assert stop_flags(gentle, np.zeros(3)).tolist() == [True, False, True]
+    sharp = np.array([[0, 0], [10, 0], [10 + 10 * math.cos(0.6), 10 * math.sin(0.6)]])  # 34 degrees
+    assert stop_flags(sharp, np.zeros(3)).tolist() == [True, True, True]
+
+
+def test_transit_goes_around_the_wall(scene) -> None:
+    ws, result = scene
+    transits = Transits(result.graph, ws, HOME, fence=True)
+    target = np.array([-10.0, -90.0])  # behind the wall, near its foot
+    cell = int(result.grid.cell_of(target[None, :])[0])
+    path = transits.path_from_home(target, cell)
+    np.testing.assert_allclose(path[[0, -1]], [HOME, target])
+    legs = shapely.linestrings(np.stack([path[:-1], path[1:]], axis=1))
+    assert shapely.covers(ws.free, legs).all()
+    length = float(np.hypot(*np.diff(path, axis=0).T).sum())
+    assert np.max(path[:, 1]) >= 55  # over the top of the wall
+    assert 2 * (55 + 80) < length < 2 * (55 + 100) + 110  # around the wall, not through it
+    assert len(path) <= 5  # pulled taut: home, two corners of the gap, target
+
+
+def test_home_outside_the_area(scene) -> None:
+    ws, result = scene
+    with pytest.raises(InputError, match="outside the area .* --no-fence"):
+        Transits(result.graph, ws, (-200.0, 0.0), fence=True)
+    transits = Transits(result.graph, ws, (-200.0, 0.0), fence=False)
+    path = transits.path_from_home(np.array([100.0, 50.0]), int(result.grid.cell_of(np.array([[100.0, 50.0]]))[0]))
+    legs = shapely.linestrings(np.stack([path[:-1], path[1:]], axis=1))
+    assert not shapely.intersects(shapely.union_all(OBSTACLES).buffer(-1e-6), legs).any()
+    assert shapely.covers(ws.free, legs[1:]).all()
+
+
+def _flown(mission) -> tuple[np.ndarray, list[tuple[int, int]]]:
+    """Local positions the vehicle flies through and the (on, off) indices of broadcasting."""
+    pos, spans, on = [], [], None
+    home = mission.home
+    for it in mission.items:
+        if it.command in (16, 22, 21, 17):
+            pos.append((it.lat, it.lon))
+        elif it.command == 20:
+            pos.append(home[:2])
+        elif it.command == 206:
+            if it.params[0] > 0:
+                on = len(pos) - 1
+            else:
+                spans.append((on, len(pos) - 1))
+    lat, lon = np.array(pos).T
+    return np.column_stack(FRAME.to_local(lon, lat)), spans
+
+
+def _check_sorties(ws, result, sorties, limits: Limits) -> None:
+    """Each sortie within the limits, every leg in C_free, and every local trajectory flown broadcasting."""
+    broadcast = []
+    for s in sorties:
+        assert len(s.mission.items) + 1 <= limits.max_items
+        assert s.time_s <= limits.endurance_s
+        assert s.mission.items[0].command == 22 and s.mission.items[-1].command == 20
+        xy, spans = _flown(s.mission)
+        np.testing.assert_allclose(xy[[0, -1]], [HOME, HOME], atol=1e-6)
+        legs = shapely.linestrings(np.stack([xy[:-1], xy[1:]], axis=1))
+        assert shapely.covers(ws.free.buffer(1e-6), legs).all()
+        assert s.time_s > float(np.hypot(*np.diff(xy, axis=0).T).sum()) / 5.0
+        broadcast += [legs[a:b] for a, b in spans]
+    flown = shapely.union_all(np.concatenate(broadcast)).buffer(1e-3)
+    t = result.trajectory
+    wanted = shapely.linestrings(np.stack([t.points[:-1], t.points[1:]], axis=1))[t.broadcast]
+    assert shapely.covers(flown, wanted).all()
+
+
+def test_split_by_items_covers_every_local_trajectory(scene) -> None:
+    ws, result = scene
+    limits = Limits(max_items=60)
+    sorties = build_sorties(
+        result.trajectory, ws, result.graph, FRAME, HOME, FlightSettings(), BeaconSettings(every=10.0), limits
+    )
+    assert len(sorties) >= 3
+    _check_sorties(ws, result, sorties, limits)
+
+
+def test_split_by_endurance_counts_transits(scene) -> None:
+    ws, result = scene
+    limits = Limits(max_items=2000, endurance_s=8 * 60.0)
+    flight = FlightSettings(speed=8.0)
+    sorties = build_sorties(result.trajectory, ws, result.graph, FRAME, HOME, flight, BeaconSettings(every=10.0), limits)
+    assert len(sorties) >= 2 and all(s.transit_m > 0 for s in sorties[1:])
+    _check_sorties(ws, result, sorties, limits)
+    single = build_sorties(
+        result.trajectory, ws, result.graph, FRAME, HOME, flight, BeaconSettings(every=10.0), Limits(max_items=2000)
+    )
+    assert len(single) == 1 and single[0].time_s > limits.endurance_s
+
+
+def test_limits_too_small_for_one_leg(scene) -> None:
+    ws, result = scene
+    with pytest.raises(InputError, match="no sortie can fly"):
+        build_sorties(
+            result.trajectory, ws, result.graph, FRAME, HOME, FlightSettings(), BeaconSettings(every=10.0),
+            Limits(max_items=650, endurance_s=30.0),
+        )
+    with pytest.raises(InputError, match="--max-items 5"):
+        Limits(max_items=5).check()
+
+
+def test_no_fence_and_fence_polygons(scene) -> None:
+    ws, result = scene
+    args = (result.trajectory, ws, result.graph, FRAME, HOME, FlightSettings(), BeaconSettings(every=10.0), Limits(2000))
+    fenced = build_sorties(*args)[0].mission
+    assert [p.inclusion for p in fenced.fence] == [True, False, False]
+    assert len(fenced.fence[0].vertices) == 4  # the ring is written open, as QGC does
+    assert build_sorties(*args, fence=False)[0].mission.fence == ()
