@@ -1,0 +1,52 @@
+"""`mission-gen replay LOG.tlog`: audit a flight log against the area and the plan.
+
+Exit 0 for a clean flight, 1 if it broke a rule (inside an obstacle, outside the area or a plan
+fence), 2 for unreadable input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from geo.errors import InputError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("log", metavar="LOG", help="telemetry log (.tlog) of any MAVLink autopilot")
+    parser.add_argument("--area", metavar="AREA", help="GeoJSON scene: the area and its obstacles")
+    parser.add_argument("--obstacles", action="append", default=[], metavar="FILE",
+                        help="GeoJSON whose polygons are all obstacles (repeatable)")
+    parser.add_argument("--plan", metavar="MISSION", help="the planned mission (.plan or .waypoints)")
+    parser.add_argument("--tolerance", type=float, default=0.5, metavar="M",
+                        help="positions this close to an obstacle / area / fence boundary count as on it "
+                             "(GPS accuracy; default 0.5 m)")
+    parser.add_argument("--json", action="store_true", help="the audit as JSON on stdout")
+
+
+def run(args: argparse.Namespace) -> int:
+    from mission.cli.common import emit_report
+    from mission.replay import audit, read_tlog, summary_lines
+
+    scene = mission = None
+    if args.obstacles and not args.area:
+        raise InputError("--obstacles needs --area (the area they lie in)")
+    if not 0.0 <= args.tolerance < float("inf"):
+        raise InputError(f"--tolerance must be a distance >= 0 m, not {args.tolerance}")
+    if args.area:
+        from geo.scene import load_scene
+
+        scene = load_scene(args.area, args.obstacles)
+    if args.plan:
+        from mission.formats import read_mission
+
+        mission = read_mission(args.plan)
+    report = audit(read_tlog(args.log), scene, mission, args.tolerance)
+    if args.json:
+        emit_report(report, True)
+    else:
+        print("\n".join(summary_lines(report)))
+    if report["truncated"]:
+        print(f"mission-gen replay: warning: {args.log}: ends inside a record (truncated); "
+              "audited what came before", file=sys.stderr)
+    return 0 if report["clean"] else 1

@@ -1,0 +1,352 @@
+"""Audit a flight log (.tlog, ours or any autopilot's) against the area and the plan.
+
+Why: after a flight the user wants to know whether the beacon went where it was planned, whether
+it ever entered an obstacle or left the area, and where every broadcast happened. Real logs carry
+BAD_DATA records, several systems (ground-station heartbeats, radios) and positions with
+lat = lon = 0 before a GPS fix, so the vehicle is picked by its heartbeat and no-fix samples are
+counted and left out.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, Polygon
+from shapely.geometry.base import BaseGeometry
+
+from geo.errors import InputError
+from geo.frame import LocalFrame
+from mission.model import Mission
+from mission.vehicle import DO_JUMP, NAV_RETURN_TO_LAUNCH, NAV_TAKEOFF, onboard_items
+
+_NOT_VEHICLES = {6, 18, 26, 27, 30, 31}  # MAV_TYPE: GCS, onboard controller, gimbal, ADS-B, camera, charger
+_AUTOPILOT_INVALID = 8
+_NAV_LAST = 95  # MAV_CMD_NAV_LAST: commands below it are NAV commands
+TOLERANCE_M = 0.5  # default: positions this close to a boundary count as on it (GPS accuracy)
+_CAMERA = ("CAMERA_FEEDBACK", "CAMERA_TRIGGER")
+_WANTED = {"HEARTBEAT", "GLOBAL_POSITION_INT", "MISSION_ITEM_REACHED", "MISSION_CURRENT", "RELAY_STATUS", *_CAMERA}
+
+
+@dataclass
+class FlightLog:
+    """What a .tlog holds about one vehicle: its fixed positions and its mission/beacon messages."""
+
+    path: str
+    size: int
+    messages: int = 0
+    bad_data: int = 0
+    trailing_bytes: int = 0  # bytes of an incomplete record at the end (a truncated log)
+    sysid: int = 0
+    compid: int = 0
+    autopilot: int = 0
+    mav_type: int = 0
+    systems: list[dict[str, Any]] = field(default_factory=list)
+    no_fix: int = 0
+    t: np.ndarray = field(default_factory=lambda: np.zeros(0))  # epoch s, fixed samples only
+    lat: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    lon: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    alt_rel: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    alt_amsl: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    reached: list[tuple[float, int]] = field(default_factory=list)
+    current: list[tuple[float, int, int]] = field(default_factory=list)  # time, seq, mission_state
+    beacons: list[dict[str, Any]] = field(default_factory=list)
+
+
+def _raw_messages(path: Path) -> tuple[list[Any], FlightLog]:
+    """Every frame mavutil can read (robust parsing: BAD_DATA is counted, not fatal)."""
+    from mission.mavlink_env import mavutil
+
+    if not path.is_file():
+        raise InputError(f"{path}: cannot read: {'is a directory' if path.is_dir() else 'no such file'}")
+    log = FlightLog(str(path), path.stat().st_size)
+    try:
+        # the streaming reader: mavlink_connection's mmap index of a .tlog fails on a torn first record
+        conn = mavutil().mavlogfile(str(path), robust_parsing=True)
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    kept: list[Any] = []
+    counts: dict[tuple[int, int], int] = {}
+    try:
+        while True:
+            msg = conn.recv_msg()
+            if msg is None:
+                break
+            kind = msg.get_type()
+            if kind == "BAD_DATA" or kind.startswith("UNKNOWN"):
+                log.bad_data += 1
+                continue
+            log.messages += 1
+            key = (msg.get_srcSystem(), msg.get_srcComponent())
+            counts[key] = counts.get(key, 0) + 1
+            if kind in _WANTED:
+                kept.append(msg)
+        log.trailing_bytes = conn.mav.buf_len()
+    finally:
+        conn.close()
+    if log.messages == 0:
+        raise InputError(f"{path}: not a MAVLink telemetry log: no valid MAVLink frame in {log.size} bytes")
+    log.systems = [{"sysid": s, "compid": c, "messages": n} for (s, c), n in sorted(counts.items())]
+    return kept, log
+
+
+def read_tlog(path: str | Path) -> FlightLog:
+    """Read a .tlog and pick the vehicle: the system whose heartbeat is an autopilot's."""
+    path = Path(path)
+    msgs, log = _raw_messages(path)
+    beats: dict[tuple[int, int], tuple[int, int, int]] = {}  # (sys, comp) -> type, autopilot, count
+    positions: dict[int, int] = {}
+    for m in msgs:
+        key = (m.get_srcSystem(), m.get_srcComponent())
+        if m.get_type() == "HEARTBEAT":
+            n = beats.get(key, (0, 0, 0))[2]
+            beats[key] = (m.type, m.autopilot, n + 1)
+        elif m.get_type() == "GLOBAL_POSITION_INT":
+            positions[key[0]] = positions.get(key[0], 0) + 1
+    for s in log.systems:
+        if (s["sysid"], s["compid"]) in beats:
+            s["mav_type"] = beats[(s["sysid"], s["compid"])][0]
+    vehicles = [k for k, (typ, ap, _) in beats.items() if typ not in _NOT_VEHICLES and ap != _AUTOPILOT_INVALID]
+    if vehicles:
+        log.sysid, log.compid = max(vehicles, key=lambda k: (positions.get(k[0], 0), beats[k][2]))
+        log.mav_type, log.autopilot = beats[(log.sysid, log.compid)][:2]
+    elif positions:
+        log.sysid = max(positions, key=positions.__getitem__)
+    else:
+        raise InputError(f"{path}: no vehicle in the log: no autopilot HEARTBEAT and no GLOBAL_POSITION_INT")
+    _collect(log, [m for m in msgs if m.get_srcSystem() == log.sysid])
+    if not log.t.size:
+        what = f"{log.no_fix} GLOBAL_POSITION_INT, none with a GPS fix" if log.no_fix else "no GLOBAL_POSITION_INT"
+        raise InputError(f"{path}: nothing to audit: system {log.sysid} sent {what}")
+    return log
+
+
+def _collect(log: FlightLog, msgs: list[Any]) -> None:
+    rows = []
+    relays = 0
+    for m in msgs:
+        kind, t = m.get_type(), float(m._timestamp)
+        if kind == "GLOBAL_POSITION_INT":
+            if m.lat == 0 and m.lon == 0:
+                log.no_fix += 1
+            else:
+                rows.append((t, m.lat * 1e-7, m.lon * 1e-7, m.relative_alt * 1e-3, m.alt * 1e-3))
+        elif kind == "MISSION_ITEM_REACHED":
+            log.reached.append((t, int(m.seq)))
+        elif kind == "MISSION_CURRENT":
+            log.current.append((t, int(m.seq), int(getattr(m, "mission_state", 0) or 0)))
+        elif kind == "CAMERA_FEEDBACK":
+            log.beacons.append({"t": t, "source": kind, "lat": m.lat * 1e-7, "lon": m.lng * 1e-7,
+                                "alt_rel": float(m.alt_rel), "index": int(m.img_idx)})
+        elif kind == "CAMERA_TRIGGER":
+            log.beacons.append({"t": t, "source": kind, "index": int(m.seq)})
+        elif kind == "RELAY_STATUS":
+            rising = int(m.on) & ~relays
+            relays = int(m.on)
+            for bit in range(16):
+                if rising >> bit & 1:
+                    log.beacons.append({"t": t, "source": kind, "index": bit})
+    table = np.array(sorted(rows), dtype=float).reshape(-1, 5)
+    log.t, log.lat, log.lon, log.alt_rel, log.alt_amsl = table.T
+    for b in log.beacons:  # no position in the message: where the vehicle was at that time
+        if "lat" not in b and log.t.size:
+            b["lat"] = float(np.interp(b["t"], log.t, log.lat))
+            b["lon"] = float(np.interp(b["t"], log.t, log.lon))
+            b["alt_rel"] = float(np.interp(b["t"], log.t, log.alt_rel))
+
+
+def planned_path(mission: Mission, frame: LocalFrame) -> np.ndarray:
+    """The planned track in local metres: home, then every NAV position in item order."""
+    items = onboard_items(mission)
+    first = 1 if mission.firmware == "ardupilot" else 0
+    lat, lon = [mission.home[0]], [mission.home[1]]
+    for it in items[first:]:
+        if it.command == NAV_RETURN_TO_LAUNCH:
+            lat.append(mission.home[0])
+            lon.append(mission.home[1])
+        elif it.command < _NAV_LAST and it.command != NAV_TAKEOFF and not (it.lat == 0.0 and it.lon == 0.0):
+            lat.append(it.lat)  # takeoff climbs where the vehicle stands, whatever its position says
+            lon.append(it.lon)
+    x, y = frame.to_local(np.array(lon), np.array(lat))
+    return np.column_stack([x, y])
+
+
+def _segments(xy: np.ndarray) -> np.ndarray:
+    return shapely.linestrings(np.stack([xy[:-1], xy[1:]], axis=1))
+
+
+def _runs(flags: np.ndarray) -> list[tuple[int, int]]:
+    """(first, last) index of each run of True."""
+    padded = np.concatenate([[False], flags, [False]]).astype(np.int8)
+    edges = np.flatnonzero(np.diff(padded))
+    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2])]
+
+
+def _inside_share(segs: np.ndarray, lengths: np.ndarray, region: BaseGeometry, outside: bool = False) -> np.ndarray:
+    """Fraction of each segment inside a region, or outside it (zero-length: 1 if the point is)."""
+    share = np.zeros(len(segs))
+    if outside:
+        share = 1.0 - _inside_share(segs, lengths, region)
+        return np.where(share > 1e-9, share, 0.0)
+    hit = np.flatnonzero(shapely.intersects(segs, region))
+    if hit.size:
+        inner = shapely.length(shapely.intersection(segs[hit], region))
+        moving = lengths[hit] > 1e-9
+        share[hit] = np.where(moving, inner / np.where(moving, lengths[hit], 1.0), 1.0)
+    return share
+
+
+def _episodes(log: FlightLog, share: np.ndarray, dt: np.ndarray, label: str, t0: float) -> dict[str, Any]:
+    runs = _runs(share > 0)
+    return {
+        "time_s": round(float(np.sum(share * dt)), 2),
+        "episodes": len(runs),
+        "first": [
+            {"time_s": round(log.t[a] - t0, 2), "duration_s": round(float(np.sum((share * dt)[a:b + 1])), 2),
+             "lat": round(float(log.lat[a]), 8), "lon": round(float(log.lon[a]), 8), "what": label}
+            for a, b in runs[:10]
+        ],
+    }
+
+
+def audit(log: FlightLog, scene: Any = None, mission: Mission | None = None,
+          tolerance: float = TOLERANCE_M) -> dict[str, Any]:
+    """The replay report; report['violations'] lists every broken rule (empty: a clean flight).
+
+    Rules: never deeper than `tolerance` inside an obstacle, never farther than `tolerance`
+    outside the area or an inclusion fence, never deeper inside an exclusion fence.
+    """
+    eps = max(tolerance, 1e-3)
+    from planning.workspace import Workspace
+
+    t0 = float(log.t[0])
+    if scene is not None:
+        frame = scene.frame()
+    else:
+        frame = LocalFrame(float(log.lat[0]), float(log.lon[0]))
+    x, y = frame.to_local(log.lon, log.lat)
+    xy = np.column_stack([x, y])
+    steps = np.hypot(*np.diff(xy, axis=0).T) if len(xy) > 1 else np.zeros(0)
+    dt = np.diff(log.t)
+    reached = sorted({s for _, s in log.reached})
+    report: dict[str, Any] = {
+        "log": log.path,
+        "bytes": log.size,
+        "messages": log.messages,
+        "bad_data": log.bad_data,
+        "truncated": log.trailing_bytes > 0,
+        "vehicle": {"sysid": log.sysid, "compid": log.compid, "autopilot": log.autopilot, "mav_type": log.mav_type},
+        "systems": log.systems,
+        "start_epoch_s": round(t0, 3),
+        "duration_s": round(float(log.t[-1] - t0), 2),
+        "distance_m": round(float(steps.sum()), 2),
+        "samples": {"used": int(log.t.size), "ignored_no_fix": log.no_fix},
+        "altitude_m": {"rel_min": round(float(log.alt_rel.min()), 2), "rel_max": round(float(log.alt_rel.max()), 2),
+                       "amsl_min": round(float(log.alt_amsl.min()), 2), "amsl_max": round(float(log.alt_amsl.max()), 2)},
+        "mission": {
+            "items_reached": reached,
+            "reached_messages": len(log.reached),
+            "current_seqs": sorted({s for _, s, _ in log.current}),
+            "completed": any(state == 5 for _, _, state in log.current),
+        },
+        "beacons": {
+            "count": len(log.beacons),
+            "by_message": {k: sum(b["source"] == k for b in log.beacons) for k in sorted({b["source"] for b in log.beacons})},
+            "broadcasts": [{"time_s": round(b["t"] - t0, 2), "lat": round(b["lat"], 8), "lon": round(b["lon"], 8),
+                            "alt_rel": round(b["alt_rel"], 2), "message": b["source"], "index": b["index"]}
+                           for b in log.beacons],
+        },
+    }
+    violations: list[str] = []
+    segs = _segments(xy) if len(xy) > 1 else np.zeros(0, dtype=object)  # segment i: sample i -> i+1
+    if scene is not None:
+        ws = Workspace.from_scene(scene, frame)
+        area_part: dict[str, Any] = {"area": scene.source}
+        if len(ws.obstacles) and len(segs):
+            union = ws.obstacle_union
+            area_part["min_obstacle_distance_m"] = round(float(shapely.distance(segs, union).min()), 2)
+            core = union.buffer(-eps)
+            inside = _episodes(log, _inside_share(segs, steps, core), dt, "inside an obstacle", t0)
+            area_part["inside_obstacles"] = inside
+            if inside["episodes"]:
+                violations.append(f"inside an obstacle {inside['episodes']} time(s), {inside['time_s']} s in all")
+        share = _inside_share(segs, steps, ws.area.buffer(eps), outside=True)
+        outside = _episodes(log, share, dt, "outside the area", t0)
+        area_part["outside_area"] = outside
+        if outside["episodes"]:
+            violations.append(f"outside the area (geofence breach) {outside['episodes']} time(s), {outside['time_s']} s")
+        report["area"] = area_part
+    if mission is not None:
+        report["plan"] = _plan_part(log, mission, frame, xy, segs, steps, dt, t0, reached, violations, eps)
+    report["tolerance_m"] = tolerance
+    report["violations"] = violations
+    report["clean"] = not violations
+    return report
+
+
+def _plan_part(log: FlightLog, mission: Mission, frame: LocalFrame, xy: np.ndarray, segs: np.ndarray,
+               steps: np.ndarray, dt: np.ndarray, t0: float, reached: list[int], violations: list[str],
+               eps: float) -> dict[str, Any]:
+    path = planned_path(mission, frame)
+    line = LineString(path) if len(path) > 1 else shapely.points(path[0])
+    xte = shapely.distance(shapely.points(xy), line)
+    first = 1 if mission.firmware == "ardupilot" else 0
+    expected = [first + i for i, it in enumerate(mission.items) if it.command != DO_JUMP]
+    part: dict[str, Any] = {
+        "plan": mission.source,
+        "cross_track_m": {"p50": round(float(np.percentile(xte, 50)), 2), "p95": round(float(np.percentile(xte, 95)), 2),
+                          "max": round(float(xte.max()), 2)},
+        "planned_length_m": round(float(np.hypot(*np.diff(path, axis=0).T).sum()), 2) if len(path) > 1 else 0.0,
+        "items": len(expected),
+        "items_not_reached": [s for s in expected if s not in set(reached)],
+    }
+    for n, fence in enumerate(mission.fence):
+        lat, lon = np.array(fence.vertices, dtype=float).T
+        poly = Polygon(np.column_stack(frame.to_local(lon, lat)))
+        if fence.inclusion:
+            share = _inside_share(segs, steps, poly.buffer(eps), outside=True)
+        else:
+            share = _inside_share(segs, steps, poly.buffer(-eps))
+        breach = _episodes(log, share, dt, f"fence {n} breach", t0)
+        part.setdefault("fence_breaches", []).append(breach)
+        if breach["episodes"]:
+            kind = "outside inclusion" if fence.inclusion else "inside exclusion"
+            violations.append(f"{kind} fence {n} {breach['episodes']} time(s), {breach['time_s']} s")
+    return part
+
+
+def summary_lines(report: dict[str, Any]) -> list[str]:
+    """The human-readable report."""
+    v, s, a = report["vehicle"], report["samples"], report["altitude_m"]
+    lines = [
+        f"log: {report['log']} ({report['messages']} messages, {report['bad_data']} bad records"
+        + (", truncated: ends inside a record" if report["truncated"] else "") + ")",
+        f"vehicle: system {v['sysid']} component {v['compid']} (autopilot {v['autopilot']}, type {v['mav_type']})",
+        f"duration: {report['duration_s']:.1f} s, distance: {report['distance_m']:.1f} m",
+        f"samples: {s['used']} used, {s['ignored_no_fix']} ignored (no GPS fix)",
+        f"altitude: {a['rel_min']:.1f} .. {a['rel_max']:.1f} m above home ({a['amsl_min']:.1f} .. {a['amsl_max']:.1f} m AMSL)",
+        f"mission items reached: {len(report['mission']['items_reached'])}"
+        + (f" {report['mission']['items_reached']}" if len(report["mission"]["items_reached"]) <= 30 else ""),
+        f"beacon broadcasts: {report['beacons']['count']} {report['beacons']['by_message'] or ''}".rstrip(),
+    ]
+    if "area" in report:
+        ar = report["area"]
+        if "min_obstacle_distance_m" in ar:
+            lines.append(f"obstacles: min distance {ar['min_obstacle_distance_m']:.2f} m, "
+                         f"{ar['inside_obstacles']['time_s']:.1f} s inside")
+        lines.append(f"area: {ar['outside_area']['time_s']:.1f} s outside ({ar['outside_area']['episodes']} breaches)")
+    if "plan" in report:
+        p = report["plan"]
+        x = p["cross_track_m"]
+        lines.append(f"cross-track error: p50 {x['p50']:.2f} m, p95 {x['p95']:.2f} m, max {x['max']:.2f} m")
+        missing = p["items_not_reached"]
+        lines.append(f"plan items reached: {p['items'] - len(missing)}/{p['items']}"
+                     + (f", not reached: {missing[:20]}" if missing else ""))
+    lines.append("clean" if report["clean"] else "RULES BROKEN: " + "; ".join(report["violations"]))
+    return lines
+
+
+__all__ = ["FlightLog", "audit", "planned_path", "read_tlog", "summary_lines"]
