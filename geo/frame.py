@@ -15,14 +15,6 @@ from pyproj import CRS, Transformer
 from shapely.geometry.base import BaseGeometry
 
 
-def unwrap_longitudes(lon: np.ndarray) -> np.ndarray:
-    """Make longitudes continuous across the antimeridian (values may exceed 180)."""
-    lon = np.asarray(lon, dtype=float)
-    if lon.size and np.nanmax(lon) - np.nanmin(lon) > 180.0:
-        lon = np.where(lon < 0.0, lon + 360.0, lon)
-    return lon
-
-
 def wrap_longitudes(lon: np.ndarray) -> np.ndarray:
     """Bring longitudes back into [-180, 180)."""
     return (np.asarray(lon, dtype=float) + 180.0) % 360.0 - 180.0

@@ -174,8 +174,7 @@ def _to_shapely(
     where: str, polys: list[list[np.ndarray]], unwrap: bool, fix: bool, repairs: list[str]
 ) -> Polygon | MultiPolygon:
     def ring(r: np.ndarray) -> np.ndarray:
-        lon = np.where(r[:, 0] < 0.0, r[:, 0] + 360.0, r[:, 0]) if unwrap else r[:, 0]
-        return np.column_stack([lon, r[:, 1]])
+        return np.column_stack([_unwrap_lon(r[:, 0], unwrap), r[:, 1]])
 
     parts = [Polygon(ring(rs[0]), [ring(h) for h in rs[1:]]) for rs in polys]
     geom: Polygon | MultiPolygon = parts[0] if len(parts) == 1 else MultiPolygon(parts)
@@ -204,6 +203,11 @@ def _parts(g: BaseGeometry) -> list[BaseGeometry]:
     return list(g.geoms) if hasattr(g, "geoms") else [g]
 
 
+def _unwrap_lon(lon: Any, unwrap: bool) -> Any:
+    """Longitudes west of 0 continued past 180 when the scene crosses the antimeridian."""
+    return np.where(lon < 0.0, lon + 360.0, lon) if unwrap else lon
+
+
 def _unwrap_needed(features: Sequence[_Feature]) -> bool:
     lons: list[float] = []
 
@@ -220,13 +224,17 @@ def _unwrap_needed(features: Sequence[_Feature]) -> bool:
     return bool(finite) and max(finite) - min(finite) > 180.0
 
 
-def _bounds_area(geoms: Sequence[BaseGeometry], margin: float) -> Polygon:
-    """The bounding box of all inputs in the local frame, grown by margin metres, in lon/lat."""
+def _bounds_area(geoms: Sequence[BaseGeometry], margin: float, unwrap: bool) -> Polygon:
+    """The bounding box of all inputs in the local frame, grown by margin metres, in lon/lat
+    (unwrapped like the inputs: to_wgs84 wraps into [-180, 180))."""
     everything = shapely.union_all([g.envelope for g in geoms])
     frame = LocalFrame.centred_on(everything.envelope)
     x0, y0, x1, y1 = frame.geometry_to_local(everything).bounds
     local = box(x0 - margin, y0 - margin, x1 + margin, y1 + margin)
-    return frame.geometry_to_wgs84(local)
+    return shapely.transform(
+        frame.geometry_to_wgs84(local),
+        lambda xy: np.column_stack([_unwrap_lon(xy[:, 0], unwrap), xy[:, 1]]),
+    )
 
 
 def load_scene(
@@ -274,7 +282,7 @@ def load_scene(
         # Obstacles are solid (the paper's assumption 3): a courtyard cannot be reached anyway.
         obstacles.extend(Polygon(p.exterior) for p in _parts(shape(f)))
     if area_from_bounds is not None:
-        area: Polygon | MultiPolygon = _bounds_area(obstacles, area_from_bounds)
+        area: Polygon | MultiPolygon = _bounds_area(obstacles, area_from_bounds, unwrap)
     else:
         raw_area = shape(areas[0])
         shells = [Polygon(p.exterior) for p in _parts(raw_area)]
@@ -285,11 +293,11 @@ def load_scene(
     for i, f in enumerate(main):
         if f.role == "node" or (f.role is None and f.kind == "Point" and not labelled):
             lon, lat = _point(f)
-            nodes.append((lon + 360.0 if unwrap and lon < 0 else lon, lat))
+            nodes.append((float(_unwrap_lon(lon, unwrap)), lat))
             ids.append(f.props.get("id", i))
         elif f.role == "home":
             lon, lat = _point(f)
-            homes.append((lon + 360.0 if unwrap and lon < 0 else lon, lat))
+            homes.append((float(_unwrap_lon(lon, unwrap)), lat))
     if len(homes) > 1:
         raise InputError(f"{path}: {len(homes)} home points; give at most one")
     return Scene(

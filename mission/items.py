@@ -2,7 +2,7 @@
 
 Two steps. `build_route` turns the planner's Trajectory into a Route: the points the vehicle
 must fly through, with the virtual beacons of `--beacon points` placed on the local
-trajectories, and collinear / near-collinear points merged (never a beacon point, never a point
+trajectories, and collinear / near-collinear points merged (never a virtual beacon, never a point
 where broadcasting starts or stops, never a merge that would cut through an obstacle).
 `mission_items` then writes a list of stops (one Route slice plus its transits, see sorties.py)
 as NAV_TAKEOFF, DO_CHANGE_SPEED, NAV_WAYPOINTs with their DO items, and the end action.
@@ -21,7 +21,7 @@ from geo.errors import InputError
 from geo.frame import LocalFrame
 from mission.beacon import BeaconSettings
 from mission.model import FRAME_GLOBAL_RELATIVE_ALT, FRAME_MISSION, MissionItem
-from planning.trajectory import Trajectory
+from planning.trajectory import Trajectory, true_runs
 
 END_ACTIONS = ("rtl", "land", "loiter", "none")
 
@@ -86,17 +86,14 @@ def _dedupe(traj: Trajectory) -> Route:
         raise InputError("the complete trajectory has no points")
     moved = np.r_[True, np.any(np.diff(pts, axis=0) != 0.0, axis=1)]
     keep = np.flatnonzero(moved)
-    # Leg between kept points k and k+1 broadcasts if any original leg between them does.
-    bc = np.asarray(traj.broadcast, dtype=bool)
-    cum = np.r_[0, np.cumsum(bc)]
-    broadcast = cum[keep[1:]] - cum[keep[:-1]] > 0
+    broadcast = _merged_broadcast(np.asarray(traj.broadcast, dtype=bool), keep)
     return Route(pts[keep], np.asarray(traj.cells)[keep], broadcast, np.zeros(len(keep), bool))
 
 
-def _runs(flags: np.ndarray) -> np.ndarray:
-    """(k, 2) first and last leg index of each run of consecutive True legs."""
-    edges = np.diff(np.r_[0, flags.astype(np.int8), 0])
-    return np.column_stack([np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1])
+def _merged_broadcast(broadcast: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """Leg between kept points k and k+1 broadcasts if any original leg between them does."""
+    cum = np.r_[0, np.cumsum(broadcast)]
+    return cum[keep[1:]] - cum[keep[:-1]] > 0
 
 
 def _beacons_every(route: Route, every: float) -> Route:
@@ -104,7 +101,7 @@ def _beacons_every(route: Route, every: float) -> Route:
     legs = route.leg_lengths
     marks = np.zeros(len(route), dtype=bool)
     ins_leg, ins_t = [np.zeros(0, np.int64)], [np.zeros(0)]
-    for first, last in _runs(route.broadcast):
+    for first, last in true_runs(route.broadcast):
         cum = np.r_[0.0, np.cumsum(legs[first : last + 1])]
         targets = np.arange(0.0, cum[-1] + 1e-9, every)
         leg = np.clip(np.searchsorted(cum, targets, side="right") - 1, 0, last - first)
@@ -139,7 +136,7 @@ def _segment_distances(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.n
 
 def simplify(route: Route, tolerance: float, free: shapely.Geometry | None) -> Route:
     """Merge near-collinear points: a point goes if every dropped point stays within `tolerance`
-    of the merged leg. Beacon points and broadcast on/off points stay. A merged leg that would
+    of the merged leg. Virtual beacons and broadcast on/off points stay. A merged leg that would
     leave C_free (`free`, local metres) gets its original points back."""
     m = len(route)
     if m <= 2 or tolerance <= 0:
@@ -165,8 +162,7 @@ def simplify(route: Route, tolerance: float, free: shapely.Geometry | None) -> R
             bad = merged[~shapely.covers(free, lines)]
             restore = [np.arange(kept[i] + 1, kept[i + 1]) for i in bad]
             kept = np.union1d(kept, np.concatenate(restore)) if restore else kept
-    cum = np.r_[0, np.cumsum(route.broadcast)]
-    broadcast = cum[kept[1:]] - cum[kept[:-1]] > 0
+    broadcast = _merged_broadcast(route.broadcast, kept)
     return Route(pts[kept], route.cells[kept], broadcast, route.beacon[kept])
 
 

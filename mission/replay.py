@@ -21,7 +21,14 @@ from shapely.geometry.base import BaseGeometry
 from geo.errors import InputError
 from geo.frame import LocalFrame
 from mission.model import Mission
-from mission.vehicle import DO_JUMP, NAV_RETURN_TO_LAUNCH, NAV_TAKEOFF, onboard_items
+from mission.vehicle import (
+    DO_JUMP,
+    MISSION_STATE_COMPLETE,
+    NAV_RETURN_TO_LAUNCH,
+    NAV_TAKEOFF,
+    onboard_items,
+)
+from planning.trajectory import true_runs
 
 _NOT_VEHICLES = {6, 18, 26, 27, 30, 31}  # MAV_TYPE: GCS, onboard controller, gimbal, ADS-B, camera, charger
 _AUTOPILOT_INVALID = 8
@@ -178,13 +185,6 @@ def _segments(xy: np.ndarray) -> np.ndarray:
     return shapely.linestrings(np.stack([xy[:-1], xy[1:]], axis=1))
 
 
-def _runs(flags: np.ndarray) -> list[tuple[int, int]]:
-    """(first, last) index of each run of True."""
-    padded = np.concatenate([[False], flags, [False]]).astype(np.int8)
-    edges = np.flatnonzero(np.diff(padded))
-    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2])]
-
-
 def _inside_share(segs: np.ndarray, lengths: np.ndarray, region: BaseGeometry, outside: bool = False) -> np.ndarray:
     """Fraction of each segment inside a region, or outside it (zero-length: 1 if the point is)."""
     share = np.zeros(len(segs))
@@ -200,7 +200,7 @@ def _inside_share(segs: np.ndarray, lengths: np.ndarray, region: BaseGeometry, o
 
 
 def _episodes(log: FlightLog, share: np.ndarray, dt: np.ndarray, label: str, t0: float) -> dict[str, Any]:
-    runs = _runs(share > 0)
+    runs = true_runs(share > 0)
     return {
         "time_s": round(float(np.sum(share * dt)), 2),
         "episodes": len(runs),
@@ -250,7 +250,7 @@ def audit(log: FlightLog, scene: Any = None, mission: Mission | None = None,
             "items_reached": reached,
             "reached_messages": len(log.reached),
             "current_seqs": sorted({s for _, s, _ in log.current}),
-            "completed": any(state == 5 for _, _, state in log.current),
+            "completed": any(state == MISSION_STATE_COMPLETE for _, _, state in log.current),
         },
         "beacons": {
             "count": len(log.beacons),
@@ -295,13 +295,14 @@ def _plan_part(log: FlightLog, mission: Mission, frame: LocalFrame, xy: np.ndarr
     xte = shapely.distance(shapely.points(xy), line)
     first = 1 if mission.firmware == "ardupilot" else 0
     expected = [first + i for i, it in enumerate(mission.items) if it.command != DO_JUMP]
+    done = set(reached)
     part: dict[str, Any] = {
         "plan": mission.source,
         "cross_track_m": {"p50": round(float(np.percentile(xte, 50)), 2), "p95": round(float(np.percentile(xte, 95)), 2),
                           "max": round(float(xte.max()), 2)},
         "planned_length_m": round(float(np.hypot(*np.diff(path, axis=0).T).sum()), 2) if len(path) > 1 else 0.0,
         "items": len(expected),
-        "items_not_reached": [s for s in expected if s not in set(reached)],
+        "items_not_reached": [s for s in expected if s not in done],
     }
     for n, fence in enumerate(mission.fence):
         lat, lon = np.array(fence.vertices, dtype=float).T

@@ -18,6 +18,7 @@ import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from mission.atomic import atomic_write
+from mission.autopilots import AUTOPILOTS
 from mission.beacon_telemetry import BeaconContext, beacon_messages
 from mission.sim import Flight
 from mission.vehicle import MISSION_STATE_COMPLETE
@@ -67,9 +68,7 @@ class TlogWriter:
 
 
 def _modes(firmware: str) -> tuple[int, dict[str, int]]:
-    """MAV_AUTOPILOT and the custom_mode numbers the link helper's autopilot identity uses."""
-    from mission.mock_autopilot import AUTOPILOTS
-
+    """MAV_AUTOPILOT and the custom_mode numbers of the firmware sim-vehicle impersonates."""
     autopilot = AUTOPILOTS[firmware]
     return autopilot.mav_autopilot, autopilot.modes
 

@@ -129,9 +129,11 @@ def decompose(ws: Workspace, cell_size: float, tolerance: float = 0.01) -> Grid:
 
 
 def node_counts(ws: Workspace, grid: Grid) -> dict[str, int]:
-    """Nodes total / useless (not in C_free: inside obstacles) / useful / localizable.
+    """Nodes total / useless / useful / localizable.
 
-    Localizable is the paper's one-hop measure: a useful node lying in an empty cell.
+    Useless nodes lie in C_obst, which here includes nodes outside the area C (no beacon may go
+    there either); useful nodes lie in C_free. Localizable is the paper's one-hop measure: a
+    useful node lying in an empty cell.
     """
     pts = shapely.points(ws.nodes) if len(ws.nodes) else np.array([], dtype=object)
     useful = shapely.covers(ws.free, pts) if len(pts) else np.zeros(0, dtype=bool)

@@ -31,7 +31,7 @@ def local_length(n: int, l: float, r: float) -> float:
 
 def complete_length(n: int, m: int, l: float, r: float) -> float:
     """Eq. (4): (3n + m - 1 + n l / r) l = eq. (2) + eq. (3)."""
-    return (3 * n + m - 1 + n * l / r) * l
+    return global_length(n, m, l) + local_length(n, l, r)
 
 
 def complete_lower_bound(n: int, l: float, r: float) -> float:

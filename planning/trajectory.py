@@ -11,6 +11,12 @@ import numpy as np
 from planning.graph import ConnectivityGraph
 
 
+def true_runs(flags: np.ndarray) -> np.ndarray:
+    """(k, 2) first and last index of each run of consecutive True values (e.g. broadcast legs)."""
+    edges = np.diff(np.r_[0, np.asarray(flags).astype(np.int8), 0])
+    return np.column_stack([np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1])
+
+
 @dataclass(frozen=True)
 class Trajectory:
     """A metric polyline that records which legs broadcast and which cell each point serves.

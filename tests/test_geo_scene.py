@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+import shapely
 from shapely.geometry import box
 
 from geo.errors import InputError
@@ -148,3 +149,18 @@ def test_antimeridian_area_is_small_and_contiguous(tmp_path):
     area = frame.geometry_to_local(s.area)
     assert area.area == pytest.approx(600 * 400, rel=1e-6)
     assert frame.geometry_to_local(s.obstacles[0]).centroid.distance(area.centroid) < 0.01
+
+
+def test_area_from_bounds_across_the_antimeridian_stays_small(tmp_path):
+    """The bounding-box area must be unwrapped like its obstacles, not span the whole globe."""
+    d = 5e-4
+    west = poly([[[179.998 - d, 10 - d], [179.998 + d, 10 - d], [179.998 + d, 10 + d], [179.998 - d, 10 + d], [179.998 - d, 10 - d]]])
+    east = poly([[[-179.998 - d, 10 - d], [-179.998 + d, 10 - d], [-179.998 + d, 10 + d], [-179.998 - d, 10 + d], [-179.998 - d, 10 - d]]])
+    s = load_scene(write(tmp_path, fc(west, east), "am.geojson"), area_from_bounds=30.0)
+    assert all(s.area.contains(o) for o in s.obstacles)
+    frame = s.frame()
+    area = frame.geometry_to_local(s.area)
+    union = frame.geometry_to_local(shapely.union_all(s.obstacles))
+    ux0, uy0, ux1, uy1 = union.bounds
+    ax0, ay0, ax1, ay1 = area.bounds
+    assert (ux0 - ax0, uy0 - ay0, ax1 - ux1, ay1 - uy1) == pytest.approx((30, 30, 30, 30), abs=1e-3)

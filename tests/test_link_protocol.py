@@ -10,6 +10,7 @@ import math
 
 import pytest
 
+from mission.autopilots import AUTOPILOTS
 from mission.link import Link
 from mission.mavlink_env import mavutil
 from mission.mission_protocol import (
@@ -20,7 +21,7 @@ from mission.mission_protocol import (
     MissionServer,
     WireItem,
 )
-from mission.mock_autopilot import AUTOPILOTS, MockAutopilot, check_item
+from mission.mock_autopilot import MockAutopilot, check_item
 
 mavlink = mavutil().mavlink
 GCS = (245, 190)

@@ -10,6 +10,7 @@ import argparse
 import sys
 
 from geo.errors import InputError
+from mission.cli.common import non_negative
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -18,7 +19,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--obstacles", action="append", default=[], metavar="FILE",
                         help="GeoJSON whose polygons are all obstacles (repeatable)")
     parser.add_argument("--plan", metavar="MISSION", help="the planned mission (.plan or .waypoints)")
-    parser.add_argument("--tolerance", type=float, default=0.5, metavar="M",
+    parser.add_argument("--tolerance", type=non_negative, default=0.5, metavar="M",
                         help="positions this close to an obstacle / area / fence boundary count as on it "
                              "(GPS accuracy; default 0.5 m)")
     parser.add_argument("--json", action="store_true", help="the audit as JSON on stdout")
@@ -31,8 +32,6 @@ def run(args: argparse.Namespace) -> int:
     scene = mission = None
     if args.obstacles and not args.area:
         raise InputError("--obstacles needs --area (the area they lie in)")
-    if not 0.0 <= args.tolerance < float("inf"):
-        raise InputError(f"--tolerance must be a distance >= 0 m, not {args.tolerance}")
     if args.area:
         from geo.scene import load_scene
 

@@ -138,8 +138,9 @@ def _signals_stop(stop: Any) -> Iterator[None]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from mission.autopilots import AUTOPILOTS
     from mission.link import Link, open_link
-    from mission.mock_autopilot import AUTOPILOTS, MockAutopilot
+    from mission.mock_autopilot import MockAutopilot
     from mission.vehicle import VehicleParams
 
     if args.tlog:

@@ -13,6 +13,7 @@ from dataclasses import replace
 
 from mission.atomic import check_writable
 from mission.cli.common import emit_report, non_negative, positive, progress
+from mission.sim import DEFAULT_MAX_TIME_S
 
 
 def wind_vector(text: str) -> tuple[float, float]:
@@ -35,7 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="standard deviation of the GPS position error in metres (default 0)")
     parser.add_argument("--speed", type=positive, metavar="M/S",
                         help="cruise speed (default: the mission's cruiseSpeed)")
-    parser.add_argument("--max-time", type=positive, default=6 * 3600.0, metavar="S",
+    parser.add_argument("--max-time", type=positive, default=DEFAULT_MAX_TIME_S, metavar="S",
                         help="stop after this many simulated seconds (default 21600)")
 
 

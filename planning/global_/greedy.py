@@ -2,7 +2,7 @@
 
 Start at a vertex of minimum degree; then always move to the unvisited neighbour that has the
 fewest unvisited neighbours left (the pseudo-code's line 17 and the issue; the paper's prose says
-"the most", which contradicts its own pseudo-code), and back-track to the parent when stuck.
+"the most", which contradicts its own pseudo-code), and backtrack to the parent when stuck.
 degree(i) is kept as the number of unvisited neighbours of i (lines 9-13, 23-27). Ties, for the
 start and for every step, go to the lowest cell id.
 """

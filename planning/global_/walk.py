@@ -1,5 +1,5 @@
 """The depth-first skeleton Algorithms 1 and 2 share: move on while there is an unvisited
-neighbour, back-track to the parent when stuck, stop as soon as every vertex is visited."""
+neighbour, backtrack to the parent when stuck, stop as soon as every vertex is visited."""
 
 from __future__ import annotations
 
