@@ -90,6 +90,12 @@ def check_beacon(settings: BeaconSettings, firmware: str) -> None:
         raise InputError(f"--beacon-hold {settings.hold:g}: must be >= 0 s")
     if settings.mode != "points":
         return
+    if settings.relay < 0:
+        raise InputError(f"--relay {settings.relay}: relay numbers start at 0")
+    if settings.servo < 1:
+        raise InputError(f"--servo {settings.servo}: servo outputs are numbered from 1")
+    if not 500 <= settings.pwm <= 2500:
+        raise InputError(f"--pwm {settings.pwm}: expected a pulse width of 500 to 2500 us")
     entry = COMMANDS.get(settings.command)
     if entry is None:
         names = ", ".join(COMMANDS)

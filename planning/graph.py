@@ -85,7 +85,8 @@ class ConnectivityGraph:
         more = f", and {count - 6} more" if count > 6 else ""
         raise InputError(
             f"{source}: at {self.grid.cell_size:g} m cells the empty cells form {count} separate "
-            f"connectivity-graph components ({parts}{more}); use a smaller cell size"
+            f"connectivity-graph components ({parts}{more}); a smaller cell size may join them "
+            "unless obstacles wall them off (joining components by transits is not supported yet)"
         )
 
 

@@ -111,6 +111,18 @@ def test_flight_settings_refuse_nonsense() -> None:
             bad.check()
 
 
+def test_beacon_outputs_must_exist() -> None:
+    points = BeaconSettings(mode="points", command="servo")
+    check_beacon(points, "ardupilot")
+    for bad, text in [
+        (BeaconSettings(mode="points", command="servo", servo=0), "--servo 0"),
+        (BeaconSettings(mode="points", command="relay", relay=-1), "--relay -1"),
+        (BeaconSettings(mode="points", command="servo", pwm=-5), "--pwm -5"),
+    ]:
+        with pytest.raises(InputError, match=text):
+            check_beacon(bad, "ardupilot")
+
+
 @pytest.mark.parametrize(
     "name, command, p",
     [

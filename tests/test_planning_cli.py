@@ -98,6 +98,12 @@ def test_tables_show_all_planners_the_bounds_and_the_papers_figures(capsys, pape
         "[243]",
     ):
         assert paper in out
+    # The tables say where this area disagrees with the paper, from the numbers they print.
+    reports = json.loads(run(capsys, str(paper_scene_path), "--json")[1])
+    for size in (50, 25, 20):
+        m = {r["planner"]: r["global"]["backtracks"] for r in reports if r["cell_size_m"] == size}
+        said = f"at {size} m greedy backtracks more than DFS ({m['greedy']} vs {m['dfs']})" in out
+        assert said == (m["greedy"] > m["dfs"])
 
 
 def _one_line_exit_2(capsys, *argv: str) -> str:

@@ -189,6 +189,21 @@ def table2(reports: list[dict[str, Any]]) -> list[str]:
     return _table(title, headers, rows)
 
 
+def shape_notes(reports: list[dict[str, Any]]) -> list[str]:
+    """Where this area disagrees with the paper's finding that greedy backtracks no more than DFS."""
+    notes = []
+    for size, group in _by_size(reports).items():
+        m = {r["planner"]: r["global"]["backtracks"] for r in group}
+        if "greedy" in m and "dfs" in m and m["greedy"] > m["dfs"]:
+            notes.append(
+                f"note: at {size:g} m greedy backtracks more than DFS ({m['greedy']} vs {m['dfs']}); "
+                "the paper found greedy <= DFS"
+            )
+    return notes
+
+
 def tables(reports: list[dict[str, Any]]) -> str:
-    """The three tables as text."""
-    return "\n".join(table1(reports) + [""] + table_global(reports) + [""] + table2(reports))
+    """The three tables as text, then where the area disagrees with the paper's findings."""
+    notes = shape_notes(reports)
+    body = table1(reports) + [""] + table_global(reports) + [""] + table2(reports)
+    return "\n".join(body + ([""] + notes if notes else []))

@@ -9,19 +9,24 @@ before the first one is written, so a bad input leaves no file behind.
 from __future__ import annotations
 
 import argparse
+import glob
 import math
+import re
+import sys
 import time
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from geo.errors import InputError
 from mission.atomic import atomic_write, check_writable
 from mission.beacon import COMMANDS, MODES, BeaconSettings
 from mission.cli.common import emit_report
 from mission.cli.planning_args import add_planning_arguments, load
 from mission.items import END_ACTIONS, FlightSettings
 
-FORMATS = {"plan": ".plan", "waypoints": ".waypoints", "geojson": ".geojson"}
+# The GeoJSON output gets a double extension so that it can never be the input AREA.geojson.
+FORMATS = {"plan": ".plan", "waypoints": ".waypoints", "geojson": ".mission.geojson"}
 
 
 def finite(text: str) -> float:
@@ -78,11 +83,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     b.add_argument("--script-id", type=int, default=1, help="script: message id (default 1)")
 
 
+def _base(args: argparse.Namespace) -> Path:
+    """OUT without its extension; -o DIR (a directory without a mission extension) is DIR/AREA."""
+    exts = sorted((*FORMATS.values(), ".geojson", ".json"), key=len, reverse=True)
+
+    def strip(path: Path) -> Path | None:
+        ext = next((e for e in exts if path.name.lower().endswith(e) and path.name != e), None)
+        return path.with_name(path.name[: -len(ext)]) if ext else None
+
+    target = Path(args.output) if args.output else Path(args.area)
+    if args.output and target.is_dir() and strip(target) is None:
+        target = target / Path(args.area).name
+    return strip(target) or target
+
+
 def _outputs(args: argparse.Namespace, count: int) -> dict[str, list[Path]]:
     """The files each format writes: OUT.ext, or OUT_1.ext .. OUT_n.ext for several sorties."""
-    target = Path(args.output) if args.output else Path(args.area)
-    known = target.suffix.lower() in (*FORMATS.values(), ".json")
-    base = target.with_suffix("") if known else target
+    base = _base(args)
+    inputs = {Path(f).resolve() for f in (args.area, *args.obstacles)}
     out = {}
     for fmt in dict.fromkeys(args.format):
         ext = FORMATS[fmt]
@@ -90,7 +108,26 @@ def _outputs(args: argparse.Namespace, count: int) -> dict[str, list[Path]]:
             out[fmt] = [base.with_name(base.name + ext)]
         else:
             out[fmt] = [base.with_name(f"{base.name}_{k}{ext}") for k in range(1, count + 1)]
+        clash = next((p for p in out[fmt] if p.resolve() in inputs), None)
+        if clash is not None:
+            raise InputError(f"{clash}: output would overwrite an input file; choose another -o")
     return out
+
+
+def _stale(base: Path, outputs: dict[str, list[Path]]) -> list[Path]:
+    """Files of an earlier run under the same name that this run does not rewrite.
+
+    Left in place, OUT_4.plan from a 17-sortie run would sit beside a new 3-sortie split and
+    could be flown by mistake; OUT.plan likewise beside a new split, and the reverse.
+    """
+    stale = []
+    for fmt, paths in outputs.items():
+        ext = FORMATS[fmt]
+        numbered = re.compile(re.escape(base.name) + r"_\d+" + re.escape(ext) + "$")
+        found = [p for p in base.parent.glob(f"{glob.escape(base.name)}_*{ext}") if numbered.match(p.name)]
+        found.append(base.with_name(base.name + ext))
+        stale += [p for p in found if p.is_file() and p not in paths]
+    return sorted(stale)
 
 
 def _duration(seconds: float) -> str:
@@ -189,6 +226,10 @@ def run(args: argparse.Namespace) -> int:
         check_writable(path)
     for path, text in files:
         atomic_write(path, text)
+    mission["removed_stale_files"] = [str(p) for p in _stale(_base(args), outputs)]
+    for p in mission["removed_stale_files"]:
+        Path(p).unlink()
+        print(f"removed {p}: a sortie file of an earlier run under the same name", file=sys.stderr)
     mission["timing_s"] = {"mission": time.perf_counter() - t1, "total": time.perf_counter() - t0}
     report = {**result.report, "mission": mission}
     emit_report(report, args.json, args.report)
