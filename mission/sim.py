@@ -2,6 +2,10 @@
 
 Why offline: a user checks flight time, distance and every beacon broadcast of a plan before a
 real drone flies it, in a fraction of a second, with no network and no autopilot.
+
+A flight ends when the vehicle lands, when the mission is finished (it then hovers), or when it
+reaches a NAV_LOITER_UNLIM item (`--end loiter`) and holds it: a real autopilot stays there until
+the pilot takes over, so there is nothing more to simulate; that item counts as reached.
 """
 
 from __future__ import annotations
@@ -42,7 +46,7 @@ class Flight:
     mission_count: int
     events: tuple[Event, ...]
     warnings: tuple[str, ...]
-    ended: str  # 'landed', 'hovering' (mission done, still airborne) or 'time limit'
+    ended: str  # 'landed', 'hovering' (done, airborne), 'loiter' (an endless hold) or 'time limit'
     distance_m: float
 
     @property
@@ -64,7 +68,8 @@ def fly(
     max_time_s: float = DEFAULT_MAX_TIME_S,
     progress: Callable[..., Iterator[Any]] = _no_progress,
 ) -> Flight:
-    """Arm, start the mission and fly until it ends (landed, or done and hovering) or max_time_s."""
+    """Arm, start the mission and fly until it ends (landed, done and hovering, or loitering with
+    no end) or max_time_s."""
     vehicle = Vehicle.for_mission(mission, params, seed=seed, wind=wind, gps_noise_m=gps_noise_m)
     if not vehicle.arm() or not vehicle.start_mission():
         raise InputError(f"{mission.source or 'mission'}: no mission items to fly")
@@ -85,6 +90,8 @@ def fly(
                     ended = "landed"
                 elif any(e.kind == "mission_finished" for e in new):
                     ended = "hovering"
+                elif any(e.kind == "loitering" for e in new):
+                    ended = "loiter"
                 if ended != "time limit":
                     break
         else:
@@ -112,7 +119,7 @@ def report(flight: Flight) -> dict[str, Any]:
     """What `mission-gen simulate` prints: time, distance, items reached, beacon broadcasts."""
     first = 1 if flight.mission.firmware == "ardupilot" else 0
     items = [first + i for i, it in enumerate(flight.mission.items) if it.command != DO_JUMP]
-    reached = {e.seq for e in flight.events if e.kind == "item_reached"}
+    reached = {e.seq for e in flight.events if e.kind in ("item_reached", "loitering")}
     beacons = flight.beacons
     kinds = Counter(str(b.detail.get("name")) for b in beacons)
     return {

@@ -35,7 +35,9 @@ Events (Event.kind): 'current_changed' (seq: the NAV item now being flown; send 
 MISSION_ITEM_REACHED), 'beacon' (seq: the DO item that caused it; detail: command, name, kind
 'camera'|'relay'|'servo'|'script', index = running broadcast count from 1, and relay/servo/script
 fields), 'landed' (touchdown; the vehicle disarms), 'mission_finished' (MISSION_CURRENT with
-mission_state COMPLETE), 'warning' (detail['text']; e.g. STATUSTEXT).
+mission_state COMPLETE), 'loitering' (seq: the NAV item now holds its position with no end, as
+NAV_LOITER_UNLIM does once reached; no autopilot reports this item reached, so nothing is sent, but
+an offline flight has nothing left to wait for), 'warning' (detail['text']; e.g. STATUSTEXT).
 
 Mission semantics (ArduPilot Copter unless noted): NAV_TAKEOFF climbs vertically; NAV_WAYPOINT
 flies a straight 3-D line from the previous destination, holds p1 seconds, uses p2 as acceptance
@@ -54,6 +56,13 @@ DO_REPEAT_RELAY (p2 cycles, p3 period s), DO_SET_SERVO, DO_REPEAT_SERVO (p3 cycl
 DO_SEND_SCRIPT_MESSAGE. PX4 has no relay, servo or script commands: it skips them (a warning).
 Altitudes: frames 0/5 are AMSL (minus home), 3/6 relative, 10/11 terrain (flat ground assumed);
 targets below params.min_alt are raised to it, with a warning. The ground is flat at home altitude.
+NaN params (QGroundControl writes null for them) mean what MAVLink gives them: "the current or
+default value": NaN lat/lon is "here", NaN alt "this altitude" (takeoff: as alt 0), NaN times,
+turns and radii are 0 / the default, DO_CHANGE_SPEED with NaN type sets the ground speed and with
+NaN speed changes nothing, DO_SET_CAM_TRIGG_DIST with NaN distance keeps the current one,
+IMAGE_START_CAPTURE with NaN interval / count takes 0 (one shot / until stopped). An item that
+cannot be flown without a value (DO_JUMP target or count, relay, servo, PWM, cycles, period,
+script id) is skipped with a warning, never a crash.
 """
 
 from __future__ import annotations
@@ -103,6 +112,11 @@ _KEEP_ALT_WHEN_ZERO = {NAV_WAYPOINT, NAV_SPLINE_WAYPOINT, NAV_LOITER_TIME, NAV_L
 _ARDUPILOT_ONLY = {DO_SET_RELAY, DO_REPEAT_RELAY, DO_SET_SERVO, DO_REPEAT_SERVO, DO_SEND_SCRIPT_MESSAGE}
 _AMSL_FRAMES = {mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_INT}
 _TERRAIN_FRAMES = {mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT, mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT}
+# Params (1-based) a DO item cannot run without: NaN or infinite there, it is skipped with a warning.
+_REQUIRED_PARAMS = {
+    DO_SET_RELAY: (1, 2), DO_SET_SERVO: (1, 2), DO_REPEAT_RELAY: (1, 2, 3), DO_REPEAT_SERVO: (1, 2, 3, 4),
+    DO_SEND_SCRIPT_MESSAGE: (1,),
+}
 
 MISSION_STATE_NO_MISSION = 1  # MAVLink MISSION_STATE values, reported in VehicleState.mission_state
 MISSION_STATE_NOT_STARTED = 2
@@ -197,6 +211,22 @@ def _sqrt_speed(error: float, accel: float) -> float:
     mag = abs(error)
     speed = _POS_GAIN * mag if mag <= linear else math.sqrt(2.0 * accel * (mag - 0.5 * linear))
     return math.copysign(speed, error)
+
+
+def _param(value: float, default: float) -> float:
+    """A float param; NaN (QGroundControl's null) means MAVLink's "use the current / default value"."""
+    return default if math.isnan(value) else float(value)
+
+
+def _whole(value: float) -> int | None:
+    """An integer param (index, count, PWM); None when it is no finite number to act on."""
+    return int(value) if math.isfinite(value) else None
+
+
+def _command_name(command: int) -> str:
+    """MAV_CMD name without its prefix, for events and warnings (the number if the dialect lacks it)."""
+    entry = mavlink.enums["MAV_CMD"].get(command)
+    return entry.name.removeprefix("MAV_CMD_") if entry is not None else f"command {command}"
 
 
 @dataclass
@@ -345,7 +375,7 @@ class Vehicle:
         xs, ys = self.frame.to_local(lons, lats) if self.items else (np.zeros(0), np.zeros(0))
         self._targets = []
         for seq, it in enumerate(self.items):
-            here = it.lat == 0.0 and it.lon == 0.0
+            here = (it.lat == 0.0 and it.lon == 0.0) or math.isnan(it.lat) or math.isnan(it.lon)
             x, y = (math.nan, math.nan) if here else (float(xs[seq]), float(ys[seq]))
             alt = self._alt_of(seq, it) if it.command in _NAV_COMMANDS and seq >= self.first_seq else math.nan
             self._targets.append((x, y, alt))
@@ -359,14 +389,15 @@ class Vehicle:
 
     def _alt_of(self, seq: int, item: MissionItem) -> float:
         """Target altitude above home for a NAV item's frame; nan means 'keep the current one'."""
-        alt = float(item.alt)
-        if item.frame in _AMSL_FRAMES:
+        given = not math.isnan(item.alt)
+        alt = float(item.alt) if given else 0.0  # NaN, in any frame, as a relative 0
+        if item.frame in _AMSL_FRAMES and given:
             alt -= self.home[2]
-        elif item.alt == 0.0 and item.command in _KEEP_ALT_WHEN_ZERO:
+        elif alt == 0.0 and item.command in _KEEP_ALT_WHEN_ZERO:
             return math.nan
         elif item.frame in _TERRAIN_FRAMES:
             self._warn(f"item {seq}: terrain frame flown over flat ground at home altitude")
-        if item.command in (NAV_LAND, NAV_RETURN_TO_LAUNCH):
+        if item.command in (NAV_LAND, NAV_RETURN_TO_LAUNCH, NAV_DELAY):  # their alt is not a target
             return alt
         if alt < self.params.min_alt:
             self._warn(
@@ -725,6 +756,8 @@ class Vehicle:
             act = self._plan[0]
             if isinstance(act, _Hold):
                 act.until = self.time_s + act.duration
+                if math.isinf(act.duration) and self.mode == "AUTO" and self._nav_seq is not None:
+                    self._emit("loitering", self._nav_seq)
             return
         self._activity_done()
 
@@ -769,7 +802,11 @@ class Vehicle:
 
     def _jump(self, seq: int, item: MissionItem, count: bool) -> int:
         """Where a DO_JUMP leads (and, with count, record that it was taken)."""
-        target, repeats = int(item.params[0]), int(item.params[1])
+        target, repeats = _whole(item.params[0]), _whole(item.params[1])
+        if target is None or repeats is None:
+            if count:
+                self._warn(f"item {seq}: DO_JUMP without a target item or repeat count ignored")
+            return seq + 1
         done = self._jumps.get(seq, 0)
         if not self.first_seq <= target < len(self.items):
             if count:
@@ -839,20 +876,20 @@ class Vehicle:
             self._plan = [climb] if alt > here[2] + self.params.takeoff_tolerance else done_now
         elif cmd in (NAV_WAYPOINT, NAV_SPLINE_WAYPOINT):
             target = self._resolve(seq, origin)
-            hold = max(float(p[0]), 0.0)
+            hold = max(_param(p[0], 0.0), 0.0)
             v_end, radius = (0.0, radius) if hold > 0.0 else self._corner(seq, origin, target, radius)
             self._plan = [_Leg(origin, target, radius, v_end)]
             if hold > 0.0:
                 self._plan.append(_Hold(target, hold))
         elif cmd in (NAV_LOITER_TIME, NAV_LOITER_UNLIM, NAV_LOITER_TURNS):
             target = self._resolve(seq, origin)
-            duration = math.inf if cmd == NAV_LOITER_UNLIM else max(float(p[0]), 0.0)
+            duration = math.inf if cmd == NAV_LOITER_UNLIM else max(_param(p[0], 0.0), 0.0)
             if cmd == NAV_LOITER_TURNS:
-                duration *= 2.0 * math.pi * max(abs(float(p[2])), radius) / self._speed
+                duration *= 2.0 * math.pi * max(abs(_param(p[2], 0.0)), radius) / self._speed
                 self._warn(f"item {seq}: LOITER_TURNS flown as a {duration:.0f} s hover")
             self._plan = [_Leg(origin, target, radius), _Hold(target, duration)]
         elif cmd == NAV_DELAY:
-            delay = max(float(p[0]), 0.0)
+            delay = max(_param(p[0], 0.0), 0.0)
             self._plan = [_Hold(here, delay, self.time_s + delay)]
         elif cmd == NAV_RETURN_TO_LAUNCH:
             self._set_plan_rtl()
@@ -933,18 +970,20 @@ class Vehicle:
         if self.firmware == "px4" and cmd in _ARDUPILOT_ONLY:
             self._warn(f"item {seq}: PX4 does not support command {cmd}; skipped")
             return
+        if cmd in _REQUIRED_PARAMS and not self._has_params(seq, item):
+            return
         if cmd == DO_CHANGE_SPEED:
-            speed = float(p[1])
+            speed = _param(p[1], -1.0)  # NaN or <= 0 (MAVLink's -1): no change
             if speed > 0.0:
-                kind = int(p[0])
+                kind = _whole(p[0])
                 if kind == 2:
                     self._climb = speed
                 elif kind == 3:
                     self._descent = speed
-                else:
+                else:  # 0 airspeed, 1 ground speed, NaN: ground speed (no airspeed sensor modelled)
                     self._speed = min(speed, self.params.max_speed)
         elif cmd == DO_SET_CAM_TRIGG_DIST:
-            self._trigg_dist = max(float(p[0]), 0.0)
+            self._trigg_dist = max(_param(p[0], self._trigg_dist), 0.0)
             self._trigg_seq = seq
             e = self._estimate()
             self._trigg_last = (e[0], e[1])
@@ -954,8 +993,8 @@ class Vehicle:
             if p[4] == 1.0:
                 self._beacon(seq, cmd, "camera", trigger="shot")
         elif cmd == IMAGE_START_CAPTURE:
-            count = int(p[2])
-            interval = float(p[1])
+            count = _whole(p[2]) or 0
+            interval = _param(p[1], 0.0)
             self._beacon(seq, cmd, "camera", trigger="capture")
             if count != 1 and interval > 0.0:
                 remaining = math.inf if count <= 0 else count - 1
@@ -983,11 +1022,19 @@ class Vehicle:
         else:
             self._warn(f"item {seq}: command {cmd} not modelled; skipped")
 
+    def _has_params(self, seq: int, item: MissionItem) -> bool:
+        """Whether the params a DO item cannot run without are finite numbers (else: a warning)."""
+        bad = [k for k in _REQUIRED_PARAMS[item.command] if not math.isfinite(item.params[k - 1])]
+        if bad:
+            which = ", ".join(f"p{k}" for k in bad)
+            self._warn(f"item {seq}: {_command_name(item.command)} without a value for {which}; skipped")
+        return not bad
+
     def _beacon(self, seq: int, command: int, kind: str, at: Sequence[float] | None = None,
                 t: float | None = None, **detail: Any) -> None:
         self._broadcasts += 1
-        name = mavlink.enums["MAV_CMD"][command].name.removeprefix("MAV_CMD_")
-        self._emit("beacon", seq, at, t, command=command, name=name, kind=kind, index=self._broadcasts, **detail)
+        self._emit("beacon", seq, at, t, command=command, name=_command_name(command), kind=kind,
+                   index=self._broadcasts, **detail)
 
     def _distance_trigger(self, before: list[float], h: float) -> None:
         """Broadcast wherever the estimate comes trigg_dist from the last broadcast position.

@@ -14,6 +14,7 @@ from mission.tlog import SIM_EPOCH, TlogWriter
 from tests.vehicle_util import DIGICAM, JUMP, LAND, TAKEOFF, TRIGG_DIST, WAYPOINT, do, mission, nav
 
 DATA = Path(__file__).parent / "data"
+EXAMPLE = Path(__file__).parent.parent / "examples" / "paper_fig2.geojson"
 
 
 def write_plan(m, path: Path) -> None:
@@ -120,3 +121,42 @@ def test_tlog_writer_keeps_raw_frames_and_never_leaves_half_a_log(tmp_path: Path
             w.write(w.mav.heartbeat_encode(2, 3, 0, 0, 0), 1.0)
             raise RuntimeError("link died")
     assert not broken.exists() and [p.name for p in tmp_path.iterdir()] == ["w.tlog"]
+
+
+@pytest.fixture(scope="module")
+def loiter_plan(tmp_path_factory) -> Path:
+    """The paper scenario at 50 m cells, ending with NAV_LOITER_UNLIM (`--end loiter`)."""
+    path = tmp_path_factory.mktemp("loiter") / "l.plan"
+    options = ["--cell-size", "50", "--resolution", "50", "--end", "loiter", "-o", str(path)]
+    assert main([str(EXAMPLE), *options]) == 0
+    return path
+
+
+def test_a_loiter_ended_mission_finishes_holding_its_last_item(loiter_plan: Path, capsys) -> None:
+    assert json.loads(loiter_plan.read_text())["mission"]["items"][-1]["command"] == 17  # NAV_LOITER_UNLIM
+    code, report, _ = run_json(capsys, str(loiter_plan))
+    assert code == 0 and report["ended"] == "loiter"
+    assert report["items_reached"] == report["items"] and report["items_not_reached"] == []
+    assert 0 < report["flight_time_s"] < 3600 and report["beacon_broadcasts"] > 0
+
+
+def test_null_params_as_qgroundcontrol_writes_them_are_flown(loiter_plan: Path, tmp_path: Path, capsys) -> None:
+    doc = json.loads(loiter_plan.read_text())
+    speed = [it for it in doc["mission"]["items"] if it["command"] == 178]  # DO_CHANGE_SPEED
+    assert speed
+    _, cruise, _ = run_json(capsys, str(loiter_plan))
+    edited = tmp_path / "edited.plan"
+    times = []
+    for kind in (1, None):  # ground speed; null (NaN): the default, ground speed
+        for it in speed:
+            it["params"][:2] = [kind, 8.0]
+        edited.write_text(json.dumps(doc))
+        code, report, err = run_json(capsys, str(edited))
+        assert code == 0 and "Traceback" not in err and report["items_not_reached"] == []
+        times.append(report["flight_time_s"])
+    assert times[0] == times[1] < 0.8 * cruise["flight_time_s"]
+    k = next(k for k, it in enumerate(doc["mission"]["items"]) if it["command"] == 16)  # NAV_WAYPOINT
+    doc["mission"]["items"][k]["params"][4] = None  # its latitude: no position to fly to
+    edited.write_text(json.dumps(doc))
+    code, report, err = run_json(capsys, str(edited))
+    assert code == 2 and report == {} and len(err.strip().splitlines()) == 1 and f"item {k}" in err

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from mission.sim import fly, report
-from mission.vehicle import MISSION_STATE_COMPLETE, Vehicle, VehicleParams
+from mission.vehicle import MISSION_STATE_COMPLETE, NAV_LOITER_UNLIM, Vehicle, VehicleParams
 from tests.vehicle_util import (
     DIGICAM,
     FRAME,
@@ -252,3 +252,54 @@ def test_command_api_as_a_ground_station_drives_it() -> None:
     assert v.land()
     events = v.step(120.0)
     assert any(e.kind == "landed" for e in events) and v.state.landed
+
+
+def test_nan_params_mean_the_current_or_default_value() -> None:
+    """QGroundControl writes null (NaN) for unset params: the flight is the one MAVLink defines."""
+    nan = math.nan
+    items = [nav(TAKEOFF), do(TRIGG_DIST, 20), nav(WAYPOINT, 200, 0),
+             do(SPEED, nan, 10), do(TRIGG_DIST, nan), nav(WAYPOINT, 400, 0),  # ground speed; same distance
+             do(SPEED, 1, nan), nav(LOITER_TIME, 600, 0, p1=nan),  # no change; no hold
+             do(TRIGG_DIST, 0), nav(WAYPOINT, 600, 0, p1=nan), nav(LAND, here=True)]
+    f = fly(mission(*items), max_time_s=600.0)
+    assert f.ended == "landed" and not f.warnings and report(f)["items_not_reached"] == []
+    xy, gs = local(f.lat, f.lon), ground_speed(f)
+    assert gs[(xy[:, 0] > 250) & (xy[:, 0] < 350)].min() == pytest.approx(10.0, abs=1e-6)
+    assert gs[(xy[:, 0] > 450) & (xy[:, 0] < 550)].min() == pytest.approx(10.0, abs=1e-6)
+    shots = local(np.array([b.lat for b in f.beacons]), np.array([b.lon for b in f.beacons]))[:, 0]
+    after = shots[shots > 200.0]  # the NaN distance item re-arms the trigger at 198 m, still every 20 m
+    assert np.diff(after) == pytest.approx(20.0, abs=0.01) and after.max() > 590.0
+    zero_holds = [it if it.command not in (LOITER_TIME, WAYPOINT) else nav(it.command, *local(it.lat, it.lon)[0])
+                  for it in items]
+    assert reached_times(f) == reached_times(fly(mission(*zero_holds)))  # NaN hold / loiter time: 0 s
+
+
+def test_items_missing_a_value_they_need_are_skipped_with_a_warning() -> None:
+    nan = math.nan
+    items = [nav(TAKEOFF), do(JUMP, nan, 2), do(RELAY, nan, 1), do(SERVO, 9, nan), do(REPEAT_RELAY, 1, 3, nan),
+             do(SCRIPT, nan, 1), do(IMAGE, 0, nan, nan), nav(WAYPOINT, 50, 0), nav(LAND, here=True)]
+    f = fly(mission(*items))
+    texts = [e.detail["text"] for e in f.events if e.kind == "warning"]
+    assert texts == [
+        "item 2: DO_JUMP without a target item or repeat count ignored",
+        "item 3: DO_SET_RELAY without a value for p1; skipped",
+        "item 4: DO_SET_SERVO without a value for p2; skipped",
+        "item 5: DO_REPEAT_RELAY without a value for p3; skipped",
+        "item 6: DO_SEND_SCRIPT_MESSAGE without a value for p1; skipped",
+    ]
+    assert [b.detail["name"] for b in f.beacons] == ["IMAGE_START_CAPTURE"]  # NaN interval: one shot
+    assert f.ended == "landed" and report(f)["items_not_reached"] == []
+
+
+def test_loiter_unlimited_ends_the_flight_once_reached_and_held() -> None:
+    f = fly(mission(nav(TAKEOFF), nav(WAYPOINT, 60, 0), nav(NAV_LOITER_UNLIM, 60, 40, alt=15)))
+    assert f.ended == "loiter" and f.times[-1] < 120.0
+    assert report(f)["items_not_reached"] == [] and report(f)["items_reached"] == 3
+    assert [(e.kind, e.seq) for e in f.events if e.kind in ("loitering", "mission_finished")] == [("loitering", 3)]
+    assert 3 not in reached_times(f)  # no autopilot reports a LOITER_UNLIM reached
+    xy = local(f.lat, f.lon)
+    assert np.hypot(*(xy[-1] - (60, 40))) < VehicleParams().acceptance_radius
+    assert f.alt_rel[-1] == pytest.approx(15.0, abs=0.5) and ground_speed(f)[-1] < 0.3
+    beyond = fly(mission(nav(TAKEOFF), nav(NAV_LOITER_UNLIM, here=True, alt=math.nan), nav(LAND, here=True)))
+    assert beyond.ended == "loiter" and report(beyond)["items_not_reached"] == [3]  # never flown past it
+    assert np.hypot(*local(beyond.lat, beyond.lon)[-1]) < 0.5 and beyond.alt_rel[-1] == pytest.approx(10.0, abs=0.5)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 from collections.abc import Iterable, Iterator
 from dataclasses import asdict, is_dataclass
@@ -51,11 +52,33 @@ def emit_report(report: Any, as_json: bool, report_file: str | None = None) -> N
         sys.stdout.write(text + "\n")
 
 
-def progress(items: Iterable[T], desc: str, total: int | None = None) -> Iterator[T]:
-    """Iterate with a progress bar on stderr when stderr is a terminal."""
+def terminal_size() -> tuple[int, int]:
+    """Columns and lines for a progress bar: stderr's terminal, 80 x 24 where it says 0 x 0.
+
+    A pseudo-terminal nobody sized (`script`, `ssh -t` from a script, CI runners) reports 0 x 0,
+    and tqdm then draws nothing at all.
+    """
+    try:
+        size = os.get_terminal_size(sys.stderr.fileno())
+    except (OSError, ValueError):
+        size = os.terminal_size((0, 0))
+    return (size.columns or 80) - 1, (size.lines or 24) - 1  # tqdm's own margin: the last column
+
+
+def progress_bar(desc: str, total: int | None = None, items: Iterable[T] | None = None) -> Any:
+    """A tqdm bar on stderr (over `items`, or updated by hand), drawn only on a terminal."""
     from tqdm import tqdm
 
-    yield from tqdm(items, desc=desc, total=total, file=sys.stderr, disable=None, leave=False)
+    columns, lines = terminal_size()
+    return tqdm(
+        items, desc=desc, total=total, file=sys.stderr, disable=None, leave=False,
+        ncols=columns, nrows=lines,
+    )  # fmt: skip
+
+
+def progress(items: Iterable[T], desc: str, total: int | None = None) -> Iterator[T]:
+    """Iterate with a progress bar on stderr when stderr is a terminal."""
+    yield from progress_bar(desc, total, items)
 
 
 def non_negative(text: str) -> float:

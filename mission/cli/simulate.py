@@ -1,8 +1,10 @@
 """`mission-gen simulate MISSION`: fly a .plan or .waypoints offline against the kinematic vehicle.
 
 Prints flight time, distance, beacon broadcasts and items reached; --tlog records the flight as
-the vehicle's telemetry. Exit 0 when every item was reached, 1 when not (time limit, a loop, an
-item the vehicle could not reach), 2 for bad input.
+the vehicle's telemetry. The flight ends on landing, at the end of the mission (hovering) or once
+a NAV_LOITER_UNLIM item is reached and held (ended: loiter; a real vehicle would stay there).
+Exit 0 when every item was reached, 1 when not (time limit, a loop, an item the vehicle could not
+reach), 2 for bad input.
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ import argparse
 import sys
 from typing import TYPE_CHECKING
 
-from mission.cli.common import emit_report, positive, progress
+from mission.cli.common import emit_report, positive, progress_bar
 
 if TYPE_CHECKING:
     from mission.upload import Session
@@ -42,14 +42,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _follow(session: Session, total: int) -> None:
-    """A progress bar on a terminal, one plain line per item otherwise."""
+    """A live progress bar on a terminal, one plain line per item otherwise."""
     steps = session.follow()
-    if sys.stderr.isatty():
-        for _ in progress(steps, desc="mission", total=total):
-            pass
+    if not sys.stderr.isatty():
+        for done, of in steps:
+            print(f"mission-gen upload: item {done} of {of} done", file=sys.stderr, flush=True)
         return
-    for done, of in steps:
-        print(f"mission-gen upload: item {done} of {of} done", file=sys.stderr, flush=True)
+    with progress_bar("mission", total) as bar:
+        for done, of in steps:
+            bar.total = of
+            bar.update(done - bar.n)
 
 
 def run(args: argparse.Namespace) -> int:
