@@ -59,8 +59,12 @@ COMMANDS: dict[str, BeaconCommand] = {
         _ARDUPILOT,
         "DO_REPEAT_RELAY",
     ),
+    # One pulse of the servo to --pwm and back to its trim, as long as the hold: DO_SET_SERVO
+    # would leave the output at --pwm, so every later beacon would change nothing on it.
     "servo": BeaconCommand(
-        lambda s, n: _do(mavlink.MAV_CMD_DO_SET_SERVO, s.servo, s.pwm), _ARDUPILOT, "DO_SET_SERVO"
+        lambda s, n: _do(mavlink.MAV_CMD_DO_REPEAT_SERVO, s.servo, s.pwm, 1, max(s.hold, 0.1)),
+        _ARDUPILOT,
+        "DO_REPEAT_SERVO",
     ),
     "digicam": BeaconCommand(
         lambda s, n: _do(mavlink.MAV_CMD_DO_DIGICAM_CONTROL, p5=1), _BOTH, "DO_DIGICAM_CONTROL"

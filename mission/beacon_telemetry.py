@@ -3,7 +3,8 @@
 Shared by the offline .tlog writer and sim-vehicle, so a simulated log and a live one say the
 same thing: CAMERA_FEEDBACK (ArduPilot) or CAMERA_TRIGGER (PX4) for a camera-style broadcast,
 RELAY_STATUS for a relay (and its drop half a DO_REPEAT_RELAY period later), SERVO_OUTPUT_RAW
-for a servo. A Lua script message leaves no trace: only the script itself could send one.
+for a servo (and its return to trim half a DO_REPEAT_SERVO period later). A Lua script message
+leaves no trace: only the script itself could send one.
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ from typing import Any
 from pymavlink.dialects.v20 import ardupilotmega as mavlink  # CAMERA_FEEDBACK is ArduPilot's
 
 from mission.vehicle import Event
+
+SERVO_TRIM_PWM = 1500  # ArduPilot's SERVOn_TRIM default: where DO_REPEAT_SERVO returns to
 
 
 @dataclass(frozen=True)
@@ -56,8 +59,16 @@ def beacon_messages(
             on &= ~bit
         return msgs, on
     if d["kind"] == "servo":
-        pwm = [0] * 16
-        if 1 <= int(d["servo"]) <= 16:
-            pwm[int(d["servo"]) - 1] = int(d["pwm"])
-        return [(0.0, mav.servo_output_raw_encode(boot_ms * 1000 & 0xFFFFFFFF, 0, *pwm))], relays
+
+        def outputs(delay: float, value: int) -> Any:
+            pwm = [0] * 16
+            if 1 <= int(d["servo"]) <= 16:
+                pwm[int(d["servo"]) - 1] = value
+            usec = (boot_ms + int(delay * 1000)) * 1000 & 0xFFFFFFFF
+            return (delay, mav.servo_output_raw_encode(usec, 0, *pwm))
+
+        msgs = [outputs(0.0, int(d["pwm"]))]
+        if "period" in d:  # DO_REPEAT_SERVO: back to trim half a period later
+            msgs.append(outputs(0.5 * float(d["period"]), SERVO_TRIM_PWM))
+        return msgs, relays
     return [], relays

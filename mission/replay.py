@@ -23,9 +23,14 @@ from geo.frame import LocalFrame
 from mission.model import Mission
 from mission.vehicle import (
     DO_JUMP,
+    DO_REPEAT_SERVO,
+    DO_SEND_SCRIPT_MESSAGE,
+    DO_SET_SERVO,
     MISSION_STATE_COMPLETE,
+    NAV_LOITER_UNLIM,
     NAV_RETURN_TO_LAUNCH,
     NAV_TAKEOFF,
+    VehicleParams,
     onboard_items,
 )
 from planning.trajectory import true_runs
@@ -35,7 +40,13 @@ _AUTOPILOT_INVALID = 8
 _NAV_LAST = 95  # MAV_CMD_NAV_LAST: commands below it are NAV commands
 TOLERANCE_M = 0.5  # default: positions this close to a boundary count as on it (GPS accuracy)
 _CAMERA = ("CAMERA_FEEDBACK", "CAMERA_TRIGGER")
-_WANTED = {"HEARTBEAT", "GLOBAL_POSITION_INT", "MISSION_ITEM_REACHED", "MISSION_CURRENT", "RELAY_STATUS", *_CAMERA}
+_WANTED = {"HEARTBEAT", "GLOBAL_POSITION_INT", "MISSION_ITEM_REACHED", "MISSION_CURRENT", "RELAY_STATUS",
+           "SERVO_OUTPUT_RAW", *_CAMERA}
+# An autopilot that streams SERVO_OUTPUT_RAW sends its first one within seconds of the log start; a
+# first sample later than this came with a change (the event-driven telemetry of sim-vehicle and our .tlog).
+_STREAM_GRACE_S = 5.0
+_SERVO_PORT_WIDTH = 8  # SERVO_OUTPUT_RAW.port: a set of 8 outputs (0 = MAIN 1-8, 1 = AUX 9-16)
+_LOITER_REACH = 2.0  # a final LOITER_UNLIM counts as reached within this many acceptance radii
 
 
 @dataclass
@@ -61,6 +72,9 @@ class FlightLog:
     reached: list[tuple[float, int]] = field(default_factory=list)
     current: list[tuple[float, int, int]] = field(default_factory=list)  # time, seq, mission_state
     beacons: list[dict[str, Any]] = field(default_factory=list)
+    start: float = 0.0  # epoch s of the vehicle's first message
+    servo_t: np.ndarray = field(default_factory=lambda: np.zeros(0))  # SERVO_OUTPUT_RAW times
+    servo_pwm: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # [sample, output - 1], NaN: not sent
 
 
 def _raw_messages(path: Path) -> tuple[list[Any], FlightLog]:
@@ -133,7 +147,9 @@ def read_tlog(path: str | Path) -> FlightLog:
 
 def _collect(log: FlightLog, msgs: list[Any]) -> None:
     rows = []
+    servos: list[tuple[float, int, list[int]]] = []
     relays = 0
+    log.start = float(msgs[0]._timestamp) if msgs else 0.0
     for m in msgs:
         kind, t = m.get_type(), float(m._timestamp)
         if kind == "GLOBAL_POSITION_INT":
@@ -148,6 +164,8 @@ def _collect(log: FlightLog, msgs: list[Any]) -> None:
         elif kind == "CAMERA_FEEDBACK":
             log.beacons.append({"t": t, "source": kind, "lat": m.lat * 1e-7, "lon": m.lng * 1e-7,
                                 "alt_rel": float(m.alt_rel), "index": int(m.img_idx)})
+        elif kind == "SERVO_OUTPUT_RAW":
+            servos.append((t, int(m.port), [int(getattr(m, f"servo{k}_raw", 0) or 0) for k in range(1, 17)]))
         elif kind == "CAMERA_TRIGGER":
             log.beacons.append({"t": t, "source": kind, "index": int(m.seq)})
         elif kind == "RELAY_STATUS":
@@ -158,11 +176,75 @@ def _collect(log: FlightLog, msgs: list[Any]) -> None:
                     log.beacons.append({"t": t, "source": kind, "index": bit})
     table = np.array(sorted(rows), dtype=float).reshape(-1, 5)
     log.t, log.lat, log.lon, log.alt_rel, log.alt_amsl = table.T
-    for b in log.beacons:  # no position in the message: where the vehicle was at that time
+    _place(log, log.beacons)
+    servos.sort(key=lambda r: r[0])
+    width = _SERVO_PORT_WIDTH * max((port for _, port, _ in servos), default=0) + 16
+    log.servo_t = np.array([t for t, _, _ in servos], dtype=float)
+    log.servo_pwm = np.full((len(servos), width), np.nan)
+    for i, (_, port, pwm) in enumerate(servos):
+        log.servo_pwm[i, _SERVO_PORT_WIDTH * port:_SERVO_PORT_WIDTH * port + 16] = pwm
+
+
+def _place(log: FlightLog, beacons: list[dict[str, Any]]) -> None:
+    """Broadcasts whose message has no position: where the vehicle was at that time."""
+    for b in beacons:
         if "lat" not in b and log.t.size:
             b["lat"] = float(np.interp(b["t"], log.t, log.lat))
             b["lon"] = float(np.interp(b["t"], log.t, log.lon))
             b["alt_rel"] = float(np.interp(b["t"], log.t, log.alt_rel))
+
+
+def servo_broadcasts(log: FlightLog, mission: Mission) -> tuple[list[dict[str, Any]], list[str]]:
+    """Broadcasts of the plan's servo items seen in the log, and notes on what the log cannot show.
+
+    Why edges and not messages: autopilots stream SERVO_OUTPUT_RAW periodically, so a broadcast is
+    a sample where an output the plan's DO_SET_SERVO / DO_REPEAT_SERVO items drive changes to the
+    PWM they set (p1 output, p2 PWM). A first sample at the start of the log has no known
+    predecessor and is not counted.
+    """
+    items = [it for it in mission.items
+             if it.command in (DO_SET_SERVO, DO_REPEAT_SERVO) and np.isfinite(it.params[:2]).all()]
+    pairs = sorted({(int(it.params[0]), int(it.params[1])) for it in items})
+    notes = []
+    last: dict[int, int] = {}
+    repeats = 0
+    for it in items:
+        if it.command == DO_SET_SERVO:
+            repeats += last.get(int(it.params[0])) == int(it.params[1])
+            last[int(it.params[0])] = int(it.params[1])
+    if repeats:
+        notes.append(f"{repeats} of the plan's DO_SET_SERVO items set the PWM their output already has: "
+                     "they do not change it, so no log can show them")
+    found = []
+    for servo, pwm in pairs:
+        if not 1 <= servo <= log.servo_pwm.shape[1]:
+            notes.append(f"servo {servo}: not in any SERVO_OUTPUT_RAW of the log: its broadcasts cannot be counted")
+            continue
+        column = log.servo_pwm[:, servo - 1]
+        sent = ~np.isnan(column)
+        t, at = log.servo_t[sent], column[sent] == pwm
+        if not t.size:
+            notes.append(f"servo {servo}: not in any SERVO_OUTPUT_RAW of the log: its broadcasts cannot be counted")
+            continue
+        before = np.concatenate([[t[0] - log.start <= _STREAM_GRACE_S], at[:-1]])
+        if at[0] and before[0]:
+            notes.append(f"servo {servo}: already at {pwm} us in the first sample: a change before it cannot be seen")
+        found += [{"t": float(x), "source": "SERVO_OUTPUT_RAW", "index": servo, "pwm": pwm}
+                  for x in t[at & ~before]]
+    _place(log, found)
+    return found, notes
+
+
+def beacon_notes(log: FlightLog, mission: Mission | None) -> list[str]:
+    """What the broadcast count leaves out, so a 0 is never silent."""
+    if mission is None:
+        return ["servo broadcasts not counted without --plan (its DO_SET_SERVO items name the output and PWM)"] \
+            if log.servo_t.size else []
+    scripts = sum(it.command == DO_SEND_SCRIPT_MESSAGE for it in mission.items)
+    if not scripts:
+        return []
+    return [f"{scripts} DO_SEND_SCRIPT_MESSAGE item(s) in the plan: script broadcasts leave no trace in "
+            "telemetry and cannot be audited from the log"]
 
 
 def planned_path(mission: Mission, frame: LocalFrame) -> np.ndarray:
@@ -232,6 +314,11 @@ def audit(log: FlightLog, scene: Any = None, mission: Mission | None = None,
     steps = np.hypot(*np.diff(xy, axis=0).T) if len(xy) > 1 else np.zeros(0)
     dt = np.diff(log.t)
     reached = sorted({s for _, s in log.reached})
+    beacons, notes = list(log.beacons), beacon_notes(log, mission)
+    if mission is not None:
+        servo, servo_notes = servo_broadcasts(log, mission)
+        beacons = sorted(beacons + servo, key=lambda b: b["t"])
+        notes += servo_notes
     report: dict[str, Any] = {
         "log": log.path,
         "bytes": log.size,
@@ -253,11 +340,12 @@ def audit(log: FlightLog, scene: Any = None, mission: Mission | None = None,
             "completed": any(state == MISSION_STATE_COMPLETE for _, _, state in log.current),
         },
         "beacons": {
-            "count": len(log.beacons),
-            "by_message": {k: sum(b["source"] == k for b in log.beacons) for k in sorted({b["source"] for b in log.beacons})},
+            "count": len(beacons),
+            "by_message": {k: sum(b["source"] == k for b in beacons) for k in sorted({b["source"] for b in beacons})},
             "broadcasts": [{"time_s": round(b["t"] - t0, 2), "lat": round(b["lat"], 8), "lon": round(b["lon"], 8),
                             "alt_rel": round(b["alt_rel"], 2), "message": b["source"], "index": b["index"]}
-                           for b in log.beacons],
+                           for b in beacons],
+            "notes": notes,
         },
     }
     violations: list[str] = []
@@ -295,7 +383,8 @@ def _plan_part(log: FlightLog, mission: Mission, frame: LocalFrame, xy: np.ndarr
     xte = shapely.distance(shapely.points(xy), line)
     first = 1 if mission.firmware == "ardupilot" else 0
     expected = [first + i for i, it in enumerate(mission.items) if it.command != DO_JUMP]
-    done = set(reached)
+    held = _loiter_held(log, mission, frame, xy, first)
+    done = set(reached) | set(held)
     part: dict[str, Any] = {
         "plan": mission.source,
         "cross_track_m": {"p50": round(float(np.percentile(xte, 50)), 2), "p95": round(float(np.percentile(xte, 95)), 2),
@@ -303,6 +392,7 @@ def _plan_part(log: FlightLog, mission: Mission, frame: LocalFrame, xy: np.ndarr
         "planned_length_m": round(float(np.hypot(*np.diff(path, axis=0).T).sum()), 2) if len(path) > 1 else 0.0,
         "items": len(expected),
         "items_not_reached": [s for s in expected if s not in done],
+        "reached_by_position": held,
     }
     for n, fence in enumerate(mission.fence):
         lat, lon = np.array(fence.vertices, dtype=float).T
@@ -319,6 +409,24 @@ def _plan_part(log: FlightLog, mission: Mission, frame: LocalFrame, xy: np.ndarr
     return part
 
 
+def _loiter_held(log: FlightLog, mission: Mission, frame: LocalFrame, xy: np.ndarray, first: int) -> list[int]:
+    """The final NAV_LOITER_UNLIM, if the flight ends holding it (no autopilot reports it reached).
+
+    Held: the last MISSION_CURRENT points at it and the last position is within _LOITER_REACH
+    acceptance radii of it (lat = lon = 0: it holds wherever it is).
+    """
+    if not mission.items or mission.items[-1].command != NAV_LOITER_UNLIM or not log.current:
+        return []
+    seq, item = first + len(mission.items) - 1, mission.items[-1]
+    if sorted(log.current, key=lambda c: c[0])[-1][1] != seq:
+        return []
+    if item.lat == 0.0 and item.lon == 0.0:
+        return [seq]
+    x, y = frame.to_local(np.array([item.lon]), np.array([item.lat]))
+    near = np.hypot(xy[-1, 0] - x[0], xy[-1, 1] - y[0]) <= _LOITER_REACH * VehicleParams().acceptance_radius
+    return [seq] if near else []
+
+
 def summary_lines(report: dict[str, Any]) -> list[str]:
     """The human-readable report."""
     v, s, a = report["vehicle"], report["samples"], report["altitude_m"]
@@ -332,6 +440,7 @@ def summary_lines(report: dict[str, Any]) -> list[str]:
         f"mission items reached: {len(report['mission']['items_reached'])}"
         + (f" {report['mission']['items_reached']}" if len(report["mission"]["items_reached"]) <= 30 else ""),
         f"beacon broadcasts: {report['beacons']['count']} {report['beacons']['by_message'] or ''}".rstrip(),
+        *(f"  note: {n}" for n in report["beacons"]["notes"]),
     ]
     if "area" in report:
         ar = report["area"]
@@ -350,4 +459,4 @@ def summary_lines(report: dict[str, Any]) -> list[str]:
     return lines
 
 
-__all__ = ["FlightLog", "audit", "planned_path", "read_tlog", "summary_lines"]
+__all__ = ["FlightLog", "audit", "beacon_notes", "planned_path", "read_tlog", "servo_broadcasts", "summary_lines"]

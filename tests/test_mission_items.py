@@ -127,7 +127,7 @@ def test_beacon_outputs_must_exist() -> None:
     "name, command, p",
     [
         ("relay", 182, (3.0, 1.0, 2.0)),
-        ("servo", 183, (9.0, 1700.0, 0.0)),
+        ("servo", 184, (9.0, 1700.0, 1.0)),
         ("digicam", 203, (0.0, 0.0, 0.0)),
         ("image", 2000, (0.0, 0.0, 1.0)),
         ("script", 217, (4.0, 5.0, 0.0)),
