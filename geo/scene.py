@@ -19,7 +19,7 @@ import shapely
 from shapely.geometry import MultiPolygon, Polygon, box
 from shapely.geometry.base import BaseGeometry
 
-from geo.errors import InputError
+from geo.errors import InputError, read_text
 from geo.frame import LocalFrame
 
 ROLES = ("area", "obstacle", "node", "home")
@@ -69,12 +69,7 @@ def _fail(where: str, what: str) -> InputError:
 
 
 def _read_json(path: Path) -> Any:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not JSON: not UTF-8 text") from None
+    text = read_text(path, "JSON")
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:

@@ -40,7 +40,7 @@ def test_a_new_split_removes_the_sorties_of_an_earlier_run(tmp_path, paper_scene
     unrelated.write_text("kept")
     assert main([str(paper_scene_path), *FAST, "--max-items", "60", "-o", str(target)]) == 0
     fewer = sorted(p.name for p in tmp_path.glob("z_*.plan") if p != unrelated)
-    assert 1 < len(fewer) < len(many)
+    assert len(many) > len(fewer) > 1
     assert fewer == [f"z_{k}.plan" for k in range(1, len(fewer) + 1)]
     assert "removed" in capsys.readouterr().err
     assert main([str(paper_scene_path), *FAST, "-o", str(target)]) == 0

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from geo.errors import InputError
+from geo.errors import InputError, read_text
 from mission.model import Mission
 
 
@@ -19,12 +19,7 @@ def read_mission(path: str | Path) -> Mission:
     from mission.formats.waypoints import parse_waypoints
 
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a mission file: not UTF-8 text") from None
+    text = read_text(path, "a mission file", encoding="utf-8-sig")  # Mission Planner may write a BOM
     head = text.lstrip()
     if head.startswith("{"):
         return parse_plan(text, str(path))
