@@ -151,13 +151,10 @@ class Session:
 
     def upload(self, plan: str, source: str = "mission") -> dict[str, int]:
         """Import .plan text with MAVSDK (for this vehicle's firmware) and upload all of it."""
-        from mavsdk.plugins.mission_raw.mission_raw import MissionRawError
+        from mission.formats.mavsdk_import import import_plan_text
 
         mr = self.mission_raw
-        try:
-            data = mr.import_qgroundcontrol_mission_from_string(plan)
-        except MissionRawError as exc:
-            raise InputError(f"{source}: MAVSDK refuses this mission: {exc.result.name}") from None
+        data = import_plan_text(mr, plan, source)
         if not data.mission_items:
             raise InputError(f"{source}: the mission has no items")
         kinds = [

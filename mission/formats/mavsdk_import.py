@@ -8,7 +8,7 @@ plannedHomePosition as item 0 for ArduPilot only.
     with offline_mission_raw("px4") as mission_raw:
         data = import_plan(mission_raw, "area.plan")   # MissionImportData
 
-The upload code passes its real MissionRaw to import_plan() instead.
+The upload code passes its real MissionRaw to import_plan_text() instead.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from geo.errors import InputError
+from geo.errors import InputError, read_text
 from mission.model import FIRMWARE_AUTOPILOT
 
 _DISCOVERY_TIMEOUT_S = 5.0
@@ -53,10 +53,15 @@ def offline_mission_raw(firmware: str = "ardupilot") -> Iterator[Any]:
 
 
 def import_plan(mission_raw: Any, path: str | Path) -> Any:
-    """MAVSDK's MissionImportData for a .plan; InputError (one line) if MAVSDK refuses it."""
+    """MAVSDK's MissionImportData for a .plan file; InputError (one line) if MAVSDK refuses it."""
+    return import_plan_text(mission_raw, read_text(Path(path), "a .plan"), str(path))
+
+
+def import_plan_text(mission_raw: Any, text: str, source: str) -> Any:
+    """MAVSDK's MissionImportData for .plan text; InputError naming `source` if MAVSDK refuses it."""
     from mavsdk.plugins.mission_raw.mission_raw import MissionRawError
 
     try:
-        return mission_raw.import_qgroundcontrol_mission(str(path))
+        return mission_raw.import_qgroundcontrol_mission_from_string(text)
     except MissionRawError as exc:
-        raise InputError(f"{path}: MAVSDK refuses this .plan: {exc.result.name}") from None
+        raise InputError(f"{source}: MAVSDK refuses this .plan: {exc.result.name}") from None
