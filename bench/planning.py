@@ -27,9 +27,9 @@ from shapely.geometry import box
 
 from geo.scene import load_scene  # noqa: E402
 from planning.cells import decompose  # noqa: E402
-from planning.global_ import PLANNERS, aca  # noqa: E402
 from planning.graph import build_graph  # noqa: E402
-from planning.local import PATTERNS  # noqa: E402
+from planning.patterns import PATTERNS  # noqa: E402
+from planning.routes import PLANNERS, aca  # noqa: E402
 from planning.trajectory import complete_trajectory  # noqa: E402
 from planning.workspace import Workspace  # noqa: E402
 

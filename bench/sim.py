@@ -1,7 +1,7 @@
 """Offline simulation speed: simulated seconds per wall second on the paper scenario's 20 m mission.
 
 Plans the scenario at l = 20 m with `mission-gen plan` (its sorties), then flies every sortie
-with mission.sim.fly (10 Hz samples), and again with the .tlog recording `simulate --tlog` adds.
+with mission.fly.sim.fly (10 Hz samples), and again with the .tlog recording `simulate --tlog` adds.
 Goal: over 1000x real time. The upload benchmark (650 items to sim-vehicle) is bench/upload.py.
 
     /work/venv/bin/python bench/sim.py [--scene PATH] [--cell-size 20]
@@ -18,9 +18,9 @@ from pathlib import Path
 from _root import ROOT  # noqa: I001  (first: puts the checkout ahead of bench/)
 
 from mission.cli import main as cli  # noqa: E402
+from mission.fly.sim import fly, report  # noqa: E402
 from mission.formats import read_mission  # noqa: E402
-from mission.sim import fly, report  # noqa: E402
-from mission.tlog import write_flight_tlog  # noqa: E402
+from mission.logs.tlog import write_flight_tlog  # noqa: E402
 
 GOAL = 1000.0
 DEFAULT_SCENE = ROOT / "examples" / "paper_fig2.geojson"

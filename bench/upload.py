@@ -21,9 +21,9 @@ from pathlib import Path
 
 from _root import ROOT  # noqa: I001  (first: puts the checkout ahead of bench/)
 
+from mission.fly.upload import Session  # noqa: E402
 from mission.formats.plan import dumps_plan  # noqa: E402
 from mission.model import FRAME_GLOBAL_RELATIVE_ALT, Mission, MissionItem  # noqa: E402
-from mission.upload import Session  # noqa: E402
 
 GOAL_S = 2.0
 ITEMS = 650  # on the vehicle, home included

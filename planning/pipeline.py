@@ -12,9 +12,9 @@ import numpy as np
 from geo.errors import InputError
 from planning import metrics
 from planning.cells import Grid, decompose, node_counts
-from planning.global_ import PLANNERS
 from planning.graph import ConnectivityGraph, build_graph
-from planning.local import PATTERNS
+from planning.patterns import PATTERNS
+from planning.routes import PLANNERS
 from planning.trajectory import Trajectory, complete_trajectory
 from planning.workspace import Workspace
 

@@ -1,19 +1,10 @@
-"""Shared fixtures: where the read-only shared data lives."""
+"""Shared fixtures: the data files the tests read, all inside the repository."""
 
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
-EXAMPLE = ROOT / "examples" / "paper_fig2.geojson"
-
-
-@pytest.fixture(scope="session")
-def shared() -> Path:
-    """../shared beside the checkout (CI has it); tests needing it fail loudly if it is missing."""
-    path = ROOT.parent / "shared"
-    assert path.is_dir(), f"{path} is missing: the shared data set must sit beside the checkout"
-    return path
+from tests.paths import EXAMPLE
 
 
 @pytest.fixture(scope="session")

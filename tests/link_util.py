@@ -15,9 +15,8 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from mission.mavlink_env import mavutil
+from tests.paths import EXAMPLE, ROOT  # noqa: F401  (EXAMPLE is re-exported for the link tests)
 
-ROOT = Path(__file__).resolve().parent.parent
-EXAMPLE = ROOT / "examples" / "paper_fig2.geojson"
 # What a MISSION_ITEM_INT carries; 'current' differs between upload and download by design.
 FIELDS = (
     "seq",

@@ -20,9 +20,9 @@ from mission.model import (
     Mission,
     MissionItem,
 )
+from tests.paths import MISSION_PLANNER_FILE
 
-DATA = Path(__file__).parent / "data"
-MP_FILE = DATA / "mission_planner_mission.waypoints"
+MP_FILE = MISSION_PLANNER_FILE
 
 
 def _mission(firmware: str = "ardupilot") -> Mission:
@@ -101,10 +101,10 @@ def test_waypoints_load_in_pymavlink(tmp_path: Path) -> None:
     assert loader.wp(4).command == 16 and loader.wp(4).param1 == 1.0
 
 
-def test_mission_planner_file_reads_back_with_the_same_items(shared: Path) -> None:
+def test_mission_planner_file_reads_back_with_the_same_items() -> None:
     lines = MP_FILE.read_text().split("\n")[1:]
     rows = [line.split() for line in lines if line.strip()]
-    for source in (MP_FILE, shared / "real_logs" / "mission_planner_mission.waypoints"):
+    for source in (MP_FILE,):
         mission = read_mission(source)
         assert mission.home == (float(rows[0][8]), float(rows[0][9]), float(rows[0][10]))
         assert len(mission.items) == len(rows) - 1 == 6

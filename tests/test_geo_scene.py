@@ -10,6 +10,7 @@ from shapely.geometry import box
 from geo.errors import InputError
 from geo.scene import load_scene
 from tests.geojson_util import feature, write_scene
+from tests.paths import MUMBAI
 
 SQUARE = [[[0.0, 0.0], [0.001, 0.0], [0.001, 0.001], [0.0, 0.001], [0.0, 0.0]]]
 
@@ -135,8 +136,8 @@ def test_area_from_bounds_and_obstacle_files(tmp_path):
     assert len(s2.obstacles) == 2
 
 
-def test_mumbai_buildings_load_as_obstacles(shared):
-    s = load_scene(shared / "real_world" / "mumbai_buildings.geojson", area_from_bounds=30.0)
+def test_mumbai_buildings_load_as_obstacles():
+    s = load_scene(MUMBAI, area_from_bounds=30.0)
     assert len(s.obstacles) >= 147
     assert all(s.area.contains(o) for o in s.obstacles)
 

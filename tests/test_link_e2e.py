@@ -1,4 +1,5 @@
 """The whole chain over 127.0.0.1: plan -> `sim-vehicle` (a subprocess) -> `upload` (MAVSDK) ->
+from tests.paths import MISSION_PLANNER_FILE
 flight -> the vehicle's .tlog audited by `replay`; with packet loss; with MAVProxy; bad inputs.
 
 Ports are picked at runtime; every wait is bounded; every vehicle process is killed at the end.
@@ -29,6 +30,7 @@ from tests.link_util import (
     output,
     sim_vehicle,
 )
+from tests.paths import MISSION_PLANNER_FILE
 
 SPEEDUP = "200"
 
@@ -61,7 +63,7 @@ def _flying_vehicle(tmp_path: Path, port: int, *args: str):
 
 def _held_by_mavsdk(port: int) -> list[tuple]:
     """The mission the vehicle holds, downloaded through MAVSDK (a link without loss)."""
-    from mission.upload import Session
+    from mission.fly.upload import Session
 
     with Session(f"udpin://127.0.0.1:{port}", timeout_s=20) as session:
         session.connect()
@@ -226,8 +228,8 @@ def test_fence_and_rally_points_are_uploaded_with_the_mission(
 
 
 @pytest.mark.timeout(60)
-def test_a_mission_planner_file_uploads_with_its_home(shared, idle_vehicle, capsys):
-    source = shared / "real_logs" / "mission_planner_mission.waypoints"
+def test_a_mission_planner_file_uploads_with_its_home(idle_vehicle, capsys):
+    source = MISSION_PLANNER_FILE
     rc, out, err = _upload(capsys, source, idle_vehicle, "--timeout", "20", "--json")
     assert rc == 0, err
     assert json.loads(out)["uploaded"]["mission"] == len(read_mission(source).items) + 1

@@ -10,10 +10,10 @@ import math
 
 import pytest
 
-from mission.autopilots import AUTOPILOTS
-from mission.link import Link
-from mission.mavlink_env import mavutil
-from mission.mission_protocol import (
+from mission.firmware import AUTOPILOTS
+from mission.fly.autopilot import MockAutopilot, check_item
+from mission.fly.link import Link
+from mission.fly.protocol import (
     FENCE,
     GIVE_UP_S,
     MISSION,
@@ -21,7 +21,7 @@ from mission.mission_protocol import (
     MissionServer,
     WireItem,
 )
-from mission.mock_autopilot import MockAutopilot, check_item
+from mission.mavlink_env import mavutil
 
 mavlink = mavutil().mavlink
 GCS = (245, 190)

@@ -11,8 +11,8 @@ import pytest
 
 from geo.frame import LocalFrame
 from mission.cli import main
+from mission.fly.sim import fly
 from mission.formats import read_mission
-from mission.sim import fly
 from tests.link_util import EXAMPLE, ROOT
 
 LOGS = ROOT / "sitl_logs"

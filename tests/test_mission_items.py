@@ -10,8 +10,14 @@ import shapely
 
 from geo.errors import InputError
 from geo.frame import LocalFrame
-from mission.beacon import COMMANDS, BeaconSettings, beacon_item, check_beacon, trigger_positions
-from mission.items import FlightSettings, Stop, build_route, mission_items
+from mission.build.beacon import (
+    COMMANDS,
+    BeaconSettings,
+    beacon_item,
+    check_beacon,
+    trigger_positions,
+)
+from mission.build.items import FlightSettings, Stop, build_route, mission_items
 from mission.model import FRAME_GLOBAL_RELATIVE_ALT, FRAME_MISSION
 from planning.trajectory import Trajectory
 

@@ -10,10 +10,11 @@ import shapely
 
 from geo.errors import InputError
 from geo.frame import LocalFrame
-from mission.beacon import BeaconSettings
-from mission.items import FlightSettings
-from mission.sorties import Limits, Transits, build_sorties, path_time, stop_flags
+from mission.build.beacon import BeaconSettings
+from mission.build.items import FlightSettings
+from mission.build.sorties import Limits, build_sorties, path_time, stop_flags
 from planning.pipeline import PlanOptions, plan
+from planning.transits import Transits
 from planning.workspace import Workspace
 
 FRAME = LocalFrame(36.0, 120.12)

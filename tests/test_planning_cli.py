@@ -12,6 +12,7 @@ from geo.scene import load_scene
 from mission.cli import main
 from planning.workspace import Workspace
 from tests.geojson_util import feature, write_scene
+from tests.paths import MUMBAI
 
 LON, LAT = 120.12, 36.0
 SQUARE = [
@@ -201,8 +202,8 @@ def test_empty_cells_split_by_a_narrow_gap_name_the_components(tmp_path, capsys)
     assert rc == 0, err
 
 
-def test_mumbai_buildings_as_obstacles(tmp_path, capsys, shared):
-    buildings = shared / "real_world" / "mumbai_buildings.geojson"
+def test_mumbai_buildings_as_obstacles(tmp_path, capsys):
+    buildings = MUMBAI
     # Their bounding box + 30 m loads; at 10 m some courtyards become separate components.
     err = _one_line_exit_2(
         capsys,

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,18 +11,19 @@ import shapely
 
 from geo.scene import load_scene
 from planning.cells import EMPTY
-from planning.global_ import PLANNERS
 from planning.pipeline import PlanOptions, decomposition, plan
+from planning.routes import PLANNERS
 from planning.workspace import Workspace
+from tests.paths import EXAMPLE_README
 from tests.planning_checks import check_inside_empty_cells, check_planner_walk, reference_aca
 
 SIZES = (50.0, 25.0, 20.0)
 R = 5.0
 
 
-def reference_table(shared: Path) -> dict[float, tuple[int, int, int, int]]:
-    """The independent reference figures of ../shared/scenarios/README.md."""
-    text = (shared / "scenarios" / "README.md").read_text()
+def reference_table() -> dict[float, tuple[int, int, int, int]]:
+    """The independent reference figures of examples/README.md (the scenario's own README)."""
+    text = EXAMPLE_README.read_text()
     rows = re.findall(
         r"^\|\s*(\d+) m\s*\|\s*(\d+)\s*\|\s*(\d+)\s*\|\s*(\d+)\s*\|\s*(\d+)\s*\|", text, re.M
     )
@@ -51,15 +51,9 @@ def results(workspace):
     return out
 
 
-def test_example_is_the_shared_scenario(paper_scene_path, shared):
-    assert (
-        paper_scene_path.read_bytes() == (shared / "scenarios" / "paper_fig2.geojson").read_bytes()
-    )
-
-
 @pytest.mark.parametrize("size", SIZES)
-def test_counts_equal_reference_table(results, shared, size):
-    empty, mixed, full, localizable = reference_table(shared)[size]
+def test_counts_equal_reference_table(results, size):
+    empty, mixed, full, localizable = reference_table()[size]
     report = results[size, "greedy"].report
     assert report["cells"] == {"empty": empty, "mixed": mixed, "full": full}
     assert report["nodes"] == {

@@ -14,10 +14,10 @@ from geo.errors import InputError
 from geo.frame import LocalFrame
 from geo.scene import load_scene
 from planning.cells import EMPTY, FULL, MIXED, OUTSIDE, Grid, decompose
-from planning.global_ import PLANNERS, aca
 from planning.graph import build_graph
-from planning.local import PATTERNS
+from planning.patterns import PATTERNS
 from planning.pipeline import PlanOptions, plan
+from planning.routes import PLANNERS, aca
 from planning.trajectory import complete_trajectory
 from planning.workspace import Workspace
 from tests.geojson_util import write_scene

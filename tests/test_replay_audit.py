@@ -18,6 +18,7 @@ from mission.formats import read_mission
 from mission.formats.plan import dumps_plan
 from mission.model import FRAME_GLOBAL_RELATIVE_ALT, Mission, MissionItem
 from planning.workspace import Workspace
+from tests.paths import ARDUPILOT_TLOG, EXAMPLE
 from tests.vehicle_util import LAND, TAKEOFF, TRIGG_DIST, WAYPOINT, do, geodesic_length
 
 
@@ -28,8 +29,8 @@ def replay(capsys, *argv: str) -> tuple[int, dict, str]:
 
 
 @pytest.fixture(scope="module")
-def scene_path(shared) -> Path:
-    return shared / "scenarios" / "paper_fig2.geojson"
+def scene_path() -> Path:
+    return EXAMPLE
 
 
 @pytest.fixture(scope="module")
@@ -143,8 +144,8 @@ def independent_track(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, i
     return t, lat, lon, no_fix
 
 
-def test_real_arducopter_log_matches_its_own_positions(shared, capsys) -> None:
-    path = shared / "real_logs" / "arducopter_flight.tlog"
+def test_real_arducopter_log_matches_its_own_positions(capsys) -> None:
+    path = ARDUPILOT_TLOG
     code, r, _ = replay(capsys, str(path))
     assert code == 0
     assert r["vehicle"]["sysid"] == 1 and r["vehicle"]["mav_type"] == 2  # a quadrotor, not the GCS (255)
@@ -183,7 +184,7 @@ def test_unreadable_logs_exit_2_in_one_line(paper_flight, tmp_path: Path, capsys
 
 
 def test_a_log_without_a_vehicle_exits_2(tmp_path: Path, capsys) -> None:
-    from mission.tlog import TlogWriter
+    from mission.logs.tlog import TlogWriter
 
     path = tmp_path / "gcs.tlog"
     with TlogWriter(path, system=255, component=190) as w:

@@ -10,8 +10,8 @@ import pytest
 
 from mission.cli import main
 from mission.formats.plan import dumps_plan
+from mission.logs.tlog import TlogWriter
 from mission.model import Mission
-from mission.tlog import TlogWriter
 from tests.vehicle_util import FRAME, SCRIPT, SERVO, TAKEOFF, WAYPOINT, do, mission, nav
 
 LOITER_UNLIM = 17

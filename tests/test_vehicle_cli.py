@@ -10,11 +10,9 @@ import pytest
 
 from mission.cli import main
 from mission.formats.plan import dumps_plan
-from mission.tlog import SIM_EPOCH, TlogWriter
+from mission.logs.tlog import SIM_EPOCH, TlogWriter
+from tests.paths import EXAMPLE, MISSION_PLANNER_FILE
 from tests.vehicle_util import DIGICAM, JUMP, LAND, TAKEOFF, TRIGG_DIST, WAYPOINT, do, mission, nav
-
-DATA = Path(__file__).parent / "data"
-EXAMPLE = Path(__file__).parent.parent / "examples" / "paper_fig2.geojson"
 
 
 def write_plan(m, path: Path) -> None:
@@ -40,7 +38,7 @@ def run_json(capsys, *argv: str) -> tuple[int, dict, str]:
 
 
 def test_simulate_flies_every_waypoint_of_the_mission_planner_file(capsys) -> None:
-    code, report, err = run_json(capsys, str(DATA / "mission_planner_mission.waypoints"))
+    code, report, err = run_json(capsys, str(MISSION_PLANNER_FILE))
     assert code == 0
     assert report["items"] == 6 and report["items_reached"] == 6 and report["items_not_reached"] == []
     assert report["distance_m"] > 800 and report["flight_time_s"] > 100
@@ -98,10 +96,10 @@ def test_bad_inputs_fail_in_one_line_without_output(tmp_path: Path, capsys) -> N
     garbage.write_bytes(os.urandom(300))
     code = main(["simulate", str(garbage)])
     assert code == 2 and len(capsys.readouterr().err.strip().splitlines()) == 1
-    code = main(["simulate", str(DATA / "mission_planner_mission.waypoints"), "--tlog", str(tmp_path / "no" / "x.tlog")])
+    code = main(["simulate", str(MISSION_PLANNER_FILE), "--tlog", str(tmp_path / "no" / "x.tlog")])
     err = capsys.readouterr().err
     assert code == 2 and "does not exist" in err and not (tmp_path / "no").exists()
-    assert main(["simulate", str(DATA / "mission_planner_mission.waypoints"), "--wind", "north"]) == 2
+    assert main(["simulate", str(MISSION_PLANNER_FILE), "--wind", "north"]) == 2
     assert "--wind" in capsys.readouterr().err
 
 

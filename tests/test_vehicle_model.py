@@ -9,8 +9,9 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from mission.sim import fly, report
-from mission.vehicle import MISSION_STATE_COMPLETE, NAV_LOITER_UNLIM, Vehicle, VehicleParams
+from mission.fly.sim import fly, report
+from mission.fly.vehicle import MISSION_STATE_COMPLETE, NAV_LOITER_UNLIM, Vehicle, VehicleParams
+from tests.paths import MISSION_PLANNER_FILE
 from tests.vehicle_util import (
     DIGICAM,
     FRAME,
@@ -210,10 +211,10 @@ def test_loiter_time_holds_at_its_position() -> None:
     assert np.hypot(*xy[-1] - (40, 0)) < 0.5
 
 
-def test_mission_planner_file_altitudes_below_home_are_raised_with_a_warning(shared) -> None:
+def test_mission_planner_file_altitudes_below_home_are_raised_with_a_warning() -> None:
     from mission.formats import read_mission
 
-    m = read_mission(shared / "real_logs" / "mission_planner_mission.waypoints")
+    m = read_mission(MISSION_PLANNER_FILE)
     f = fly(m)
     assert report(f)["items_not_reached"] == []
     assert f.warnings and all("below ground" in w for w in f.warnings)

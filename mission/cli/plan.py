@@ -20,10 +20,10 @@ from typing import Any
 
 from geo.errors import InputError
 from mission.atomic import atomic_write, check_writable
-from mission.beacon import COMMANDS, MODES, BeaconSettings
+from mission.build.beacon import COMMANDS, MODES, BeaconSettings
+from mission.build.items import END_ACTIONS, FlightSettings
 from mission.cli.common import emit_report
 from mission.cli.planning_args import add_planning_arguments, load
-from mission.items import END_ACTIONS, FlightSettings
 
 # The GeoJSON output gets a double extension so that it can never be the input AREA.geojson.
 FORMATS = {"plan": ".plan", "waypoints": ".waypoints", "geojson": ".mission.geojson"}
@@ -158,8 +158,8 @@ def _summary(report: dict[str, Any]) -> str:
 
 def _settings(args: argparse.Namespace) -> tuple[FlightSettings, BeaconSettings, Any]:
     """The checked flight, beacon and limit settings (before any planning)."""
-    from mission.beacon import check_beacon
-    from mission.sorties import DEFAULT_MAX_ITEMS, Limits
+    from mission.build.beacon import check_beacon
+    from mission.build.sorties import DEFAULT_MAX_ITEMS, Limits
 
     flight = FlightSettings(
         args.altitude, args.speed, args.simplify_tolerance, args.end, args.firmware
@@ -198,7 +198,7 @@ def _render(
 
 
 def run(args: argparse.Namespace) -> int:
-    from mission.sorties import build_sorties, sorties_report
+    from mission.build.sorties import build_sorties, sorties_report
     from planning.pipeline import plan
 
     t0 = time.perf_counter()

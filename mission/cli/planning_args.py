@@ -8,9 +8,9 @@ import sys
 from geo.frame import LocalFrame
 from geo.scene import Scene, load_scene
 from mission.cli.common import non_negative, positive
-from planning.global_ import PLANNERS
-from planning.local import PATTERNS
+from planning.patterns import PATTERNS
 from planning.pipeline import PlanOptions
+from planning.routes import PLANNERS
 from planning.workspace import Workspace
 
 DEFAULTS = PlanOptions()

@@ -138,10 +138,10 @@ def _signals_stop(stop: Any) -> Iterator[None]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mission.autopilots import AUTOPILOTS
-    from mission.link import Link, open_link
-    from mission.mock_autopilot import MockAutopilot
-    from mission.vehicle import VehicleParams
+    from mission.firmware import AUTOPILOTS
+    from mission.fly.autopilot import MockAutopilot
+    from mission.fly.link import Link, open_link
+    from mission.fly.vehicle import VehicleParams
 
     if args.tlog:
         check_writable(args.tlog)
@@ -169,7 +169,7 @@ def run(args: argparse.Namespace) -> int:
     )
     writer = None
     if args.tlog:
-        from mission.tlog import TlogWriter
+        from mission.logs.tlog import TlogWriter
 
         writer = TlogWriter(args.tlog)
         link.record = lambda frame: writer.write_frame(frame, vehicle.epoch + vehicle.sim_time)

@@ -15,7 +15,7 @@ from dataclasses import replace
 
 from mission.atomic import check_writable
 from mission.cli.common import emit_report, non_negative, positive, progress
-from mission.sim import DEFAULT_MAX_TIME_S
+from mission.fly.sim import DEFAULT_MAX_TIME_S
 
 
 def wind_vector(text: str) -> tuple[float, float]:
@@ -43,9 +43,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from mission.fly.sim import fly, report
+    from mission.fly.vehicle import VehicleParams
     from mission.formats import read_mission
-    from mission.sim import fly, report
-    from mission.vehicle import VehicleParams
 
     if args.tlog:
         check_writable(args.tlog)
@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
                  max_time_s=args.max_time, progress=progress)
     result = report(flight)
     if args.tlog:
-        from mission.tlog import write_flight_tlog
+        from mission.logs.tlog import write_flight_tlog
 
         result["tlog"] = {"path": args.tlog, "records": write_flight_tlog(flight, args.tlog)}
     if args.json:

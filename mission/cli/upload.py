@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 from mission.cli.common import emit_report, positive, progress_bar
 
 if TYPE_CHECKING:
-    from mission.upload import Session
+    from mission.fly.upload import Session
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -55,7 +55,7 @@ def _follow(session: Session, total: int) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mission.upload import LinkError, Session, plan_text
+    from mission.fly.upload import LinkError, Session, plan_text
 
     text = plan_text(args.mission)
     with Session(args.connect, args.timeout, verbose=args.verbose) as session:

@@ -1,6 +1,7 @@
 """QGroundControl .plan (JSON): write what QGC and MAVSDK accept, read any QGC-written plan.
 
-Facts that matter (see ../shared/notes/mavlink.md): `version` 1 and mission `version` 2 are
+Facts that matter (QGroundControl `src/MissionManager/PlanMasterController.cc`, MAVSDK
+`mission_raw/mission_import.cpp`): `version` 1 and mission `version` 2 are
 integers; `geoFence` and `rallyPoints` are always present; home is `plannedHomePosition`, never an
 item; JSON has no NaN (MAVSDK refuses the `NaN` token), QGC's own spelling of NaN is `null`.
 """

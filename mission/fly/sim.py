@@ -19,8 +19,8 @@ from typing import Any, TypeVar
 import numpy as np
 
 from geo.errors import InputError
+from mission.fly.vehicle import DO_JUMP, Event, Vehicle, VehicleParams
 from mission.model import Mission
-from mission.vehicle import DO_JUMP, Event, Vehicle, VehicleParams
 
 T = TypeVar("T")
 CHUNK_S = 60.0  # simulated seconds per progress step

@@ -14,7 +14,7 @@ from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink  # CAMERA_FEEDBACK is ArduPilot's
 
-from mission.vehicle import Event
+from mission.fly.vehicle import Event
 
 SERVO_TRIM_PWM = 1500  # ArduPilot's SERVOn_TRIM default: where DO_REPEAT_SERVO returns to
 

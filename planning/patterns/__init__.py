@@ -11,7 +11,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from planning.local import scan
+from planning.patterns import scan
 
 Point = tuple[float, float]
 Pattern = Callable[[tuple[float, float, float, float], Point, "Point | None", float], np.ndarray]

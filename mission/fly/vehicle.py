@@ -10,7 +10,7 @@ allows), constant wind that the velocity controller learns and fights, and GPS n
 Gauss-Markov drift of the position estimate, which navigation and telemetry both use).
 Integration: ticks of at most params.tick (0.1 s), cheap enough for > 1000x real time offline.
 
-API, used by `mission.sim` (offline) and by the link helper's MAVLink vehicle (sim-vehicle):
+API, used by `mission.fly.sim` (offline) and by the link helper's MAVLink vehicle (sim-vehicle):
 
     v = Vehicle(home=(lat, lon, alt_amsl), params=VehicleParams(), seed=0, wind=(east, north),
                 gps_noise_m=0.0, firmware="ardupilot")     # or Vehicle.for_mission(mission, ...)

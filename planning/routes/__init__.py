@@ -11,8 +11,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from planning.global_ import aca, dfs, greedy
 from planning.graph import ConnectivityGraph
+from planning.routes import aca, dfs, greedy
 
 Planner = Callable[[ConnectivityGraph, "int | None"], np.ndarray]
 

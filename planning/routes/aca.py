@@ -38,8 +38,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planning.global_.walk import check_start, disconnected
 from planning.graph import ConnectivityGraph
+from planning.routes.walk import check_start, disconnected
 
 ALPHA, BETA, RHO, Q, ITER_MAX = 0.5, 1.0, 0.9, 2.0, 20
 SQRT2 = math.sqrt(2.0)

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from planning.global_.walk import check_start, depth_first_walk
 from planning.graph import ConnectivityGraph
+from planning.routes.walk import check_start, depth_first_walk
 
 
 def plan(graph: ConnectivityGraph, start: int | None = None) -> np.ndarray:

@@ -19,7 +19,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from geo.errors import InputError
 from geo.frame import LocalFrame
-from mission.beacon import BeaconSettings
+from mission.build.beacon import BeaconSettings
 from mission.model import FRAME_GLOBAL_RELATIVE_ALT, FRAME_MISSION, MissionItem
 from planning.trajectory import Trajectory, true_runs
 

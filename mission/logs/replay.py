@@ -20,8 +20,7 @@ from shapely.geometry.base import BaseGeometry
 
 from geo.errors import InputError
 from geo.frame import LocalFrame
-from mission.model import Mission
-from mission.vehicle import (
+from mission.fly.vehicle import (
     DO_JUMP,
     DO_REPEAT_SERVO,
     DO_SEND_SCRIPT_MESSAGE,
@@ -33,6 +32,7 @@ from mission.vehicle import (
     VehicleParams,
     onboard_items,
 )
+from mission.model import Mission
 from planning.trajectory import true_runs
 
 _NOT_VEHICLES = {6, 18, 26, 27, 30, 31}  # MAV_TYPE: GCS, onboard controller, gimbal, ADS-B, camera, charger

@@ -18,10 +18,10 @@ import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from mission.atomic import atomic_write
-from mission.autopilots import AUTOPILOTS
-from mission.beacon_telemetry import BeaconContext, beacon_messages
-from mission.sim import Flight
-from mission.vehicle import MISSION_STATE_COMPLETE
+from mission.firmware import AUTOPILOTS
+from mission.fly.beacon_telemetry import BeaconContext, beacon_messages
+from mission.fly.sim import Flight
+from mission.fly.vehicle import MISSION_STATE_COMPLETE
 
 SIM_EPOCH = 1_704_067_200.0  # 2024-01-01T00:00:00Z: simulated logs start here, so they are reproducible
 _TIMESTAMP = struct.Struct(">Q")

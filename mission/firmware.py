@@ -10,8 +10,8 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from mission.mission_protocol import FENCE, MISSION, RALLY
-from mission.vehicle import (
+from mission.fly.protocol import FENCE, MISSION, RALLY
+from mission.fly.vehicle import (
     DO_REPEAT_RELAY,
     DO_REPEAT_SERVO,
     DO_SEND_SCRIPT_MESSAGE,

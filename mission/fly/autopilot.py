@@ -1,10 +1,10 @@
-"""The kinematic vehicle (mission.vehicle) as a MAVLink autopilot that any ground station can fly.
+"""The kinematic vehicle (mission.fly.vehicle) as a MAVLink autopilot that any ground station can fly.
 
 Why: a user checks the whole chain -- upload, arm, start, progress, logs -- against something that
 behaves like ArduPilot Copter or PX4 without building SITL. The autopilot speaks MAVLink 2
-through pymavlink's mavutil (mission.link: udpout:, udpin:, tcp:, tcpin:), heartbeats from
+through pymavlink's mavutil (mission.fly.link: udpout:, udpin:, tcp:, tcpin:), heartbeats from
 component 1 at 1 Hz of wall time, serves the mission protocol for missions, fences and rally
-points (mission.mission_protocol), answers COMMAND_LONG / COMMAND_INT (arm, DO_SET_MODE,
+points (mission.fly.protocol), answers COMMAND_LONG / COMMAND_INT (arm, DO_SET_MODE,
 MISSION_START, takeoff, RTL, land, REQUEST_MESSAGE, SET_MESSAGE_INTERVAL, ...) and streams the
 telemetry MAVSDK's plugins read.
 
@@ -26,13 +26,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from mission.autopilots import Autopilot
-from mission.beacon_telemetry import BeaconContext, beacon_messages
-from mission.link import Link
-from mission.mavlink_env import mavutil
-from mission.mission_protocol import FENCE, MISSION, RALLY, MissionServer, WireItem
-from mission.model import GLOBAL_FRAMES, MissionItem
-from mission.vehicle import (
+from mission.firmware import Autopilot
+from mission.fly.beacon_telemetry import BeaconContext, beacon_messages
+from mission.fly.link import Link
+from mission.fly.protocol import FENCE, MISSION, RALLY, MissionServer, WireItem
+from mission.fly.vehicle import (
     DO_SEND_SCRIPT_MESSAGE,
     MISSION_STATE_ACTIVE,
     MISSION_STATE_COMPLETE,
@@ -40,6 +38,8 @@ from mission.vehicle import (
     Vehicle,
     VehicleParams,
 )
+from mission.mavlink_env import mavutil
+from mission.model import GLOBAL_FRAMES, MissionItem
 
 mavlink = mavutil().mavlink
 

@@ -1,0 +1,1 @@
+"""Building missions: MAVLink items, beacon broadcast commands, sorties and fence."""

@@ -1,0 +1,1 @@
+"""Flight logs: .tlog reading and writing, and the replay audit."""

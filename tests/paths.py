@@ -1,0 +1,12 @@
+"""Every data file the tests read: all of them inside the repository, one copy each."""
+
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = ROOT / "examples"
+EXAMPLE = EXAMPLES / "paper_fig2.geojson"
+MUMBAI = EXAMPLES / "mumbai_buildings.geojson"  # 147 real OpenStreetMap building footprints
+DATA = ROOT / "tests" / "data"
+ARDUPILOT_TLOG = DATA / "arducopter_flight.tlog"  # a real ArduPilot flight (see data/README.md)
+MISSION_PLANNER_FILE = DATA / "mission_planner_mission.waypoints"  # written by Mission Planner
+EXAMPLE_README = EXAMPLES / "README.md"  # the scenario's independent reference cell counts
