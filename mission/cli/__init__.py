@@ -12,6 +12,7 @@ import sys
 from collections.abc import Sequence
 
 from geo.errors import InputError
+from mission import __version__
 
 COMMANDS = {
     "plan": ("mission.cli.plan", "plan a beacon trajectory and write a MAVLink mission"),
@@ -35,6 +36,7 @@ def _parser() -> tuple[argparse.ArgumentParser, dict[str, object]]:
         prog="mission-gen",
         description="Obstacle-avoiding mobile-beacon missions for WSN localization.",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     modules = {}
     for name, (modname, help_text) in COMMANDS.items():
