@@ -21,24 +21,26 @@ from pathlib import Path
 
 from _root import ROOT  # noqa: I001  (first: puts the checkout ahead of bench/)
 
+from mission.commands import FRAME_GLOBAL_RELATIVE_ALT  # noqa: E402
+from mission.firmware import FIRMWARES  # noqa: E402
 from mission.fly.upload import Session  # noqa: E402
 from mission.formats.plan import dumps_plan  # noqa: E402
-from mission.model import FRAME_GLOBAL_RELATIVE_ALT, Mission, MissionItem  # noqa: E402
+from mission.model import Mission, MissionItem  # noqa: E402
 
 GOAL_S = 2.0
-ITEMS = 650  # on the vehicle, home included
+ITEMS = FIRMWARES["ardupilot"].mission_capacity  # on the vehicle, home included
 HOME = (36.0, 120.12, 10.0)
 
 
 def _plan_text() -> str:
-    """649 waypoints on a 20 m grid (+ home as item 0 = 650 on an ArduPilot vehicle)."""
+    """Waypoints on a 20 m grid that fill an ArduPilot vehicle (home stored in front of them)."""
     items = tuple(
         MissionItem(
             16,
             FRAME_GLOBAL_RELATIVE_ALT,
             (0, 0, 0, 0, HOME[0] + 1.8e-4 * (i % 25), HOME[1] + 2.2e-4 * (i // 25), 30.0),
         )
-        for i in range(ITEMS - 1)
+        for i in range(ITEMS - FIRMWARES["ardupilot"].first_seq)
     )
     return dumps_plan(Mission(items, HOME))
 

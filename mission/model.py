@@ -8,25 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from pymavlink.dialects.v20 import common as mavlink
-
-FRAME_MISSION = mavlink.MAV_FRAME_MISSION  # 2: DO items (PX4 rejects them in any other frame)
-FRAME_GLOBAL_RELATIVE_ALT = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT  # 3: position items
-FRAME_GLOBAL = mavlink.MAV_FRAME_GLOBAL  # 0: AMSL, used by home on line 0 of .waypoints
-
-# Frames whose x / y are latitude / longitude (plain or 1e7 integers on the wire).
-GLOBAL_FRAMES = frozenset(
-    {
-        mavlink.MAV_FRAME_GLOBAL,
-        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-        mavlink.MAV_FRAME_GLOBAL_INT,
-        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-        mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
-        mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
-    }
-)
-
-FIRMWARE_AUTOPILOT = {"ardupilot": mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, "px4": mavlink.MAV_AUTOPILOT_PX4}
+from mission.commands import TYPE_QUADROTOR
 
 
 @dataclass(frozen=True)
@@ -66,7 +48,7 @@ class Mission:
     items: tuple[MissionItem, ...]
     home: tuple[float, float, float]  # lat, lon, altitude AMSL (m)
     firmware: str = "ardupilot"  # 'ardupilot' or 'px4'
-    vehicle_type: int = mavlink.MAV_TYPE_QUADROTOR
+    vehicle_type: int = TYPE_QUADROTOR
     cruise_speed: float = 5.0
     hover_speed: float = 5.0
     fence: tuple[FencePolygon, ...] = ()

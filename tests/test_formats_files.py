@@ -9,17 +9,12 @@ from pathlib import Path
 import pytest
 
 from geo.errors import InputError
+from mission.commands import FRAME_GLOBAL_RELATIVE_ALT, FRAME_MISSION
 from mission.formats import read_mission
 from mission.formats.mavsdk_import import import_plan, offline_mission_raw
 from mission.formats.plan import dumps_plan
 from mission.formats.waypoints import dumps_waypoints
-from mission.model import (
-    FRAME_GLOBAL_RELATIVE_ALT,
-    FRAME_MISSION,
-    FencePolygon,
-    Mission,
-    MissionItem,
-)
+from mission.model import FencePolygon, Mission, MissionItem
 from tests.paths import MISSION_PLANNER_FILE
 
 MP_FILE = MISSION_PLANNER_FILE

@@ -10,17 +10,11 @@ import math
 
 import pytest
 
-from mission.firmware import AUTOPILOTS
+from mission.commands import FENCE, MISSION
+from mission.firmware import FIRMWARES
 from mission.fly.autopilot import MockAutopilot, check_item
 from mission.fly.link import Link
-from mission.fly.protocol import (
-    FENCE,
-    GIVE_UP_S,
-    MISSION,
-    REREQUEST_MAX_S,
-    MissionServer,
-    WireItem,
-)
+from mission.fly.protocol import GIVE_UP_S, REREQUEST_MAX_S, MissionServer, WireItem
 from mission.mavlink_env import mavutil
 
 mavlink = mavutil().mavlink
@@ -111,7 +105,7 @@ def server():
     srv = MissionServer(
         encoder,
         sent.append,
-        lambda kind, item: check_item(AUTOPILOTS["px4"], kind, item),
+        lambda kind, item: check_item(FIRMWARES["px4"], kind, item),
         {MISSION: 5, FENCE: 3, 2: 2},
         commits.append,
         clock,
@@ -264,7 +258,7 @@ def _wire(command: int, frame: int, params=(0.0, 0.0, 0.0, 0.0), lat: float = 36
     ],
 )
 def test_item_checks_follow_the_firmware(autopilot, item, kind, expected):
-    assert check_item(AUTOPILOTS[autopilot], kind, item) == expected
+    assert check_item(FIRMWARES[autopilot], kind, item) == expected
 
 
 def test_download_answers_int_and_legacy_requests(server):
@@ -308,7 +302,7 @@ def test_clear_all_empties_every_list(server):
 def _autopilot(name: str = "ardupilot", home=None, loss: float = 0.0):
     conn = Loopback()
     link = Link(conn, 1, loss=loss, seed=3)
-    return MockAutopilot(link, AUTOPILOTS[name], speedup=1.0, home=home, clock=FakeClock()), conn
+    return MockAutopilot(link, FIRMWARES[name], speedup=1.0, home=home, clock=FakeClock()), conn
 
 
 def _command(ap: MockAutopilot, conn: Loopback, command: int, *params: float) -> int:

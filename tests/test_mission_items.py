@@ -18,7 +18,7 @@ from mission.build.beacon import (
     trigger_positions,
 )
 from mission.build.items import FlightSettings, Stop, build_route, mission_items
-from mission.model import FRAME_GLOBAL_RELATIVE_ALT, FRAME_MISSION
+from mission.commands import FRAME_GLOBAL_RELATIVE_ALT, FRAME_MISSION
 from planning.trajectory import Trajectory
 
 FRAME = LocalFrame(36.0, 120.12)

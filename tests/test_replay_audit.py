@@ -14,9 +14,10 @@ from shapely.geometry import LineString
 
 from geo.scene import load_scene
 from mission.cli import main
+from mission.commands import FRAME_GLOBAL_RELATIVE_ALT
 from mission.formats import read_mission
 from mission.formats.plan import dumps_plan
-from mission.model import FRAME_GLOBAL_RELATIVE_ALT, Mission, MissionItem
+from mission.model import Mission, MissionItem
 from planning.workspace import Workspace
 from tests.paths import ARDUPILOT_TLOG, EXAMPLE
 from tests.vehicle_util import LAND, TAKEOFF, TRIGG_DIST, WAYPOINT, do, geodesic_length

@@ -9,8 +9,10 @@ from collections import Counter
 import numpy as np
 import pytest
 
+from mission.commands import NAV_LOITER_UNLIM
+from mission.fly.dynamics import VehicleParams
 from mission.fly.sim import fly, report
-from mission.fly.vehicle import MISSION_STATE_COMPLETE, NAV_LOITER_UNLIM, Vehicle, VehicleParams
+from mission.fly.vehicle import MISSION_STATE_COMPLETE, Vehicle
 from tests.paths import MISSION_PLANNER_FILE
 from tests.vehicle_util import (
     DIGICAM,

@@ -6,22 +6,20 @@ import numpy as np
 from pyproj import Geod
 
 from geo.frame import LocalFrame
-from mission.model import FRAME_GLOBAL_RELATIVE_ALT, FRAME_MISSION, Mission, MissionItem
+from mission import commands as cmd
+from mission.commands import FRAME_GLOBAL_RELATIVE_ALT, FRAME_MISSION
+from mission.model import Mission, MissionItem
 
 HOME = (36.0, 120.12, 50.0)
 FRAME = LocalFrame(HOME[0], HOME[1])
 GEOD = Geod(ellps="WGS84")
-TAKEOFF, WAYPOINT, LOITER_TIME, RTL, LAND = 22, 16, 19, 20, 21
+TAKEOFF, WAYPOINT, LOITER_TIME, RTL, LAND = (
+    cmd.NAV_TAKEOFF, cmd.NAV_WAYPOINT, cmd.NAV_LOITER_TIME, cmd.NAV_RETURN_TO_LAUNCH, cmd.NAV_LAND
+)
 JUMP, SPEED, TRIGG_DIST, DIGICAM, RELAY, REPEAT_RELAY, SERVO, SCRIPT, IMAGE = (
-    177,
-    178,
-    206,
-    203,
-    181,
-    182,
-    183,
-    217,
-    2000,
+    cmd.DO_JUMP, cmd.DO_CHANGE_SPEED, cmd.DO_SET_CAM_TRIGG_DIST, cmd.DO_DIGICAM_CONTROL,
+    cmd.DO_SET_RELAY, cmd.DO_REPEAT_RELAY, cmd.DO_SET_SERVO, cmd.DO_SEND_SCRIPT_MESSAGE,
+    cmd.IMAGE_START_CAPTURE,
 )
 
 

@@ -15,7 +15,9 @@ import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from geo.errors import InputError
-from mission.model import FRAME_MISSION, MissionItem
+from mission.commands import FRAME_MISSION
+from mission.firmware import FIRMWARES
+from mission.model import MissionItem
 
 MODES = ("distance", "points", "none")
 
@@ -49,36 +51,42 @@ class BeaconCommand:
     label: str
 
 
-_BOTH = frozenset({"ardupilot", "px4"})
-_ARDUPILOT = frozenset({"ardupilot"})
+
+
+def _runs(command: int) -> frozenset[str]:
+    """The firmwares that execute a command (mission.firmware)."""
+    return frozenset(name for name, fw in FIRMWARES.items() if command not in fw.refused)
+
 
 COMMANDS: dict[str, BeaconCommand] = {
     # One on/off cycle of the relay, as long as the hold at the beacon.
     "relay": BeaconCommand(
         lambda s, n: _do(mavlink.MAV_CMD_DO_REPEAT_RELAY, s.relay, 1, max(s.hold, 0.1)),
-        _ARDUPILOT,
+        _runs(mavlink.MAV_CMD_DO_REPEAT_RELAY),
         "DO_REPEAT_RELAY",
     ),
     # One pulse of the servo to --pwm and back to its trim, as long as the hold: DO_SET_SERVO
     # would leave the output at --pwm, so every later beacon would change nothing on it.
     "servo": BeaconCommand(
         lambda s, n: _do(mavlink.MAV_CMD_DO_REPEAT_SERVO, s.servo, s.pwm, 1, max(s.hold, 0.1)),
-        _ARDUPILOT,
+        _runs(mavlink.MAV_CMD_DO_REPEAT_SERVO),
         "DO_REPEAT_SERVO",
     ),
     "digicam": BeaconCommand(
-        lambda s, n: _do(mavlink.MAV_CMD_DO_DIGICAM_CONTROL, p5=1), _BOTH, "DO_DIGICAM_CONTROL"
+        lambda s, n: _do(mavlink.MAV_CMD_DO_DIGICAM_CONTROL, p5=1),
+        _runs(mavlink.MAV_CMD_DO_DIGICAM_CONTROL),
+        "DO_DIGICAM_CONTROL",
     ),
     # Single capture (count 1); the sequence number must grow with every capture command.
     "image": BeaconCommand(
         lambda s, n: _do(mavlink.MAV_CMD_IMAGE_START_CAPTURE, 0, 0, 1, n + 1),
-        _BOTH,
+        _runs(mavlink.MAV_CMD_IMAGE_START_CAPTURE),
         "IMAGE_START_CAPTURE",
     ),
     # ArduPilot hands p1..p4 to a Lua script's mission_receive(); p2 carries the beacon number.
     "script": BeaconCommand(
         lambda s, n: _do(mavlink.MAV_CMD_DO_SEND_SCRIPT_MESSAGE, s.script_id, n),
-        _ARDUPILOT,
+        _runs(mavlink.MAV_CMD_DO_SEND_SCRIPT_MESSAGE),
         "DO_SEND_SCRIPT_MESSAGE",
     ),
 }

@@ -20,7 +20,8 @@ from pymavlink.dialects.v20 import common as mavlink
 from geo.errors import InputError
 from geo.frame import LocalFrame
 from mission.build.beacon import BeaconSettings
-from mission.model import FRAME_GLOBAL_RELATIVE_ALT, FRAME_MISSION, MissionItem
+from mission.commands import FRAME_GLOBAL_RELATIVE_ALT, FRAME_MISSION
+from mission.model import MissionItem
 from planning.trajectory import Trajectory, true_runs
 
 END_ACTIONS = ("rtl", "land", "loiter", "none")

@@ -27,6 +27,7 @@ from mission.build.beacon import (
     trigger_positions,
 )
 from mission.build.items import FlightSettings, Route, Stop, build_route, mission_items
+from mission.firmware import FIRMWARES
 from mission.model import FencePolygon, Mission
 from planning.graph import ConnectivityGraph
 from planning.transits import Transits
@@ -36,7 +37,7 @@ from planning.workspace import Workspace
 TURN_STOP_DEG = 30.0  # the vehicle stops at every turn sharper than this
 CLIMB_M_S = 2.5  # ArduPilot WPNAV_SPEED_UP default
 DESCENT_M_S = 1.5  # ArduPilot WPNAV_SPEED_DN default
-DEFAULT_MAX_ITEMS = {"ardupilot": 650, "px4": 2000}
+DEFAULT_MAX_ITEMS = {name: fw.mission_capacity for name, fw in FIRMWARES.items()}
 
 
 @dataclass(frozen=True)
@@ -266,10 +267,9 @@ def build_sorties(
     transits = Transits(graph, ws, home, fence)
     fires = route.beacon & (beacon.mode == "points")
     holds = np.where(fires, beacon.hold, 0.0)
-    home_item = flight.firmware == "ardupilot"  # MAVSDK uploads home as item 0 to ArduPilot
     slices = split(
         route, transits, flight, limits, point_items=1 + fires.astype(int), holds=holds,
-        fixed_items=3 + home_item, broadcast_items=2 if beacon.mode == "distance" else 0,
+        fixed_items=FIRMWARES[flight.firmware].uploaded_count(3), broadcast_items=2 if beacon.mode == "distance" else 0,
     )
     fence_t = fence_polygons(ws, frame) if fence else ()
     builder = _Builder(route, transits, fires, frame, flight, beacon, limits, fence_t, ws.source)
@@ -297,7 +297,7 @@ def sorties_report(
         lon, lat = frame.to_wgs84(s.beacons[:, 0], s.beacons[:, 1])
         per.append({
             "items": len(s.mission.items),
-            "uploaded_items": len(s.mission.items) + (flight.firmware == "ardupilot"),
+            "uploaded_items": FIRMWARES[flight.firmware].uploaded_count(len(s.mission.items)),
             "length_m": _length(s.path),
             "transit_m": s.transit_m,
             "time_s": s.time_s,

@@ -27,7 +27,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from mission.cli.common import emit_report
-    from mission.logs.replay import audit, read_tlog, summary_lines
+    from mission.logs.replay import audit, summary_lines
+    from mission.logs.tlog import read_tlog
 
     scene = mission = None
     if args.obstacles and not args.area:

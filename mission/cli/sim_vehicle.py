@@ -59,7 +59,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--autopilot",
-        choices=("ardupilot", "px4"),
+        choices=("ardupilot", "px4"),  # mission.firmware.FIRMWARES (not imported for --help)
         default="ardupilot",
         help="identity, mode numbers and mission checks to mimic (default ardupilot)",
     )
@@ -138,10 +138,10 @@ def _signals_stop(stop: Any) -> Iterator[None]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mission.firmware import AUTOPILOTS
+    from mission.firmware import FIRMWARES
     from mission.fly.autopilot import MockAutopilot
+    from mission.fly.dynamics import VehicleParams
     from mission.fly.link import Link, open_link
-    from mission.fly.vehicle import VehicleParams
 
     if args.tlog:
         check_writable(args.tlog)
@@ -158,7 +158,7 @@ def run(args: argparse.Namespace) -> int:
     params = VehicleParams(speed=args.speed)
     vehicle = MockAutopilot(
         link,
-        AUTOPILOTS[args.autopilot],
+        FIRMWARES[args.autopilot],
         speedup=args.speedup,
         home=home,
         params=params,

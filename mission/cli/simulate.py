@@ -43,8 +43,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from mission.fly.dynamics import VehicleParams
     from mission.fly.sim import fly, report
-    from mission.fly.vehicle import VehicleParams
     from mission.formats import read_mission
 
     if args.tlog:

@@ -14,7 +14,8 @@ link itself -- heartbeats, mission-protocol retries -- runs on wall time. A .tlo
 with simulated time from the start epoch, so a replay sees the real flight's speeds and duration.
 
 Where it starts: at --home, or else (like a vehicle that gets a GPS fix later) at the home of the
-first mission uploaded (ArduPilot's item 0, PX4's first position); until then it reports no fix.
+first mission uploaded (the home the firmware stores in front of the items, or else the first
+position); until then it reports no fix.
 """
 
 from __future__ import annotations
@@ -26,20 +27,16 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from mission.firmware import Autopilot
-from mission.fly.beacon_telemetry import BeaconContext, beacon_messages
+from mission import commands as cmd
+from mission.commands import FENCE, GLOBAL_FRAMES, MISSION, RALLY
+from mission.firmware import Firmware
+from mission.fly import telemetry
+from mission.fly.dynamics import VehicleParams
 from mission.fly.link import Link
-from mission.fly.protocol import FENCE, MISSION, RALLY, MissionServer, WireItem
-from mission.fly.vehicle import (
-    DO_SEND_SCRIPT_MESSAGE,
-    MISSION_STATE_ACTIVE,
-    MISSION_STATE_COMPLETE,
-    Event,
-    Vehicle,
-    VehicleParams,
-)
+from mission.fly.protocol import MissionServer, WireItem
+from mission.fly.vehicle import MISSION_STATE_ACTIVE, MISSION_STATE_COMPLETE, Event, Vehicle
 from mission.mavlink_env import mavutil
-from mission.model import GLOBAL_FRAMES, MissionItem
+from mission.model import MissionItem
 
 mavlink = mavutil().mavlink
 
@@ -51,12 +48,7 @@ STEP_S = 0.1  # simulated seconds per vehicle step (the model's own tick)
 _MAX_STEPS = 200  # per loop turn, so the link is served even when the CPU cannot keep up
 _MAX_WAIT_S = 0.02  # longest select() wait: bounds the lag of simulated time behind wall time
 
-
-_NAV_LAST = mavlink.MAV_CMD_NAV_LAST  # commands below this are NAV commands
-_FENCE_COMMANDS = frozenset(
-    range(mavlink.MAV_CMD_NAV_FENCE_RETURN_POINT, mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION + 1)
-)
-_KNOWN_COMMANDS = frozenset(mavlink.enums["MAV_CMD"]) | {DO_SEND_SCRIPT_MESSAGE}
+_KNOWN_COMMANDS = frozenset(mavlink.enums["MAV_CMD"]) | {cmd.DO_SEND_SCRIPT_MESSAGE}
 _CAPABILITIES = (
     mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
     | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
@@ -66,29 +58,22 @@ _CAPABILITIES = (
 )
 
 
-def check_item(autopilot: Autopilot, mission_type: int, item: WireItem) -> int:
+def check_item(fw: Firmware, mission_type: int, item: WireItem) -> int:
     """MAV_MISSION_RESULT for one uploaded item, with the checks the real firmware makes."""
-    cmd = item.command
+    c = item.command
     if mission_type == FENCE:
-        return (
-            mavlink.MAV_MISSION_ACCEPTED
-            if cmd in _FENCE_COMMANDS
-            else mavlink.MAV_MISSION_UNSUPPORTED
-        )
-    if mission_type == RALLY:
-        ok = cmd == mavlink.MAV_CMD_NAV_RALLY_POINT
+        ok = c in cmd.FENCE_COMMANDS
         return mavlink.MAV_MISSION_ACCEPTED if ok else mavlink.MAV_MISSION_UNSUPPORTED
-    if cmd not in _KNOWN_COMMANDS or cmd in autopilot.rejected:
+    if mission_type == RALLY:
+        ok = c == cmd.NAV_RALLY_POINT
+        return mavlink.MAV_MISSION_ACCEPTED if ok else mavlink.MAV_MISSION_UNSUPPORTED
+    if c not in _KNOWN_COMMANDS or c in fw.refused:
         return mavlink.MAV_MISSION_UNSUPPORTED
-    if item.frame not in GLOBAL_FRAMES | {mavlink.MAV_FRAME_MISSION}:
+    if not fw.accepts_frame(c, item.frame):
         return mavlink.MAV_MISSION_UNSUPPORTED_FRAME
-    is_nav = cmd < _NAV_LAST
-    if autopilot.name == "px4" and not is_nav and item.frame != mavlink.MAV_FRAME_MISSION:
-        return mavlink.MAV_MISSION_UNSUPPORTED_FRAME  # PX4 takes DO items in frame 2 only
-    # ArduPilot refuses NaN in p1..p4, except p4 (yaw) of a NAV item.
-    for k, value in enumerate((item.param1, item.param2, item.param3, item.param4)):
-        if math.isnan(value) and not (is_nav and k == 3):
-            return mavlink.MAV_MISSION_INVALID_PARAM1 + k
+    bad = fw.bad_nan_param(c, (item.param1, item.param2, item.param3, item.param4))
+    if bad is not None:
+        return mavlink.MAV_MISSION_INVALID_PARAM1 + bad - 1
     if item.frame in GLOBAL_FRAMES:
         lat, lon = item.x / 1e7, item.y / 1e7
         if not -90.0 <= lat <= 90.0:
@@ -138,7 +123,7 @@ class MockAutopilot:
     def __init__(
         self,
         link: Link,
-        autopilot: Autopilot,
+        autopilot: Firmware,
         speedup: float = 1.0,
         home: tuple[float, float, float] | None = None,
         params: VehicleParams | None = None,
@@ -291,9 +276,9 @@ class MockAutopilot:
             self.log.finished_at_wall = None
 
     def _home_of(self, items: list[MissionItem]) -> tuple[float, float, float] | None:
-        """Where a vehicle without a position stands: ArduPilot's item 0 (home, AMSL), else the
-        first position (PX4 missions carry no home; the ground is then taken at 0 m AMSL)."""
-        if self.autopilot.name == "ardupilot":
+        """Where a vehicle without a position stands: the stored home (AMSL) where the firmware
+        keeps one, else the first position (the ground is then taken at 0 m AMSL)."""
+        if self.autopilot.first_seq:
             home = items[0]
             return (home.lat, home.lon, home.alt) if (home.lat, home.lon) != (0.0, 0.0) else None
         for it in items:
@@ -379,8 +364,8 @@ class MockAutopilot:
 
     def _cmd_takeoff(self, p: tuple[float, ...]) -> int:
         alt = p[6]
-        if self.vehicle is not None and self.autopilot.name == "px4" and not math.isnan(alt):
-            alt -= self.vehicle.home[2]  # PX4 takes an AMSL takeoff altitude
+        if self.vehicle is not None and self.autopilot.takeoff_amsl and not math.isnan(alt):
+            alt -= self.vehicle.home[2]
         return self._with_vehicle(lambda v: v.takeoff(2.5 if math.isnan(alt) else alt))
 
     def _cmd_reposition(self, p: tuple[float, ...]) -> int:
@@ -455,42 +440,17 @@ class MockAutopilot:
 
     def _heartbeat(self) -> Any:
         v = self.vehicle
-        armed = v is not None and v.armed
-        mode = v.mode if v is not None else "STABILIZE"
-        base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
-        if armed:
-            base |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
-        if mode in ("AUTO", "GUIDED", "RTL", "LAND", "LOITER"):
-            base |= mavlink.MAV_MODE_FLAG_GUIDED_ENABLED
-        if mode == "AUTO":
-            base |= mavlink.MAV_MODE_FLAG_AUTO_ENABLED
-        status = mavlink.MAV_STATE_ACTIVE if armed else mavlink.MAV_STATE_STANDBY
-        return self._mav.heartbeat_encode(
-            mavlink.MAV_TYPE_QUADROTOR,
-            self.autopilot.mav_autopilot,
-            base,
-            self.autopilot.modes[mode],
-            status,
-        )
+        if v is None:
+            return telemetry.heartbeat(self._mav, self.autopilot, "STABILIZE", False)
+        return telemetry.heartbeat(self._mav, self.autopilot, v.mode, v.armed)
 
     def _global_position_int(self) -> Any:
-        v = self.vehicle
-        if v is None:
-            return self._mav.global_position_int_encode(
-                self._boot_ms(), 0, 0, 0, 0, 0, 0, 0, 0xFFFF
-            )
-        s = v.state
-        return self._mav.global_position_int_encode(
-            self._boot_ms(),
-            round(s.lat * 1e7),
-            round(s.lon * 1e7),
-            round(s.alt_amsl * 1000),
-            round(s.alt_rel * 1000),
-            round(s.vn * 100),
-            round(s.ve * 100),
-            round(s.vd * 100),
-            round(s.heading_deg * 100) % 36000,
-        )
+        if self.vehicle is None:
+            return telemetry.global_position_int(self._mav, self.sim_time, None)
+        s = self.vehicle.state
+        where = telemetry.Position(s.lat, s.lon, s.alt_amsl, s.alt_rel, s.vn, s.ve, s.vd,
+                                   s.heading_deg)
+        return telemetry.global_position_int(self._mav, self.sim_time, where)
 
     def _attitude(self) -> Any:
         yaw = 0.0 if self.vehicle is None else math.radians(self.vehicle.state.heading_deg)
@@ -570,14 +530,14 @@ class MockAutopilot:
         )
 
     def _mission_current(self) -> Any:
-        count = len(self.missions.stored[MISSION])
         v = self.vehicle
-        if v is None or count == 0:
-            return self._mav.mission_current_encode(0, 0, mavlink.MISSION_STATE_NO_MISSION, 0)
+        if v is None:  # no position yet: no mission to fly
+            return telemetry.mission_current(self._mav, self.autopilot, 0, 0, 0, "STABILIZE")
         s = v.state
-        total = count - v.first_seq  # "the home location ... is excluded from the total"
-        mode = 1 if s.mode == "AUTO" else 2
-        return self._mav.mission_current_encode(s.current_seq, total, s.mission_state, mode)
+        stored = len(self.missions.stored[MISSION])
+        return telemetry.mission_current(
+            self._mav, self.autopilot, s.current_seq, stored, s.mission_state, s.mode
+        )
 
     def _autopilot_version(self) -> Any:
         zeros = [0] * 8
@@ -600,11 +560,11 @@ class MockAutopilot:
         v = self.vehicle
         assert v is not None  # only a placed vehicle flies
         t = self._vehicle_t0 + event.time_s
-        ctx = BeaconContext(
-            self.autopilot.beacon_message, self.system_id, self.epoch + t, t, v.home[2],
+        ctx = telemetry.BeaconContext(
+            self.autopilot, self.system_id, self.epoch + t, t, v.home[2],
             v.state.heading_deg,
         )  # fmt: skip
-        msgs, self._relays = beacon_messages(self._mav, event, ctx, self._relays)
+        msgs, self._relays = telemetry.beacon_messages(self._mav, event, ctx, self._relays)
         for delay, msg in msgs:
             if delay > 0:
                 self._later.append((self.sim_time + delay, msg))

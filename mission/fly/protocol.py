@@ -21,11 +21,7 @@ from typing import Any, NamedTuple
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from mission.model import GLOBAL_FRAMES
-
-MISSION = mavlink.MAV_MISSION_TYPE_MISSION
-FENCE = mavlink.MAV_MISSION_TYPE_FENCE
-RALLY = mavlink.MAV_MISSION_TYPE_RALLY
+from mission.commands import FENCE, GLOBAL_FRAMES, LOCAL_FRAMES, MISSION, RALLY
 
 REREQUEST_MIN_S, REREQUEST_MAX_S = 0.05, 1.0
 FIRST_RTT_S = 0.025  # round-trip guess before the first measurement: a first timeout of 100 ms
@@ -33,14 +29,13 @@ GIVE_UP_S = 5.0
 
 # MISSION_ITEM_INT carries x / y as degrees * 1e7 in global frames, metres * 1e4 in local ones
 # and the plain value of param 5 / 6 otherwise (MAV_FRAME_MISSION).
-_LOCAL_FRAMES = frozenset({mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_ENU})
 
 
 def xy_scale(frame: int) -> float:
     """How MISSION_ITEM_INT scales param 5 / 6 into its integer x / y for this frame."""
     if frame in GLOBAL_FRAMES:
         return 1e7
-    return 1e4 if frame in _LOCAL_FRAMES else 1.0
+    return 1e4 if frame in LOCAL_FRAMES else 1.0
 
 
 class WireItem(NamedTuple):

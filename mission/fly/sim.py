@@ -19,7 +19,9 @@ from typing import Any, TypeVar
 import numpy as np
 
 from geo.errors import InputError
-from mission.fly.vehicle import DO_JUMP, Event, Vehicle, VehicleParams
+from mission.firmware import FIRMWARES
+from mission.fly.dynamics import VehicleParams
+from mission.fly.vehicle import Event, Vehicle
 from mission.model import Mission
 
 T = TypeVar("T")
@@ -117,8 +119,7 @@ def _sample(v: Vehicle, rows: list[tuple[float, ...]], modes: list[str]) -> None
 
 def report(flight: Flight) -> dict[str, Any]:
     """What `mission-gen simulate` prints: time, distance, items reached, beacon broadcasts."""
-    first = 1 if flight.mission.firmware == "ardupilot" else 0
-    items = [first + i for i, it in enumerate(flight.mission.items) if it.command != DO_JUMP]
+    items = FIRMWARES[flight.mission.firmware].reported_seqs(flight.mission.items)
     reached = {e.seq for e in flight.events if e.kind in ("item_reached", "loitering")}
     beacons = flight.beacons
     kinds = Counter(str(b.detail.get("name")) for b in beacons)

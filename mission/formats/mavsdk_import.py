@@ -3,7 +3,7 @@
 MAVSDK only lends its importer to a MissionRaw plugin, which needs a System. Offline, a `raw://`
 connection fed one HEARTBEAT from component 1 makes a System appear without any network or
 vehicle; the autopilot type in that heartbeat matters, since MAVSDK inserts
-plannedHomePosition as item 0 for ArduPilot only.
+plannedHomePosition in front of the items for a firmware that stores home there (mission.firmware).
 
     with offline_mission_raw("px4") as mission_raw:
         data = import_plan(mission_raw, "area.plan")   # MissionImportData
@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from geo.errors import InputError, read_text
-from mission.model import FIRMWARE_AUTOPILOT
+from mission.firmware import FIRMWARES
 
 _DISCOVERY_TIMEOUT_S = 5.0
 
@@ -38,7 +38,7 @@ def offline_mission_raw(firmware: str = "ardupilot") -> Iterator[Any]:
         encoder = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
         heartbeat = encoder.heartbeat_encode(
             mavlink.MAV_TYPE_QUADROTOR,
-            FIRMWARE_AUTOPILOT[firmware],
+            FIRMWARES[firmware].mav_autopilot,
             0,
             0,
             mavlink.MAV_STATE_STANDBY,

@@ -13,11 +13,13 @@ import math
 from typing import Any
 
 from geo.errors import InputError
+from mission.commands import GLOBAL_FRAMES
+from mission.firmware import FIRMWARES
 from mission.formats._checks import check_position
-from mission.model import FIRMWARE_AUTOPILOT, GLOBAL_FRAMES, FencePolygon, Mission, MissionItem
+from mission.model import FencePolygon, Mission, MissionItem
 
 GROUND_STATION = "mission-gen"
-_FIRMWARE_BY_AUTOPILOT = {v: k for k, v in FIRMWARE_AUTOPILOT.items()}
+_FIRMWARE_BY_AUTOPILOT = {fw.mav_autopilot: name for name, fw in FIRMWARES.items()}
 _ALT_MODE_RELATIVE = 1
 
 
@@ -45,7 +47,7 @@ def plan_document(mission: Mission) -> dict[str, Any]:
         "version": 1,
         "mission": {
             "version": 2,
-            "firmwareType": FIRMWARE_AUTOPILOT[mission.firmware],
+            "firmwareType": FIRMWARES[mission.firmware].mav_autopilot,
             "vehicleType": int(mission.vehicle_type),
             "cruiseSpeed": float(mission.cruise_speed),
             "hoverSpeed": float(mission.hover_speed),
@@ -185,7 +187,7 @@ def parse_plan(text: str, source: str) -> Mission:
         raise InputError(f"{where}: plannedHomePosition is not [lat, lon, alt]")
     home_t = tuple(_number(f"{where}: plannedHomePosition", v) for v in home)
     check_position(f"{where}: plannedHomePosition", *home_t)
-    autopilot = mission.get("firmwareType", FIRMWARE_AUTOPILOT["ardupilot"])
+    autopilot = mission.get("firmwareType", FIRMWARES["ardupilot"].mav_autopilot)
     return Mission(
         items=tuple(_items(where, _require(where, mission, "items", list))),
         home=home_t,  # type: ignore[arg-type]

@@ -9,8 +9,9 @@ from __future__ import annotations
 from collections.abc import Iterable, Iterator
 
 from geo.errors import InputError
+from mission.commands import FRAME_GLOBAL, GLOBAL_FRAMES
 from mission.formats._checks import check_position
-from mission.model import FRAME_GLOBAL, GLOBAL_FRAMES, Mission, MissionItem
+from mission.model import Mission, MissionItem
 
 HEADER = "QGC WPL 110"
 _NAV_WAYPOINT = 16

@@ -1,16 +1,12 @@
 """Audit a flight log (.tlog, ours or any autopilot's) against the area and the plan.
 
 Why: after a flight the user wants to know whether the beacon went where it was planned, whether
-it ever entered an obstacle or left the area, and where every broadcast happened. Real logs carry
-BAD_DATA records, several systems (ground-station heartbeats, radios) and positions with
-lat = lon = 0 before a GPS fix, so the vehicle is picked by its heartbeat and no-fix samples are
-counted and left out.
+it ever entered an obstacle or left the area, and where every broadcast happened. The log is read
+by mission.logs.tlog (one vehicle's fixed positions and its mission and beacon messages).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -18,180 +14,20 @@ import shapely
 from shapely.geometry import LineString, Polygon
 from shapely.geometry.base import BaseGeometry
 
-from geo.errors import InputError
 from geo.frame import LocalFrame
-from mission.fly.vehicle import (
-    DO_JUMP,
-    DO_REPEAT_SERVO,
-    DO_SEND_SCRIPT_MESSAGE,
-    DO_SET_SERVO,
-    MISSION_STATE_COMPLETE,
-    NAV_LOITER_UNLIM,
-    NAV_RETURN_TO_LAUNCH,
-    NAV_TAKEOFF,
-    VehicleParams,
-    onboard_items,
-)
+from mission import commands as cmd
+from mission.firmware import FIRMWARES
+from mission.fly.dynamics import VehicleParams
+from mission.fly.vehicle import MISSION_STATE_COMPLETE
+from mission.logs.tlog import FlightLog, place_beacons
 from mission.model import Mission
 from planning.trajectory import true_runs
 
-_NOT_VEHICLES = {6, 18, 26, 27, 30, 31}  # MAV_TYPE: GCS, onboard controller, gimbal, ADS-B, camera, charger
-_AUTOPILOT_INVALID = 8
-_NAV_LAST = 95  # MAV_CMD_NAV_LAST: commands below it are NAV commands
 TOLERANCE_M = 0.5  # default: positions this close to a boundary count as on it (GPS accuracy)
-_CAMERA = ("CAMERA_FEEDBACK", "CAMERA_TRIGGER")
-_WANTED = {"HEARTBEAT", "GLOBAL_POSITION_INT", "MISSION_ITEM_REACHED", "MISSION_CURRENT", "RELAY_STATUS",
-           "SERVO_OUTPUT_RAW", *_CAMERA}
 # An autopilot that streams SERVO_OUTPUT_RAW sends its first one within seconds of the log start; a
 # first sample later than this came with a change (the event-driven telemetry of sim-vehicle and our .tlog).
 _STREAM_GRACE_S = 5.0
-_SERVO_PORT_WIDTH = 8  # SERVO_OUTPUT_RAW.port: a set of 8 outputs (0 = MAIN 1-8, 1 = AUX 9-16)
 _LOITER_REACH = 2.0  # a final LOITER_UNLIM counts as reached within this many acceptance radii
-
-
-@dataclass
-class FlightLog:
-    """What a .tlog holds about one vehicle: its fixed positions and its mission/beacon messages."""
-
-    path: str
-    size: int
-    messages: int = 0
-    bad_data: int = 0
-    trailing_bytes: int = 0  # bytes of an incomplete record at the end (a truncated log)
-    sysid: int = 0
-    compid: int = 0
-    autopilot: int = 0
-    mav_type: int = 0
-    systems: list[dict[str, Any]] = field(default_factory=list)
-    no_fix: int = 0
-    t: np.ndarray = field(default_factory=lambda: np.zeros(0))  # epoch s, fixed samples only
-    lat: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    lon: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    alt_rel: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    alt_amsl: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    reached: list[tuple[float, int]] = field(default_factory=list)
-    current: list[tuple[float, int, int]] = field(default_factory=list)  # time, seq, mission_state
-    beacons: list[dict[str, Any]] = field(default_factory=list)
-    start: float = 0.0  # epoch s of the vehicle's first message
-    servo_t: np.ndarray = field(default_factory=lambda: np.zeros(0))  # SERVO_OUTPUT_RAW times
-    servo_pwm: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # [sample, output - 1], NaN: not sent
-
-
-def _raw_messages(path: Path) -> tuple[list[Any], FlightLog]:
-    """Every frame mavutil can read (robust parsing: BAD_DATA is counted, not fatal)."""
-    from mission.mavlink_env import mavutil
-
-    if not path.is_file():
-        raise InputError(f"{path}: cannot read: {'is a directory' if path.is_dir() else 'no such file'}")
-    log = FlightLog(str(path), path.stat().st_size)
-    try:
-        # the streaming reader: mavlink_connection's mmap index of a .tlog fails on a torn first record
-        conn = mavutil().mavlogfile(str(path), robust_parsing=True)
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    kept: list[Any] = []
-    counts: dict[tuple[int, int], int] = {}
-    try:
-        while True:
-            msg = conn.recv_msg()
-            if msg is None:
-                break
-            kind = msg.get_type()
-            if kind == "BAD_DATA" or kind.startswith("UNKNOWN"):
-                log.bad_data += 1
-                continue
-            log.messages += 1
-            key = (msg.get_srcSystem(), msg.get_srcComponent())
-            counts[key] = counts.get(key, 0) + 1
-            if kind in _WANTED:
-                kept.append(msg)
-        log.trailing_bytes = conn.mav.buf_len()
-    finally:
-        conn.close()
-    if log.messages == 0:
-        raise InputError(f"{path}: not a MAVLink telemetry log: no valid MAVLink frame in {log.size} bytes")
-    log.systems = [{"sysid": s, "compid": c, "messages": n} for (s, c), n in sorted(counts.items())]
-    return kept, log
-
-
-def read_tlog(path: str | Path) -> FlightLog:
-    """Read a .tlog and pick the vehicle: the system whose heartbeat is an autopilot's."""
-    path = Path(path)
-    msgs, log = _raw_messages(path)
-    beats: dict[tuple[int, int], tuple[int, int, int]] = {}  # (sys, comp) -> type, autopilot, count
-    positions: dict[int, int] = {}
-    for m in msgs:
-        key = (m.get_srcSystem(), m.get_srcComponent())
-        if m.get_type() == "HEARTBEAT":
-            n = beats.get(key, (0, 0, 0))[2]
-            beats[key] = (m.type, m.autopilot, n + 1)
-        elif m.get_type() == "GLOBAL_POSITION_INT":
-            positions[key[0]] = positions.get(key[0], 0) + 1
-    for s in log.systems:
-        if (s["sysid"], s["compid"]) in beats:
-            s["mav_type"] = beats[(s["sysid"], s["compid"])][0]
-    vehicles = [k for k, (typ, ap, _) in beats.items() if typ not in _NOT_VEHICLES and ap != _AUTOPILOT_INVALID]
-    if vehicles:
-        log.sysid, log.compid = max(vehicles, key=lambda k: (positions.get(k[0], 0), beats[k][2]))
-        log.mav_type, log.autopilot = beats[(log.sysid, log.compid)][:2]
-    elif positions:
-        log.sysid = max(positions, key=positions.__getitem__)
-    else:
-        raise InputError(f"{path}: no vehicle in the log: no autopilot HEARTBEAT and no GLOBAL_POSITION_INT")
-    _collect(log, [m for m in msgs if m.get_srcSystem() == log.sysid])
-    if not log.t.size:
-        what = f"{log.no_fix} GLOBAL_POSITION_INT, none with a GPS fix" if log.no_fix else "no GLOBAL_POSITION_INT"
-        raise InputError(f"{path}: nothing to audit: system {log.sysid} sent {what}")
-    return log
-
-
-def _collect(log: FlightLog, msgs: list[Any]) -> None:
-    rows = []
-    servos: list[tuple[float, int, list[int]]] = []
-    relays = 0
-    log.start = float(msgs[0]._timestamp) if msgs else 0.0
-    for m in msgs:
-        kind, t = m.get_type(), float(m._timestamp)
-        if kind == "GLOBAL_POSITION_INT":
-            if m.lat == 0 and m.lon == 0:
-                log.no_fix += 1
-            else:
-                rows.append((t, m.lat * 1e-7, m.lon * 1e-7, m.relative_alt * 1e-3, m.alt * 1e-3))
-        elif kind == "MISSION_ITEM_REACHED":
-            log.reached.append((t, int(m.seq)))
-        elif kind == "MISSION_CURRENT":
-            log.current.append((t, int(m.seq), int(getattr(m, "mission_state", 0) or 0)))
-        elif kind == "CAMERA_FEEDBACK":
-            log.beacons.append({"t": t, "source": kind, "lat": m.lat * 1e-7, "lon": m.lng * 1e-7,
-                                "alt_rel": float(m.alt_rel), "index": int(m.img_idx)})
-        elif kind == "SERVO_OUTPUT_RAW":
-            servos.append((t, int(m.port), [int(getattr(m, f"servo{k}_raw", 0) or 0) for k in range(1, 17)]))
-        elif kind == "CAMERA_TRIGGER":
-            log.beacons.append({"t": t, "source": kind, "index": int(m.seq)})
-        elif kind == "RELAY_STATUS":
-            rising = int(m.on) & ~relays
-            relays = int(m.on)
-            for bit in range(16):
-                if rising >> bit & 1:
-                    log.beacons.append({"t": t, "source": kind, "index": bit})
-    table = np.array(sorted(rows), dtype=float).reshape(-1, 5)
-    log.t, log.lat, log.lon, log.alt_rel, log.alt_amsl = table.T
-    _place(log, log.beacons)
-    servos.sort(key=lambda r: r[0])
-    width = _SERVO_PORT_WIDTH * max((port for _, port, _ in servos), default=0) + 16
-    log.servo_t = np.array([t for t, _, _ in servos], dtype=float)
-    log.servo_pwm = np.full((len(servos), width), np.nan)
-    for i, (_, port, pwm) in enumerate(servos):
-        log.servo_pwm[i, _SERVO_PORT_WIDTH * port:_SERVO_PORT_WIDTH * port + 16] = pwm
-
-
-def _place(log: FlightLog, beacons: list[dict[str, Any]]) -> None:
-    """Broadcasts whose message has no position: where the vehicle was at that time."""
-    for b in beacons:
-        if "lat" not in b and log.t.size:
-            b["lat"] = float(np.interp(b["t"], log.t, log.lat))
-            b["lon"] = float(np.interp(b["t"], log.t, log.lon))
-            b["alt_rel"] = float(np.interp(b["t"], log.t, log.alt_rel))
 
 
 def servo_broadcasts(log: FlightLog, mission: Mission) -> tuple[list[dict[str, Any]], list[str]]:
@@ -203,13 +39,13 @@ def servo_broadcasts(log: FlightLog, mission: Mission) -> tuple[list[dict[str, A
     predecessor and is not counted.
     """
     items = [it for it in mission.items
-             if it.command in (DO_SET_SERVO, DO_REPEAT_SERVO) and np.isfinite(it.params[:2]).all()]
+             if it.command in (cmd.DO_SET_SERVO, cmd.DO_REPEAT_SERVO) and np.isfinite(it.params[:2]).all()]
     pairs = sorted({(int(it.params[0]), int(it.params[1])) for it in items})
     notes = []
     last: dict[int, int] = {}
     repeats = 0
     for it in items:
-        if it.command == DO_SET_SERVO:
+        if it.command == cmd.DO_SET_SERVO:
             repeats += last.get(int(it.params[0])) == int(it.params[1])
             last[int(it.params[0])] = int(it.params[1])
     if repeats:
@@ -231,7 +67,7 @@ def servo_broadcasts(log: FlightLog, mission: Mission) -> tuple[list[dict[str, A
             notes.append(f"servo {servo}: already at {pwm} us in the first sample: a change before it cannot be seen")
         found += [{"t": float(x), "source": "SERVO_OUTPUT_RAW", "index": servo, "pwm": pwm}
                   for x in t[at & ~before]]
-    _place(log, found)
+    place_beacons(log, found)
     return found, notes
 
 
@@ -240,7 +76,7 @@ def beacon_notes(log: FlightLog, mission: Mission | None) -> list[str]:
     if mission is None:
         return ["servo broadcasts not counted without --plan (its DO_SET_SERVO items name the output and PWM)"] \
             if log.servo_t.size else []
-    scripts = sum(it.command == DO_SEND_SCRIPT_MESSAGE for it in mission.items)
+    scripts = sum(it.command == cmd.DO_SEND_SCRIPT_MESSAGE for it in mission.items)
     if not scripts:
         return []
     return [f"{scripts} DO_SEND_SCRIPT_MESSAGE item(s) in the plan: script broadcasts leave no trace in "
@@ -249,14 +85,12 @@ def beacon_notes(log: FlightLog, mission: Mission | None) -> list[str]:
 
 def planned_path(mission: Mission, frame: LocalFrame) -> np.ndarray:
     """The planned track in local metres: home, then every NAV position in item order."""
-    items = onboard_items(mission)
-    first = 1 if mission.firmware == "ardupilot" else 0
     lat, lon = [mission.home[0]], [mission.home[1]]
-    for it in items[first:]:
-        if it.command == NAV_RETURN_TO_LAUNCH:
+    for it in mission.items:
+        if it.command == cmd.NAV_RETURN_TO_LAUNCH:
             lat.append(mission.home[0])
             lon.append(mission.home[1])
-        elif it.command < _NAV_LAST and it.command != NAV_TAKEOFF and not (it.lat == 0.0 and it.lon == 0.0):
+        elif cmd.is_nav(it.command) and it.command != cmd.NAV_TAKEOFF and not (it.lat == 0.0 and it.lon == 0.0):
             lat.append(it.lat)  # takeoff climbs where the vehicle stands, whatever its position says
             lon.append(it.lon)
     x, y = frame.to_local(np.array(lon), np.array(lat))
@@ -381,9 +215,9 @@ def _plan_part(log: FlightLog, mission: Mission, frame: LocalFrame, xy: np.ndarr
     path = planned_path(mission, frame)
     line = LineString(path) if len(path) > 1 else shapely.points(path[0])
     xte = shapely.distance(shapely.points(xy), line)
-    first = 1 if mission.firmware == "ardupilot" else 0
-    expected = [first + i for i, it in enumerate(mission.items) if it.command != DO_JUMP]
-    held = _loiter_held(log, mission, frame, xy, first)
+    fw = FIRMWARES[mission.firmware]
+    expected = fw.reported_seqs(mission.items)
+    held = _loiter_held(log, mission, frame, xy, fw.first_seq)
     done = set(reached) | set(held)
     part: dict[str, Any] = {
         "plan": mission.source,
@@ -415,7 +249,7 @@ def _loiter_held(log: FlightLog, mission: Mission, frame: LocalFrame, xy: np.nda
     Held: the last MISSION_CURRENT points at it and the last position is within _LOITER_REACH
     acceptance radii of it (lat = lon = 0: it holds wherever it is).
     """
-    if not mission.items or mission.items[-1].command != NAV_LOITER_UNLIM or not log.current:
+    if not mission.items or mission.items[-1].command != cmd.NAV_LOITER_UNLIM or not log.current:
         return []
     seq, item = first + len(mission.items) - 1, mission.items[-1]
     if sorted(log.current, key=lambda c: c[0])[-1][1] != seq:
@@ -459,4 +293,4 @@ def summary_lines(report: dict[str, Any]) -> list[str]:
     return lines
 
 
-__all__ = ["FlightLog", "audit", "beacon_notes", "planned_path", "read_tlog", "servo_broadcasts", "summary_lines"]
+__all__ = ["audit", "beacon_notes", "planned_path", "servo_broadcasts", "summary_lines"]

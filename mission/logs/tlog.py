@@ -1,8 +1,11 @@
-"""Telemetry logs (.tlog): a writer anyone can feed, and a simulated flight rendered as telemetry.
+"""Telemetry logs (.tlog): writing them (any frames, or a simulated flight as telemetry) and
+reading one vehicle's flight back out of them (ours or any autopilot's).
 
 A .tlog record is an 8-byte big-endian timestamp (microseconds since the Unix epoch) followed by
 one raw MAVLink frame; QGroundControl, MAVProxy and mavutil read it. Frames come from pymavlink's
-MAVLink 2 encoder, never packed by hand.
+MAVLink 2 encoder, never packed by hand. Real logs carry BAD_DATA records, several systems
+(ground-station heartbeats, radios) and positions with lat = lon = 0 before a GPS fix, so the
+reader picks the vehicle by its heartbeat and counts no-fix samples and leaves them out.
 """
 
 from __future__ import annotations
@@ -11,20 +14,26 @@ import io
 import math
 import struct
 from collections.abc import Iterator
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from geo.errors import InputError
 from mission.atomic import atomic_write
-from mission.firmware import AUTOPILOTS
-from mission.fly.beacon_telemetry import BeaconContext, beacon_messages
+from mission.firmware import BEACON_MESSAGES, FIRMWARES
+from mission.fly import telemetry
 from mission.fly.sim import Flight
 from mission.fly.vehicle import MISSION_STATE_COMPLETE
 
 SIM_EPOCH = 1_704_067_200.0  # 2024-01-01T00:00:00Z: simulated logs start here, so they are reproducible
 _TIMESTAMP = struct.Struct(">Q")
+_NOT_VEHICLES = {6, 18, 26, 27, 30, 31}  # MAV_TYPE: GCS, onboard controller, gimbal, ADS-B, camera, charger
+_AUTOPILOT_INVALID = 8
+_WANTED = {"HEARTBEAT", "GLOBAL_POSITION_INT", "MISSION_ITEM_REACHED", "MISSION_CURRENT", *BEACON_MESSAGES}
+SERVO_PORT_WIDTH = 8  # SERVO_OUTPUT_RAW.port: a set of 8 outputs (0 = MAIN 1-8, 1 = AUX 9-16)
 
 
 class TlogWriter:
@@ -67,40 +76,27 @@ class TlogWriter:
             self.close()
 
 
-def _modes(firmware: str) -> tuple[int, dict[str, int]]:
-    """MAV_AUTOPILOT and the custom_mode numbers of the firmware sim-vehicle impersonates."""
-    autopilot = AUTOPILOTS[firmware]
-    return autopilot.mav_autopilot, autopilot.modes
-
-
 def flight_messages(flight: Flight, mav: mavlink.MAVLink, epoch: float = SIM_EPOCH) -> Iterator[tuple[float, Any]]:
     """(epoch time, message) pairs in time order: what the vehicle would have sent.
 
     HEARTBEAT and MISSION_CURRENT at 1 Hz, GLOBAL_POSITION_INT at the sample rate; and at each
-    event MISSION_CURRENT, MISSION_ITEM_REACHED, CAMERA_FEEDBACK (ArduPilot) or CAMERA_TRIGGER
-    (PX4) per camera broadcast, RELAY_STATUS for relays and SERVO_OUTPUT_RAW for servos.
-    A script message (DO_SEND_SCRIPT_MESSAGE) leaves no trace: only the Lua script could send one.
+    event MISSION_CURRENT, MISSION_ITEM_REACHED and the firmware's message for each beacon
+    broadcast (mission.fly.telemetry, as sim-vehicle sends them).
     """
-    firmware = flight.mission.firmware
-    autopilot, modes = _modes(firmware)
+    fw = FIRMWARES[flight.mission.firmware]
     home_alt = flight.home[2]
     out: list[tuple[float, int, Any]] = []  # (time, order, message); order keeps ties stable
     last_beat = -math.inf
     for i, t in enumerate(flight.times):
         if t - last_beat >= 1.0 - 1e-9:
             last_beat = t
-            armed = bool(flight.armed[i])
-            base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mavlink.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
-            status = mavlink.MAV_STATE_ACTIVE if armed else mavlink.MAV_STATE_STANDBY
-            out.append((t, len(out), mav.heartbeat_encode(
-                mavlink.MAV_TYPE_QUADROTOR, autopilot, base, modes.get(flight.modes[i], 0), status)))
+            out.append((t, len(out), telemetry.heartbeat(mav, fw, flight.modes[i], bool(flight.armed[i]))))
             out.append((t, len(out), _mission_current(mav, flight, i)))
         vn, ve, vd = flight.vel_ned[i]
-        out.append((t, len(out), mav.global_position_int_encode(
-            int(round(t * 1000)), int(round(flight.lat[i] * 1e7)), int(round(flight.lon[i] * 1e7)),
-            int(round((flight.alt_rel[i] + home_alt) * 1000)), int(round(flight.alt_rel[i] * 1000)),
-            int(round(vn * 100)), int(round(ve * 100)), int(round(vd * 100)),
-            int(round(flight.heading[i] * 100)) % 36000)))
+        alt_rel = float(flight.alt_rel[i])
+        where = telemetry.Position(float(flight.lat[i]), float(flight.lon[i]), alt_rel + home_alt, alt_rel,
+                                   float(vn), float(ve), float(vd), float(flight.heading[i]))
+        out.append((t, len(out), telemetry.global_position_int(mav, float(t), where)))
     relays = 0
     for e in flight.events:
         msgs, relays = _event_messages(mav, flight, e, relays, epoch)
@@ -110,9 +106,13 @@ def flight_messages(flight: Flight, mav: mavlink.MAVLink, epoch: float = SIM_EPO
         yield epoch + t, msg
 
 
-def _mission_current(mav: mavlink.MAVLink, flight: Flight, i: int) -> Any:
-    total = flight.mission_count - (1 if flight.mission.firmware == "ardupilot" else 0)
-    return mav.mission_current_encode(int(flight.current_seq[i]), total, int(flight.mission_state[i]), 0)
+def _mission_current(mav: mavlink.MAVLink, flight: Flight, i: int, seq: int | None = None,
+                     state: int | None = None) -> Any:
+    fw = FIRMWARES[flight.mission.firmware]
+    return telemetry.mission_current(
+        mav, fw, int(flight.current_seq[i]) if seq is None else seq, flight.mission_count,
+        int(flight.mission_state[i]) if state is None else state, flight.modes[i],
+    )  # fmt: skip
 
 
 def _event_messages(
@@ -121,20 +121,17 @@ def _event_messages(
     """Messages for one event, each with its delay after the event, and the relay bits after it."""
     i = min(int(np.searchsorted(flight.times, e.time_s)), len(flight.times) - 1)
     if e.kind in ("current_changed", "mission_finished"):
-        msg = _mission_current(mav, flight, i)
-        msg.seq = e.seq
-        if e.kind == "mission_finished":
-            msg.mission_state = MISSION_STATE_COMPLETE
-        return [(0.0, msg)], relays
+        state = MISSION_STATE_COMPLETE if e.kind == "mission_finished" else None
+        return [(0.0, _mission_current(mav, flight, i, e.seq, state))], relays
     if e.kind == "item_reached":
         return [(0.0, mav.mission_item_reached_encode(e.seq))], relays
     if e.kind != "beacon":
         return [], relays
-    camera = "CAMERA_TRIGGER" if flight.mission.firmware == "px4" else "CAMERA_FEEDBACK"
-    ctx = BeaconContext(
-        camera, mav.srcSystem, epoch + e.time_s, e.time_s, flight.home[2], float(flight.heading[i])
-    )
-    return beacon_messages(mav, e, ctx, relays)
+    ctx = telemetry.BeaconContext(
+        FIRMWARES[flight.mission.firmware], mav.srcSystem, epoch + e.time_s, e.time_s, flight.home[2],
+        float(flight.heading[i]),
+    )  # fmt: skip
+    return telemetry.beacon_messages(mav, e, ctx, relays)
 
 
 def write_flight_tlog(flight: Flight, path: str | Path, epoch: float = SIM_EPOCH) -> int:
@@ -144,3 +141,148 @@ def write_flight_tlog(flight: Flight, path: str | Path, epoch: float = SIM_EPOCH
         writer.write(msg, t)
     writer.close()
     return writer.records
+
+
+@dataclass
+class FlightLog:
+    """What a .tlog holds about one vehicle: its fixed positions and its mission/beacon messages."""
+
+    path: str
+    size: int
+    messages: int = 0
+    bad_data: int = 0
+    trailing_bytes: int = 0  # bytes of an incomplete record at the end (a truncated log)
+    sysid: int = 0
+    compid: int = 0
+    autopilot: int = 0
+    mav_type: int = 0
+    systems: list[dict[str, Any]] = field(default_factory=list)
+    no_fix: int = 0
+    t: np.ndarray = field(default_factory=lambda: np.zeros(0))  # epoch s, fixed samples only
+    lat: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    lon: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    alt_rel: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    alt_amsl: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    reached: list[tuple[float, int]] = field(default_factory=list)
+    current: list[tuple[float, int, int]] = field(default_factory=list)  # time, seq, mission_state
+    beacons: list[dict[str, Any]] = field(default_factory=list)
+    start: float = 0.0  # epoch s of the vehicle's first message
+    servo_t: np.ndarray = field(default_factory=lambda: np.zeros(0))  # SERVO_OUTPUT_RAW times
+    servo_pwm: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # [sample, output - 1], NaN: not sent
+
+
+def _raw_messages(path: Path) -> tuple[list[Any], FlightLog]:
+    """Every frame mavutil can read (robust parsing: BAD_DATA is counted, not fatal)."""
+    from mission.mavlink_env import mavutil
+
+    if not path.is_file():
+        raise InputError(f"{path}: cannot read: {'is a directory' if path.is_dir() else 'no such file'}")
+    log = FlightLog(str(path), path.stat().st_size)
+    try:
+        # the streaming reader: mavlink_connection's mmap index of a .tlog fails on a torn first record
+        conn = mavutil().mavlogfile(str(path), robust_parsing=True)
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    kept: list[Any] = []
+    counts: dict[tuple[int, int], int] = {}
+    try:
+        while True:
+            msg = conn.recv_msg()
+            if msg is None:
+                break
+            kind = msg.get_type()
+            if kind == "BAD_DATA" or kind.startswith("UNKNOWN"):
+                log.bad_data += 1
+                continue
+            log.messages += 1
+            key = (msg.get_srcSystem(), msg.get_srcComponent())
+            counts[key] = counts.get(key, 0) + 1
+            if kind in _WANTED:
+                kept.append(msg)
+        log.trailing_bytes = conn.mav.buf_len()
+    finally:
+        conn.close()
+    if log.messages == 0:
+        raise InputError(f"{path}: not a MAVLink telemetry log: no valid MAVLink frame in {log.size} bytes")
+    log.systems = [{"sysid": s, "compid": c, "messages": n} for (s, c), n in sorted(counts.items())]
+    return kept, log
+
+
+def read_tlog(path: str | Path) -> FlightLog:
+    """Read a .tlog and pick the vehicle: the system whose heartbeat is an autopilot's."""
+    path = Path(path)
+    msgs, log = _raw_messages(path)
+    beats: dict[tuple[int, int], tuple[int, int, int]] = {}  # (sys, comp) -> type, autopilot, count
+    positions: dict[int, int] = {}
+    for m in msgs:
+        key = (m.get_srcSystem(), m.get_srcComponent())
+        if m.get_type() == "HEARTBEAT":
+            n = beats.get(key, (0, 0, 0))[2]
+            beats[key] = (m.type, m.autopilot, n + 1)
+        elif m.get_type() == "GLOBAL_POSITION_INT":
+            positions[key[0]] = positions.get(key[0], 0) + 1
+    for s in log.systems:
+        if (s["sysid"], s["compid"]) in beats:
+            s["mav_type"] = beats[(s["sysid"], s["compid"])][0]
+    vehicles = [k for k, (typ, ap, _) in beats.items() if typ not in _NOT_VEHICLES and ap != _AUTOPILOT_INVALID]
+    if vehicles:
+        log.sysid, log.compid = max(vehicles, key=lambda k: (positions.get(k[0], 0), beats[k][2]))
+        log.mav_type, log.autopilot = beats[(log.sysid, log.compid)][:2]
+    elif positions:
+        log.sysid = max(positions, key=positions.__getitem__)
+    else:
+        raise InputError(f"{path}: no vehicle in the log: no autopilot HEARTBEAT and no GLOBAL_POSITION_INT")
+    _collect(log, [m for m in msgs if m.get_srcSystem() == log.sysid])
+    if not log.t.size:
+        what = f"{log.no_fix} GLOBAL_POSITION_INT, none with a GPS fix" if log.no_fix else "no GLOBAL_POSITION_INT"
+        raise InputError(f"{path}: nothing to audit: system {log.sysid} sent {what}")
+    return log
+
+
+def _collect(log: FlightLog, msgs: list[Any]) -> None:
+    rows = []
+    servos: list[tuple[float, int, list[int]]] = []
+    relays = 0
+    log.start = float(msgs[0]._timestamp) if msgs else 0.0
+    for m in msgs:
+        kind, t = m.get_type(), float(m._timestamp)
+        if kind == "GLOBAL_POSITION_INT":
+            if m.lat == 0 and m.lon == 0:
+                log.no_fix += 1
+            else:
+                rows.append((t, m.lat * 1e-7, m.lon * 1e-7, m.relative_alt * 1e-3, m.alt * 1e-3))
+        elif kind == "MISSION_ITEM_REACHED":
+            log.reached.append((t, int(m.seq)))
+        elif kind == "MISSION_CURRENT":
+            log.current.append((t, int(m.seq), int(getattr(m, "mission_state", 0) or 0)))
+        elif kind == "CAMERA_FEEDBACK":
+            log.beacons.append({"t": t, "source": kind, "lat": m.lat * 1e-7, "lon": m.lng * 1e-7,
+                                "alt_rel": float(m.alt_rel), "index": int(m.img_idx)})
+        elif kind == "SERVO_OUTPUT_RAW":
+            servos.append((t, int(m.port), [int(getattr(m, f"servo{k}_raw", 0) or 0) for k in range(1, 17)]))
+        elif kind == "CAMERA_TRIGGER":
+            log.beacons.append({"t": t, "source": kind, "index": int(m.seq)})
+        elif kind == "RELAY_STATUS":
+            rising = int(m.on) & ~relays
+            relays = int(m.on)
+            for bit in range(16):
+                if rising >> bit & 1:
+                    log.beacons.append({"t": t, "source": kind, "index": bit})
+    table = np.array(sorted(rows), dtype=float).reshape(-1, 5)
+    log.t, log.lat, log.lon, log.alt_rel, log.alt_amsl = table.T
+    place_beacons(log, log.beacons)
+    servos.sort(key=lambda r: r[0])
+    width = SERVO_PORT_WIDTH * max((port for _, port, _ in servos), default=0) + 16
+    log.servo_t = np.array([t for t, _, _ in servos], dtype=float)
+    log.servo_pwm = np.full((len(servos), width), np.nan)
+    for i, (_, port, pwm) in enumerate(servos):
+        log.servo_pwm[i, SERVO_PORT_WIDTH * port:SERVO_PORT_WIDTH * port + 16] = pwm
+
+
+def place_beacons(log: FlightLog, beacons: list[dict[str, Any]]) -> None:
+    """Broadcasts whose message has no position: where the vehicle was at that time."""
+    for b in beacons:
+        if "lat" not in b and log.t.size:
+            b["lat"] = float(np.interp(b["t"], log.t, log.lat))
+            b["lon"] = float(np.interp(b["t"], log.t, log.lon))
+            b["alt_rel"] = float(np.interp(b["t"], log.t, log.alt_rel))
