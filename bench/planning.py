@@ -3,8 +3,11 @@
     /work/venv/bin/python bench/planning.py
 
 Cases, each in its own process so that its peak RSS is its own:
-  paper  the paper's scenario (examples/paper_fig2.geojson) at 20 m cells, every planner;
+  paper  the paper's scenario (examples/paper_fig2.geojson) at 20 m cells;
   large  a generated 4 km x 4 km area with 200 random convex obstacles at 10 m (~160,000 cells).
+Each case runs every registered planner (planning.routes.PLANNERS, at its default parameters) and
+every registered local pattern (planning.patterns.PATTERNS) at r = 5 m; a planner that refuses the
+graph (the ant colony above its vertex limit) is listed as skipped with its reason.
 Goals on this machine: large decompose + graph + greedy < 10 s total and < 1.5 GB peak; the ant
 colony on the paper scenario at 20 m < 5 s. Baseline, measured in the same run on the same graph:
 scipy's compiled depth-first order (a lower bound for any traversal of the graph).
@@ -29,7 +32,7 @@ from geo.scene import load_scene  # noqa: E402
 from planning.cells import decompose  # noqa: E402
 from planning.graph import build_graph  # noqa: E402
 from planning.patterns import PATTERNS  # noqa: E402
-from planning.routes import PLANNERS, aca  # noqa: E402
+from planning.routes import PLANNERS  # noqa: E402
 from planning.trajectory import complete_trajectory  # noqa: E402
 from planning.workspace import Workspace  # noqa: E402
 
@@ -80,13 +83,17 @@ def run_case(case: str) -> dict:
         0,
         directed=False,
     )
-    backtracks = {}
+    backtracks, skipped = {}, {}
     for name, planner in PLANNERS.items():
-        if name == "aca" and graph.n > aca.MAX_VERTICES:
+        try:
+            walk = timed(name, times, planner, graph)
+        except ValueError as exc:
+            skipped[name] = str(exc)
             continue
-        walk = timed(name, times, planner, graph)
         backtracks[name] = len(walk) - graph.n
-        timed(f"complete ({name})", times, complete_trajectory, graph, walk, PATTERNS["scan"], 5.0)
+        for local, pattern in PATTERNS.items():
+            label = f"complete ({name}, {local})"
+            timed(label, times, complete_trajectory, graph, walk, pattern, 5.0)
     return {
         "case": case,
         "source": ws.source,
@@ -94,6 +101,7 @@ def run_case(case: str) -> dict:
         "vertices": graph.n,
         "counts": grid.counts(),
         "backtracks": backtracks,
+        "skipped": skipped,
         "times_s": times,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
@@ -121,6 +129,8 @@ def main() -> int:
             f"{case}: {r['source']}, {r['cells']} cells, {r['vertices']} empty, {r['counts']}, "
             f"backtracks {r['backtracks']}, peak RSS {r['peak_rss_mb']:.0f} MB"
         )
+        for name, why in r["skipped"].items():
+            print(f"  {name:<36} skipped: {why}")
         for label, seconds in t.items():
             ratio = f"{seconds / base:8.1f} x baseline" if not label.startswith("baseline") else ""
             print(f"  {label:<36} {seconds:8.3f} s  {ratio}")

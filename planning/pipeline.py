@@ -14,14 +14,16 @@ from planning import metrics
 from planning.cells import Grid, decompose, node_counts
 from planning.graph import ConnectivityGraph, build_graph
 from planning.patterns import PATTERNS
-from planning.routes import PLANNERS
+from planning.routes import PLANNERS, Number
 from planning.trajectory import Trajectory, complete_trajectory
 from planning.workspace import Workspace
 
 
 @dataclass(frozen=True)
 class PlanOptions:
-    """What the user chooses: cell size l, planner, local pattern and its resolution r, ..."""
+    """What the user chooses: cell size l, planner and its parameters, local pattern and its
+    resolution r, ... planner_params are (name, value) pairs, a later pair overriding an earlier
+    one; every parameter not named keeps the planner's default (routes.PLANNERS[...].params)."""
 
     cell_size: float = 25.0
     planner: str = "greedy"
@@ -29,6 +31,7 @@ class PlanOptions:
     resolution: float = 5.0
     adjacency: int = 8
     tolerance: float = 0.01
+    planner_params: tuple[tuple[str, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -51,7 +54,8 @@ class PlanResult:
     report: dict[str, Any]
 
 
-def _check(options: PlanOptions, source: str) -> None:
+def _check(options: PlanOptions, source: str) -> dict[str, Number]:
+    """Refuse unknown names and bad values; the planner's parameter values for this plan."""
     if options.planner not in PLANNERS:
         raise InputError(
             f"{source}: unknown planner {options.planner!r} (one of {', '.join(PLANNERS)})"
@@ -62,6 +66,27 @@ def _check(options: PlanOptions, source: str) -> None:
         )
     if not options.resolution > 0:
         raise InputError(f"{source}: resolution {options.resolution} m must be > 0")
+    try:
+        return PLANNERS[options.planner].bind(options.planner_params)
+    except ValueError as exc:
+        raise InputError(f"{source}: {options.planner} planner: {exc}") from None
+
+
+def start_vertex(
+    graph: ConnectivityGraph, home: tuple[float, float] | None
+) -> tuple[int | None, str]:
+    """Where the global trajectory starts, and why: home's empty cell; else, when home lies in a
+    mixed or full cell or off the cells, the empty cell nearest to it (ties: the nearer centre,
+    then the lower cell id); without a home, None (the planner's own start)."""
+    if home is None:
+        return None, "planner"
+    own = int(graph.vertex_of(graph.grid.cell_of(np.array(home)))[0])
+    if own >= 0:
+        return own, "home"
+    offset = np.abs(graph.centres() - home)
+    outside = np.maximum(offset - graph.grid.cell_size / 2, 0.0)
+    order = np.lexsort((np.hypot(*offset.T), np.hypot(*outside.T)))  # vertices: by cell id
+    return int(order[0]), "nearest to home"
 
 
 def decomposition(workspace: Workspace, options: PlanOptions, source: str = "") -> Decomposition:
@@ -88,22 +113,26 @@ def plan(
 ) -> PlanResult:
     """Plan one complete trajectory. Pass `decomposed` to reuse the cells of the same cell size."""
     source = source or workspace.source
-    _check(options, source)
+    params = _check(options, source)
     d = decomposed or decomposition(workspace, options, source)
     grid, graph = d.grid, d.graph
+    start, start_rule = start_vertex(graph, workspace.home)
     t0 = time.perf_counter()
     try:
-        walk = PLANNERS[options.planner](graph, None)
+        walk = PLANNERS[options.planner](graph, start, **params)
     except ValueError as exc:
         raise InputError(f"{source}: {options.planner} planner: {exc}") from None
     t1 = time.perf_counter()
-    trajectory = complete_trajectory(graph, walk, PATTERNS[options.local], options.resolution)
+    pattern = PATTERNS[options.local]
+    trajectory = complete_trajectory(graph, walk, pattern, options.resolution, workspace.home)
     t2 = time.perf_counter()
     report = {
         "source": source,
         "cell_size_m": grid.cell_size,
         "adjacency": graph.adjacency,
         "planner": options.planner,
+        "planner_params": params,
+        "start": {"cell": int(graph.cells[walk[0]]), "rule": start_rule},
         "local": options.local,
         "resolution_m": options.resolution,
         "tolerance_m": options.tolerance,

@@ -86,9 +86,10 @@ def greedy_start(grid: Grid, adjacency: int) -> int:
 
 
 def reference_aca(
-    grid: Grid, adjacency: int, iter_max: int, alpha=0.5, beta=1.0, rho=0.9, q=2.0
+    grid: Grid, adjacency: int, iter_max: int, alpha=0.5, beta=1.0, rho=0.9, Q=2.0, start=None
 ) -> list[int]:
-    """Algorithm 3 as aca.py's docstring reads it, one ant after the other, in plain Python.
+    """Algorithm 3 as aca.py's docstring reads it, one ant after the other, in plain Python;
+    with a `start` cell, only the walks of the ant starting there count.
 
     eta^alpha goes through numpy's power like the planner's (the two distances only), and the
     pheromone deposits are summed in ant order, so both compute the same floats bit for bit.
@@ -126,13 +127,14 @@ def reference_aca(
                 straight += not diagonal(u, v)
                 walk.append(v)
             ants.append((l * (straight + math.sqrt(2.0) * diag), walk, chosen))
-        length, walk, _ = min(ants, key=lambda a: a[0])  # first minimum: lowest start id
+        mine = [a for a in ants if start is None or a[1][0] == start]
+        length, walk, _ = min(mine, key=lambda a: a[0])  # first minimum: lowest start id
         if length < best[0]:
             best = (length, walk)
         deposit: dict[tuple[int, int], float] = defaultdict(float)
         for length, _, chosen in ants:
             for e in chosen:
-                deposit[e] += q / length
+                deposit[e] += Q / length
         tau = {(a, b): rho * t + (deposit[(a, b)] + deposit[(b, a)]) for (a, b), t in tau.items()}
     return best[1]
 
@@ -150,14 +152,18 @@ def check_inside_empty_cells(graph: ConnectivityGraph, points: np.ndarray) -> No
     )
 
 
-def check_planner_walk(grid: Grid, name: str, walk_cells: list[int], adjacency: int) -> None:
-    """A valid walk that starts where the planner's algorithm says and follows its rule
-    (DFS: lowest cell id; greedy: fewest unvisited neighbours; ACA is checked against
+def check_planner_walk(
+    grid: Grid, name: str, walk_cells: list[int], adjacency: int, start: int | None = None
+) -> None:
+    """A valid walk that starts at `start` (None: where the planner's algorithm says) and follows
+    its rule (DFS: lowest cell id; greedy: fewest unvisited neighbours; ACA is checked against
     reference_aca instead)."""
     check_walk(grid, walk_cells, adjacency)
+    if start is not None:
+        assert walk_cells[0] == start
     if name == "dfs":
-        assert walk_cells[0] == min(empty_cells(grid))
+        assert start is not None or walk_cells[0] == min(empty_cells(grid))
         replay_depth_first(grid, walk_cells, adjacency, dfs_pick)
     elif name == "greedy":
-        assert walk_cells[0] == greedy_start(grid, adjacency)
+        assert start is not None or walk_cells[0] == greedy_start(grid, adjacency)
         replay_depth_first(grid, walk_cells, adjacency, greedy_rule(grid, adjacency))

@@ -236,3 +236,45 @@ def test_mumbai_buildings_as_obstacles(tmp_path, capsys):
     assert rc == 0, err
     report = json.loads(out)[0]
     assert report["cells"]["empty"] > 1000 and report["cells"]["mixed"] > 100
+
+
+def test_planner_params_reach_the_planners_that_take_them(capsys, paper_scene_path):
+    argv = (str(paper_scene_path), "--cell-size", "50", "--planner", "dfs", "aca")
+    rc, out, err = run(capsys, *argv, "--planner-param", "iter_max=1", "--planner-param", "Q=3")
+    assert rc == 0, err
+    assert "ACA (Q=3, iter_max=1)" in out and "DFS " in out
+    rc, out, err = run(capsys, *argv, "--planner-param", "iter_max=1", "--json")
+    dfs, aca = json.loads(out)
+    assert dfs["planner_params"] == {} and aca["planner_params"]["iter_max"] == 1
+    rc, out, err = run(capsys, *argv, "--json")
+    assert json.loads(out)[1]["planner_params"] == {
+        "alpha": 0.5, "beta": 1.0, "rho": 0.9, "Q": 2.0, "iter_max": 20  # the paper's IV.A
+    }  # fmt: skip
+
+
+KNOWN = "(parameters: alpha=0.5, beta=1, rho=0.9, Q=2, iter_max=20)"
+
+
+@pytest.mark.parametrize(
+    "param, message",
+    [
+        ("iter_max=x", "iter_max=x: is not a number (parameters: dfs: none; aca: alpha=0.5,"),
+        ("gamma=1", "gamma=1: is not a parameter of dfs or aca (parameters: dfs: none; aca:"),
+        ("iter_max=2.5", f"aca planner: parameter iter_max=2.5 must be an integer {KNOWN}"),
+        ("alpha=inf", f"aca planner: parameter alpha=inf must be finite {KNOWN}"),
+        ("rho=2", "aca planner: parameter rho=2 (the pheromone persistence) must be in [0, 1]"),
+        ("Q=-1", "aca planner: parameter Q=-1 (the pheromone deposit) must be >= 0"),
+        ("iter_max=0", "aca planner: parameter iter_max=0 must be >= 1"),
+    ],
+)
+def test_bad_planner_params_give_one_line_and_exit_2(capsys, paper_scene_path, param, message):
+    err = _one_line_exit_2(
+        capsys, str(paper_scene_path), "--cell-size", "50", "--planner", "dfs", "aca",
+        "--planner-param", param,
+    )  # fmt: skip
+    assert message in err
+
+
+def test_planner_param_needs_name_and_value(capsys, paper_scene_path):
+    err = _one_line_exit_2(capsys, str(paper_scene_path), "--planner-param", "alpha")
+    assert "--planner-param" in err and "NAME=VALUE" in err

@@ -16,7 +16,7 @@ from geo.scene import load_scene
 from planning.cells import EMPTY, FULL, MIXED, OUTSIDE, Grid, decompose
 from planning.graph import build_graph
 from planning.patterns import PATTERNS
-from planning.pipeline import PlanOptions, plan
+from planning.pipeline import PlanOptions, plan, start_vertex
 from planning.routes import PLANNERS, aca
 from planning.trajectory import complete_trajectory
 from planning.workspace import Workspace
@@ -62,6 +62,38 @@ def test_walks_on_random_grids_follow_the_algorithms(case):
     assert graph.cells[aca.plan(graph, iter_max=3)].tolist() == reference_aca(
         grid, adjacency, iter_max=3
     )
+
+
+@FAST
+@given(grids(), st.data())
+def test_planners_start_at_the_vertex_they_are_given(case, data):
+    grid, adjacency = case
+    graph = build_graph(grid, adjacency)
+    start = data.draw(st.integers(0, graph.n - 1), label="start")
+    cell = int(graph.cells[start])
+    for name, planner in PLANNERS.items():
+        check_planner_walk(grid, name, graph.cells[planner(graph, start)].tolist(), adjacency, cell)
+    assert graph.cells[aca.plan(graph, start, iter_max=3)].tolist() == reference_aca(
+        grid, adjacency, iter_max=3, start=cell
+    )
+
+
+@FAST
+@given(grids(), st.floats(-0.5, 1.5), st.floats(-0.5, 1.5))
+def test_the_start_is_homes_empty_cell_or_the_nearest_one(case, u, v):
+    grid, adjacency = case
+    graph = build_graph(grid, adjacency)
+    l = grid.cell_size
+    home = (grid.origin[0] + u * grid.ncols * l, grid.origin[1] + v * grid.nrows * l)
+    vertex, rule = start_vertex(graph, home)
+    own = int(grid.cell_of(np.array(home))[0])
+    if own >= 0 and grid.states[own] == EMPTY:
+        assert (graph.cells[vertex], rule) == (own, "home")
+    else:
+        gap = shapely.distance(grid.boxes(graph.cells), shapely.Point(home))
+        assert rule == "nearest to home"
+        assert gap[vertex] == pytest.approx(gap.min(), abs=1e-9 * l)
+    assert start_vertex(graph, None) == (None, "planner")
 
 
 @FAST

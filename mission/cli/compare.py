@@ -2,20 +2,23 @@
 
 All planners run on the same cells; the tables show the paper's units (eqs. 1-5, every move
 counted as l) beside the true metres of the planned polylines, and the paper's own figures (for
-its own, unpublished obstacle map) in brackets where the cell size is one of the paper's.
+its own, unpublished obstacle map) in brackets where the cell size and planner are the paper's.
+Any registered planner runs at any cell size; each gets the --planner-param values it takes.
 """
 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Mapping
 from dataclasses import replace
 from typing import Any
 
 from mission.cli.common import emit_report, progress
 from mission.cli.planning_args import add_planning_arguments, load
+from planning.patterns import PATTERNS, Pattern
 from planning.pipeline import decomposition, plan
+from planning.routes import PLANNERS, Planner
 
-NAMES = {"dfs": "DFS", "greedy": "greedy", "aca": "ACA"}
 # Table 1: empty, mixed, full, localizable nodes; Table 2: complete length (m) per planner.
 PAPER_TABLE1 = {50.0: (69, 30, 1, 199), 25.0: (314, 69, 17, 232), 20.0: (500, 92, 33, 243)}
 PAPER_TABLE2 = {
@@ -42,9 +45,9 @@ def run(args: argparse.Namespace) -> int:
         options = replace(base, cell_size=cell_size)
         cells = decomposition(workspace, options, scene.source)
         for planner in args.planner:
-            reports.append(
-                plan(workspace, replace(options, planner=planner), scene.source, cells).report
-            )
+            own = tuple(kv for kv in base.planner_params if kv[0] in PLANNERS[planner].params)
+            chosen = replace(options, planner=planner, planner_params=own)
+            reports.append(plan(workspace, chosen, scene.source, cells).report)
     if args.json:
         emit_report(reports, True)
     else:
@@ -53,8 +56,21 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _paper(cell_size: float, resolution: float) -> dict[str, int] | None:
-    """The paper's Table 2 row, if it applies (its cell sizes, its r)."""
+    """The paper's Table 2 row, if it applies (its cell sizes, its r); its planners and "lower"."""
     return PAPER_TABLE2.get(cell_size) if resolution == PAPER_RESOLUTION else None
+
+
+def _label(registry: Mapping[str, Planner | Pattern], name: str) -> str:
+    """The name tables print: the registry's label (a report may name an unregistered one)."""
+    return registry[name].label if name in registry else name
+
+
+def _planner(report: dict[str, Any]) -> str:
+    """The planner's label and the parameters it ran with where they are not its defaults."""
+    name, values = report["planner"], report["planner_params"]
+    defaults = PLANNERS[name].params if name in PLANNERS else {}
+    changed = ", ".join(f"{k}={v:g}" for k, v in values.items() if defaults.get(k) != v)
+    return _label(PLANNERS, name) + (f" ({changed})" if changed else "")
 
 
 def _pct(x: float, base: float) -> str:
@@ -109,11 +125,12 @@ def table_global(reports: list[dict[str, Any]]) -> list[str]:
     for size, group in _by_size(reports).items():
         for r in group:
             g, paper = r["global"], _paper(size, r["resolution_m"])
-            paper_m = round((paper[r["planner"]] - paper["lower"]) / size) if paper else None
+            p = paper.get(r["planner"]) if paper else None
+            paper_m = None if p is None else round((p - paper["lower"]) / size)
             rows.append(
                 [
                     f"{size:g} m",
-                    NAMES.get(r["planner"], r["planner"]),
+                    _planner(r),
                     str(g["moves"]),
                     f"{g['backtracks']} {_bracket(paper_m)}",
                     f"{g['paper_length_m']:.0f}",
@@ -144,12 +161,12 @@ def table2(reports: list[dict[str, Any]]) -> list[str]:
         paper = _paper(size, res)
         lower = group[0]["complete"]["paper_lower_bound_m"]
         for r in group:
-            c, p = r["complete"], paper[r["planner"]] if paper else None
-            paper_excess = _pct(p, paper["lower"]) if paper else None
+            c, p = r["complete"], paper.get(r["planner"]) if paper else None
+            paper_excess = None if p is None else _pct(p, paper["lower"])
             rows.append(
                 [
                     f"{size:g} m",
-                    NAMES.get(r["planner"], r["planner"]),
+                    _planner(r),
                     f"{c['paper_length_m']:.0f} {_bracket(p)}",
                     f"{_pct(c['paper_length_m'], lower)} {_bracket(paper_excess)}",
                     f"{c['length_m']:.0f}",
@@ -171,7 +188,7 @@ def table2(reports: list[dict[str, Any]]) -> list[str]:
             ]
         )
     title = (
-        f"Table 2: complete trajectory, {reports[0]['local'].upper()} r = {res:g} m. "
+        f"Table 2: complete trajectory, {_label(PATTERNS, reports[0]['local'])} r = {res:g} m. "
         "Paper's units: "
         "eq. (4) and its excess over eq. (5) [the paper's]; true metres: the planned polyline, its "
         "local (broadcast) and transit parts, and its excess over eq. (5)"

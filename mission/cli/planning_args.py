@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Mapping
 
+from geo.errors import InputError
 from geo.frame import LocalFrame
 from geo.scene import Scene, load_scene
 from mission.cli.common import non_negative, positive
-from planning.patterns import PATTERNS
+from planning.patterns import PATTERNS, Pattern
 from planning.pipeline import PlanOptions
-from planning.routes import PLANNERS
+from planning.routes import PLANNERS, Planner
 from planning.workspace import Workspace
 
 DEFAULTS = PlanOptions()
@@ -39,16 +41,25 @@ def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = F
         "--planner",
         choices=list(PLANNERS),
         default=list(PLANNERS) if several else DEFAULTS.planner,
-        help="global planners (default: all)"
-        if several
-        else f"global planner (default {DEFAULTS.planner})",
+        help=("global planners (default: all): " if several else
+              f"global planner (default {DEFAULTS.planner}): ") + _docs(PLANNERS),
         **many,
+    )  # fmt: skip
+    parser.add_argument(
+        "--planner-param",
+        type=name_value,
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a planner parameter (repeatable); "
+        + "; ".join(f"{k}: {p.describe()}" for k, p in PLANNERS.items() if p.params),
     )
     parser.add_argument(
         "--local",
         choices=list(PATTERNS),
         default=DEFAULTS.local,
-        help=f"local trajectory inside each empty cell (default {DEFAULTS.local})",
+        help=f"local trajectory inside each empty cell (default {DEFAULTS.local}): "
+        + _docs(PATTERNS),
     )
     parser.add_argument(
         "--resolution",
@@ -91,6 +102,39 @@ def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = F
     )
 
 
+def _docs(registry: Mapping[str, Planner | Pattern]) -> str:
+    """'name: first docstring line' of each entry, escaped for argparse's %-formatting."""
+    return "; ".join(f"{k}: {v.doc}" for k, v in registry.items()).replace("%", "%%")
+
+
+def name_value(text: str) -> tuple[str, str]:
+    """argparse type: NAME=VALUE, split at the first '='."""
+    name, eq, value = text.partition("=")
+    if not (eq and name.strip() and value.strip()):
+        raise argparse.ArgumentTypeError(f"{text!r} is not NAME=VALUE")
+    return name.strip(), value.strip()
+
+
+def planner_params(
+    planners: list[str], pairs: list[tuple[str, str]]
+) -> tuple[tuple[str, float], ...]:
+    """--planner-param pairs as numbers. Each name must be a parameter of one of the chosen
+    planners; the pipeline checks each value against the planner that takes it."""
+    out = []
+    for name, text in pairs:
+        try:
+            out.append((name, float(text)))
+        except ValueError:
+            problem = "is not a number"
+        else:
+            if any(name in PLANNERS[p].params for p in planners):
+                continue
+            problem = f"is not a parameter of {' or '.join(planners)}"
+        known = "; ".join(f"{p}: {PLANNERS[p].describe()}" for p in planners)
+        raise InputError(f"--planner-param {name}={text}: {problem} (parameters: {known})")
+    return tuple(out)
+
+
 def _first(value: object) -> object:
     return value[0] if isinstance(value, list) else value
 
@@ -98,6 +142,8 @@ def _first(value: object) -> object:
 def load(args: argparse.Namespace) -> tuple[Scene, LocalFrame, Workspace, PlanOptions]:
     """Read the scene the arguments name (repairs reported on stderr), project it, and the
     PlanOptions (with lists of cell sizes or planners, the first of each)."""
+    planners = args.planner if isinstance(args.planner, list) else [args.planner]
+    params = planner_params(planners, args.planner_param)
     scene = load_scene(args.area, args.obstacles, args.area_from_bounds, args.fix_geometry)
     for line in scene.repairs:
         print(f"mission-gen: {line}", file=sys.stderr)
@@ -109,5 +155,6 @@ def load(args: argparse.Namespace) -> tuple[Scene, LocalFrame, Workspace, PlanOp
         resolution=args.resolution,
         adjacency=args.adjacency,
         tolerance=args.tolerance,
+        planner_params=params,
     )
     return scene, frame, Workspace.from_scene(scene, frame), options

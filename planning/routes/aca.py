@@ -41,7 +41,6 @@ import numpy as np
 from planning.graph import ConnectivityGraph
 from planning.routes.walk import check_start, disconnected
 
-ALPHA, BETA, RHO, Q, ITER_MAX = 0.5, 1.0, 0.9, 2.0, 20
 SQRT2 = math.sqrt(2.0)
 MAX_VERTICES = 4000
 
@@ -153,13 +152,13 @@ def plan(
     graph: ConnectivityGraph,
     start: int | None = None,
     *,
-    alpha: float = ALPHA,
-    beta: float = BETA,
-    rho: float = RHO,
-    q: float = Q,
-    iter_max: int = ITER_MAX,
+    alpha: float = 0.5,
+    beta: float = 1.0,
+    rho: float = 0.9,
+    Q: float = 2.0,
+    iter_max: int = 20,
 ) -> np.ndarray:
-    """Flown walk of Algorithm 3 with the paper's parameters (Section IV.A)."""
+    """Flown walk of Algorithm 3; the defaults are the paper's parameters (Section IV.A)."""
     first = check_start(graph, start, 0)
     n = graph.n
     if n > MAX_VERTICES:
@@ -168,7 +167,11 @@ def plan(
             f"as n^2; limit {MAX_VERTICES}): use the greedy planner or larger cells"
         )
     if iter_max < 1:
-        raise ValueError(f"iter_max {iter_max} must be >= 1")
+        raise ValueError(f"parameter iter_max={iter_max} must be >= 1")
+    if not 0.0 <= rho <= 1.0:
+        raise ValueError(f"parameter rho={rho:g} (the pheromone persistence) must be in [0, 1]")
+    if Q < 0:
+        raise ValueError(f"parameter Q={Q:g} (the pheromone deposit) must be >= 0")
     if n == 1:
         return np.array([first], dtype=np.int64)
     pad = _pad(graph)
@@ -182,7 +185,7 @@ def plan(
         if length[ant] < best_length:
             best_length, best_ant, best_slots = length[ant], ant, chosen[ant].copy()
         deposit = np.bincount(
-            chosen.ravel(), weights=np.repeat(q / length, n - 1), minlength=len(dist)
+            chosen.ravel(), weights=np.repeat(Q / length, n - 1), minlength=len(dist)
         )
         tau = rho * tau + (deposit + deposit[pad.rev])  # bracketed: tau stays symmetric
     return _replay(best_ant, best_slots, pad, graph)
