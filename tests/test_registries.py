@@ -120,17 +120,18 @@ def test_a_registered_planner_plans_and_compares_at_the_papers_cell_sizes(
     assert "lower bound  " in text and "[44800]" in text  # its bounds still apply
     rc, out, err = run(
         capsys, "compare", str(area), "--planner", "toy", "dfs", "--cell-size", "50", "25", "20",
-        "--json",
+        "40", "--json",
     )  # fmt: skip
     assert rc == 0, err
     reports = json.loads(out)
-    grids = paper_grids(paper_scene_path)
+    grids = paper_grids(paper_scene_path, (50.0, 25.0, 20.0, 40.0))
     assert [(r["cell_size_m"], r["planner"]) for r in reports] == [
-        (s, p) for s in (50.0, 25.0, 20.0) for p in ("toy", "dfs")
+        (s, p) for s in (50.0, 25.0, 20.0, 40.0) for p in ("toy", "dfs")
     ]
     for r in reports:
         check_walk(grids[r["cell_size_m"]], r["global"]["walk"], 8)
-    assert "toy" in run(capsys, "plan", "--help")[1] and "toy" in run(capsys, "compare", "--help")[1]
+    for command in ("plan", "compare"):
+        assert "toy" in run(capsys, command, "--help")[1]
 
 
 def test_a_registered_planner_takes_its_parameters(toy, capsys, paper_scene_path):
