@@ -60,6 +60,12 @@ def _paper(cell_size: float, resolution: float) -> dict[str, int] | None:
     return PAPER_TABLE2.get(cell_size) if resolution == PAPER_RESOLUTION else None
 
 
+def _paper_figure(cell_size: float, resolution: float, planner: str) -> tuple[int, int] | None:
+    """The paper's Table 2 length for this planner and its lower bound, where the paper has them."""
+    row = _paper(cell_size, resolution)
+    return (row[planner], row["lower"]) if row and planner in row else None
+
+
 def _label(registry: Mapping[str, Planner | Pattern], name: str) -> str:
     """The name tables print: the registry's label (a report may name an unregistered one)."""
     return registry[name].label if name in registry else name
@@ -124,9 +130,8 @@ def table_global(reports: list[dict[str, Any]]) -> list[str]:
     rows = []
     for size, group in _by_size(reports).items():
         for r in group:
-            g, paper = r["global"], _paper(size, r["resolution_m"])
-            p = paper.get(r["planner"]) if paper else None
-            paper_m = None if p is None else round((p - paper["lower"]) / size)
+            g, fig = r["global"], _paper_figure(size, r["resolution_m"], r["planner"])
+            paper_m = None if fig is None else round((fig[0] - fig[1]) / size)
             rows.append(
                 [
                     f"{size:g} m",
@@ -161,8 +166,8 @@ def table2(reports: list[dict[str, Any]]) -> list[str]:
         paper = _paper(size, res)
         lower = group[0]["complete"]["paper_lower_bound_m"]
         for r in group:
-            c, p = r["complete"], paper.get(r["planner"]) if paper else None
-            paper_excess = None if p is None else _pct(p, paper["lower"])
+            c, fig = r["complete"], _paper_figure(size, res, r["planner"])
+            p, paper_excess = (None, None) if fig is None else (fig[0], _pct(*fig))
             rows.append(
                 [
                     f"{size:g} m",
