@@ -42,8 +42,8 @@ class Transits:
         if self.outside and fence:
             raise InputError(
                 f"home ({self.home[0]:.1f}, {self.home[1]:.1f}) m is outside the area or inside "
-                "an obstacle: the vehicle could not arm inside the geofence; move home or use "
-                "--no-fence"
+                "an obstacle: the vehicle could not arm inside the geofence; move home or plan "
+                "without a geofence (fence False)"
             )
         self.entry: list[np.ndarray] = []
         if home_v < 0:

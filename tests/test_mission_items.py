@@ -108,10 +108,11 @@ def test_end_actions(end: str, last: int) -> None:
 
 def test_flight_settings_refuse_nonsense() -> None:
     for bad, text in [
-        (FlightSettings(altitude=0), "--altitude"),
-        (FlightSettings(speed=-1), "--speed"),
-        (FlightSettings(speed=math.nan), "--speed"),
-        (FlightSettings(end="crash"), "--end"),
+        (FlightSettings(altitude=0), "^flight.altitude 0: must be > 0 m above home$"),
+        (FlightSettings(speed=-1), "^flight.speed -1: must be > 0 m/s$"),
+        (FlightSettings(speed=math.nan), "^flight.speed nan: "),
+        (FlightSettings(simplify_tolerance=-0.5), "^flight.simplify_tolerance -0.5: "),
+        (FlightSettings(end="crash"), "^flight.end 'crash': expected one of rtl"),
     ]:
         with pytest.raises(InputError, match=text):
             bad.check()
@@ -121,9 +122,9 @@ def test_beacon_outputs_must_exist() -> None:
     points = BeaconSettings(mode="points", command="servo")
     check_beacon(points, "ardupilot")
     for bad, text in [
-        (BeaconSettings(mode="points", command="servo", servo=0), "--servo 0"),
-        (BeaconSettings(mode="points", command="relay", relay=-1), "--relay -1"),
-        (BeaconSettings(mode="points", command="servo", pwm=-5), "--pwm -5"),
+        (BeaconSettings(mode="points", command="servo", servo=0), "^beacon.servo 0: "),
+        (BeaconSettings(mode="points", command="relay", relay=-1), "^beacon.relay -1: "),
+        (BeaconSettings(mode="points", command="servo", pwm=-5), "^beacon.pwm -5: "),
     ]:
         with pytest.raises(InputError, match=text):
             check_beacon(bad, "ardupilot")
@@ -148,14 +149,14 @@ def test_beacon_commands(name: str, command: int, p: tuple) -> None:
 
 def test_firmware_refusals_name_the_alternative() -> None:
     for name in ("relay", "servo", "script"):
-        with pytest.raises(InputError, match="px4 does not execute .*use --beacon-command digicam or image"):
+        with pytest.raises(InputError, match="^beacon.command .*: px4 does not execute .*use beacon.command digicam or image$"):
             check_beacon(BeaconSettings(mode="points", command=name), "px4")
         check_beacon(BeaconSettings(mode="points", command=name), "ardupilot")
     for name in ("digicam", "image"):
         check_beacon(BeaconSettings(mode="points", command=name), "px4")
-    with pytest.raises(InputError, match="expected one of relay"):
+    with pytest.raises(InputError, match="^beacon.command 'laser': expected one of relay"):
         check_beacon(BeaconSettings(mode="points", command="laser"), "ardupilot")
-    with pytest.raises(InputError, match="--beacon-every"):
+    with pytest.raises(InputError, match="^beacon.every -1: must be > 0 m$"):
         check_beacon(BeaconSettings(every=-1.0), "ardupilot")
     assert set(COMMANDS) == {"relay", "servo", "digicam", "image", "script"}
 

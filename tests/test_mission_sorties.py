@@ -12,7 +12,7 @@ from geo.errors import InputError
 from geo.frame import LocalFrame
 from mission.build.beacon import BeaconSettings
 from mission.build.items import FlightSettings
-from mission.build.sorties import Limits, build_sorties, path_time, stop_flags
+from mission.build.sorties import Limits, SortieContext, build_sorties, path_time, stop_flags
 from planning.pipeline import PlanOptions, plan
 from planning.transits import Transits
 from planning.workspace import Workspace
@@ -29,6 +29,15 @@ def scene():
     ws = Workspace(AREA, np.array(OBSTACLES, dtype=object), source="synthetic")
     result = plan(ws, PlanOptions(cell_size=20.0, resolution=10.0))
     return ws, result
+
+
+def sorties(scene, limits: Limits, flight: FlightSettings | None = None, fence: bool = True):
+    """build_sorties on the synthetic scene, beacon every 10 m, ArduPilot."""
+    ws, result = scene
+    return build_sorties(SortieContext(
+        result.trajectory, ws, result.graph, FRAME, HOME, flight or FlightSettings(), BeaconSettings(every=10.0), limits,
+        "ardupilot", fence,
+    ))
 
 
 def test_path_time_trapezoid_and_stops() -> None:
@@ -61,7 +70,7 @@ def test_transit_goes_around_the_wall(scene) -> None:
 
 def test_home_outside_the_area(scene) -> None:
     ws, result = scene
-    with pytest.raises(InputError, match="outside the area .* --no-fence"):
+    with pytest.raises(InputError, match=r"outside the area .* \(fence False\)"):
         Transits(result.graph, ws, (-200.0, 0.0), fence=True)
     transits = Transits(result.graph, ws, (-200.0, 0.0), fence=False)
     path = transits.path_from_home(np.array([100.0, 50.0]), int(result.grid.cell_of(np.array([[100.0, 50.0]]))[0]))
@@ -110,41 +119,43 @@ def _check_sorties(ws, result, sorties, limits: Limits) -> None:
 def test_split_by_items_covers_every_local_trajectory(scene) -> None:
     ws, result = scene
     limits = Limits(max_items=60)
-    sorties = build_sorties(
-        result.trajectory, ws, result.graph, FRAME, HOME, FlightSettings(), BeaconSettings(every=10.0), limits
-    )
-    assert len(sorties) >= 3
-    _check_sorties(ws, result, sorties, limits)
+    split = sorties(scene, limits)
+    assert len(split) >= 3
+    _check_sorties(ws, result, split, limits)
 
 
 def test_split_by_endurance_counts_transits(scene) -> None:
     ws, result = scene
-    limits = Limits(max_items=2000, endurance_s=8 * 60.0)
+    limits = Limits(max_items=2000, endurance_min=8.0)
     flight = FlightSettings(speed=8.0)
-    sorties = build_sorties(result.trajectory, ws, result.graph, FRAME, HOME, flight, BeaconSettings(every=10.0), limits)
-    assert len(sorties) >= 2 and all(s.transit_m > 0 for s in sorties[1:])
-    _check_sorties(ws, result, sorties, limits)
-    single = build_sorties(
-        result.trajectory, ws, result.graph, FRAME, HOME, flight, BeaconSettings(every=10.0), Limits(max_items=2000)
-    )
-    assert len(single) == 1 and single[0].time_s > limits.endurance_s
+    split = sorties(scene, limits, flight)
+    assert len(split) >= 2 and all(s.transit_m > 0 for s in split[1:])
+    _check_sorties(ws, result, split, limits)
+    single = sorties(scene, Limits(max_items=2000), flight)
+    assert len(single) == 1 and single[0].time_s > limits.endurance_s == 8 * 60.0
 
 
 def test_limits_too_small_for_one_leg(scene) -> None:
-    ws, result = scene
-    with pytest.raises(InputError, match="no sortie can fly"):
-        build_sorties(
-            result.trajectory, ws, result.graph, FRAME, HOME, FlightSettings(), BeaconSettings(every=10.0),
-            Limits(max_items=650, endurance_s=30.0),
-        )
-    with pytest.raises(InputError, match="--max-items 5"):
+    with pytest.raises(InputError, match="limits.max_items 650 / limits.endurance_min 0.5: no sortie can fly"):
+        sorties(scene, Limits(max_items=650, endurance_min=0.5))
+    with pytest.raises(InputError, match=r"^limits.max_items 5: a sortie needs at least 8 items$"):
         Limits(max_items=5).check()
+    with pytest.raises(InputError, match=r"^limits.endurance_min 0: must be > 0"):
+        Limits(endurance_min=0.0).check()
+
+
+def test_unresolved_defaults_are_refused(scene) -> None:
+    """build_sorties applies no default: plan_mission does (tests/test_library.py)."""
+    ws, result = scene
+    args = (result.trajectory, ws, result.graph, FRAME, HOME, FlightSettings())
+    with pytest.raises(ValueError, match="limits.max_items"):
+        build_sorties(SortieContext(*args, BeaconSettings(every=10.0), Limits(), "ardupilot"))
+    with pytest.raises(ValueError, match="beacon.every"):
+        build_sorties(SortieContext(*args, BeaconSettings(), Limits(650), "ardupilot"))
 
 
 def test_no_fence_and_fence_polygons(scene) -> None:
-    ws, result = scene
-    args = (result.trajectory, ws, result.graph, FRAME, HOME, FlightSettings(), BeaconSettings(every=10.0), Limits(2000))
-    fenced = build_sorties(*args)[0].mission
+    fenced = sorties(scene, Limits(2000))[0].mission
     assert [p.inclusion for p in fenced.fence] == [True, False, False]
     assert len(fenced.fence[0].vertices) == 4  # the ring is written open, as QGC does
-    assert build_sorties(*args, fence=False)[0].mission.fence == ()
+    assert sorties(scene, Limits(2000), fence=False)[0].mission.fence == ()

@@ -22,7 +22,7 @@ MODES = ("distance", "points", "none")
 
 @dataclass(frozen=True)
 class BeaconSettings:
-    """How and where the beacon broadcasts (the --beacon* options)."""
+    """How and where the beacon broadcasts. Errors name the field as `beacon.<field>`."""
 
     mode: str = "distance"  # distance | points | none
     every: float | None = None  # metres; distance: trigger spacing (default r); points: spacing
@@ -59,8 +59,8 @@ COMMANDS: dict[str, BeaconCommand] = {
         _ARDUPILOT,
         "DO_REPEAT_RELAY",
     ),
-    # One pulse of the servo to --pwm and back to its trim, as long as the hold: DO_SET_SERVO
-    # would leave the output at --pwm, so every later beacon would change nothing on it.
+    # One pulse of the servo to `pwm` and back to its trim, as long as the hold: DO_SET_SERVO
+    # would leave the output at `pwm`, so every later beacon would change nothing on it.
     "servo": BeaconCommand(
         lambda s, n: _do(mavlink.MAV_CMD_DO_REPEAT_SERVO, s.servo, s.pwm, 1, max(s.hold, 0.1)),
         _ARDUPILOT,
@@ -87,28 +87,28 @@ COMMANDS: dict[str, BeaconCommand] = {
 def check_beacon(settings: BeaconSettings, firmware: str) -> None:
     """Refuse a beacon setup the firmware would reject, naming what it accepts instead."""
     if settings.mode not in MODES:
-        raise InputError(f"--beacon {settings.mode!r}: expected one of {', '.join(MODES)}")
+        raise InputError(f"beacon.mode {settings.mode!r}: expected one of {', '.join(MODES)}")
     if settings.every is not None and not settings.every > 0:
-        raise InputError(f"--beacon-every {settings.every:g}: must be > 0 m")
+        raise InputError(f"beacon.every {settings.every:g}: must be > 0 m")
     if not settings.hold >= 0:
-        raise InputError(f"--beacon-hold {settings.hold:g}: must be >= 0 s")
+        raise InputError(f"beacon.hold {settings.hold:g}: must be >= 0 s")
     if settings.mode != "points":
         return
     if settings.relay < 0:
-        raise InputError(f"--relay {settings.relay}: relay numbers start at 0")
+        raise InputError(f"beacon.relay {settings.relay}: relay numbers start at 0")
     if settings.servo < 1:
-        raise InputError(f"--servo {settings.servo}: servo outputs are numbered from 1")
+        raise InputError(f"beacon.servo {settings.servo}: servo outputs are numbered from 1")
     if not 500 <= settings.pwm <= 2500:
-        raise InputError(f"--pwm {settings.pwm}: expected a pulse width of 500 to 2500 us")
+        raise InputError(f"beacon.pwm {settings.pwm}: expected a pulse width of 500 to 2500 us")
     entry = COMMANDS.get(settings.command)
     if entry is None:
         names = ", ".join(COMMANDS)
-        raise InputError(f"--beacon-command {settings.command!r}: expected one of {names}")
+        raise InputError(f"beacon.command {settings.command!r}: expected one of {names}")
     if firmware not in entry.firmware:
         alternatives = [k for k, c in COMMANDS.items() if firmware in c.firmware]
         raise InputError(
-            f"--beacon-command {settings.command}: {firmware} does not execute {entry.label}; "
-            f"use --beacon-command {' or '.join(alternatives)}"
+            f"beacon.command {settings.command}: {firmware} does not execute {entry.label}; "
+            f"use beacon.command {' or '.join(alternatives)}"
         )
 
 

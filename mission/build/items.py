@@ -1,7 +1,7 @@
 """Complete trajectory -> MAVLink mission items.
 
 Two steps. `build_route` turns the planner's Trajectory into a Route: the points the vehicle
-must fly through, with the virtual beacons of `--beacon points` placed on the local
+must fly through, with the virtual beacons of beacon mode `points` placed on the local
 trajectories, and collinear / near-collinear points merged (never a virtual beacon, never a point
 where broadcasting starts or stops, never a merge that would cut through an obstacle).
 `mission_items` then writes a list of stops (one Route slice plus its transits, see sorties.py)
@@ -28,23 +28,24 @@ END_ACTIONS = ("rtl", "land", "loiter", "none")
 
 @dataclass(frozen=True)
 class FlightSettings:
-    """How the vehicle flies the mission (the --altitude / --speed / --end ... options)."""
+    """How the vehicle flies the mission. Errors name the field as `flight.<field>`."""
 
     altitude: float = 30.0  # m above home
     speed: float = 5.0  # m/s cruise
     simplify_tolerance: float = 0.5  # m
-    end: str = "rtl"
-    firmware: str = "ardupilot"
+    end: str = "rtl"  # one of END_ACTIONS
 
     def check(self) -> None:
         if not self.altitude > 0:
-            raise InputError(f"--altitude {self.altitude:g}: must be > 0 m above home")
+            raise InputError(f"flight.altitude {self.altitude:g}: must be > 0 m above home")
         if not self.speed > 0:
-            raise InputError(f"--speed {self.speed:g}: must be > 0 m/s")
+            raise InputError(f"flight.speed {self.speed:g}: must be > 0 m/s")
         if not self.simplify_tolerance >= 0:
-            raise InputError(f"--simplify-tolerance {self.simplify_tolerance:g}: must be >= 0 m")
+            raise InputError(
+                f"flight.simplify_tolerance {self.simplify_tolerance:g}: must be >= 0 m"
+            )
         if self.end not in END_ACTIONS:
-            raise InputError(f"--end {self.end!r}: expected one of {', '.join(END_ACTIONS)}")
+            raise InputError(f"flight.end {self.end!r}: expected one of {', '.join(END_ACTIONS)}")
 
 
 @dataclass(frozen=True)
@@ -54,7 +55,7 @@ class Route:
     points:    (M, 2) in flying order, no two consecutive points equal.
     cells:     (M,) the cell each point serves (as in Trajectory.cells).
     broadcast: (M-1,) leg i belongs to a local trajectory.
-    beacon:    (M,) a virtual beacon fires at this point (--beacon points).
+    beacon:    (M,) a virtual beacon fires at this point (beacon mode `points`).
     """
 
     points: np.ndarray

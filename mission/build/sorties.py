@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import shapely
@@ -27,10 +26,10 @@ from mission.build.beacon import (
     trigger_positions,
 )
 from mission.build.items import FlightSettings, Route, Stop, build_route, mission_items
-from mission.model import FencePolygon, Mission
+from mission.model import FIRMWARE_AUTOPILOT, FencePolygon, Mission
 from planning.graph import ConnectivityGraph
-from planning.transits import Transits
 from planning.trajectory import Trajectory
+from planning.transits import Transits
 from planning.workspace import Workspace
 
 TURN_STOP_DEG = 30.0  # the vehicle stops at every turn sharper than this
@@ -41,19 +40,58 @@ DEFAULT_MAX_ITEMS = {"ardupilot": 650, "px4": 2000}
 
 @dataclass(frozen=True)
 class Limits:
-    """What one sortie may use: mission items (home included on ArduPilot) and flight time."""
+    """What one sortie may use: mission items (home included on ArduPilot) and flight time.
 
-    max_items: int
-    endurance_s: float = math.inf
-    acceleration: float = 2.0  # m/s^2
+    max_items None is the firmware's mission store (DEFAULT_MAX_ITEMS), which
+    mission.plan.plan_mission fills in. Errors name the field as `limits.<field>`.
+    """
+
+    max_items: int | None = None
+    endurance_min: float = math.inf  # flight time per battery
+    acceleration: float = 2.0  # m/s^2, for the flight-time estimate
+
+    @property
+    def endurance_s(self) -> float:
+        return self.endurance_min * 60.0
 
     def check(self) -> None:
-        if self.max_items < 8:
-            raise InputError(f"--max-items {self.max_items}: a sortie needs at least 8 items")
-        if not self.endurance_s > 0:
-            raise InputError("--endurance: must be > 0 minutes")
+        if self.max_items is not None and self.max_items < 8:
+            raise InputError(f"limits.max_items {self.max_items}: a sortie needs at least 8 items")
+        if not self.endurance_min > 0:
+            raise InputError(f"limits.endurance_min {self.endurance_min:g}: must be > 0 minutes")
         if not self.acceleration > 0:
-            raise InputError(f"--acceleration {self.acceleration:g}: must be > 0 m/s^2")
+            raise InputError(f"limits.acceleration {self.acceleration:g}: must be > 0 m/s^2")
+
+
+@dataclass(frozen=True)
+class SortieContext:
+    """One plan's geometry and mission settings, every default applied (mission.plan does it).
+
+    The only input of build_sorties: a trajectory planned on `workspace` / `graph`, flown from
+    `home` (local metres) under `flight`, `beacon` and `limits`, written for `firmware`.
+    """
+
+    trajectory: Trajectory
+    workspace: Workspace
+    graph: ConnectivityGraph
+    frame: LocalFrame
+    home: tuple[float, float]
+    flight: FlightSettings
+    beacon: BeaconSettings  # distance mode: `every` set (plan_mission: the resolution)
+    limits: Limits  # `max_items` set (plan_mission: the firmware's mission store)
+    firmware: str
+    fence: bool = True
+
+    @property
+    def max_items(self) -> int:
+        if self.limits.max_items is None:
+            raise ValueError("limits.max_items unset: plan_mission sets the firmware's store")
+        return self.limits.max_items
+
+    @property
+    def home_item(self) -> bool:
+        """MAVSDK uploads plannedHomePosition as item 0 to ArduPilot, never to PX4."""
+        return self.firmware == "ardupilot"
 
 
 def _leg_time(length: np.ndarray, speed: float, accel: float) -> np.ndarray:
@@ -104,8 +142,7 @@ class Slice:
 def split(
     route: Route,
     transits: Transits,
-    flight: FlightSettings,
-    limits: Limits,
+    ctx: SortieContext,
     point_items: np.ndarray,
     holds: np.ndarray,
     fixed_items: int,
@@ -116,7 +153,8 @@ def split(
     fixed_items: items every sortie has (takeoff, speed, end, home on ArduPilot);
     broadcast_items: items a sortie adds if it broadcasts (trigger on / off).
     """
-    v, a = flight.speed, limits.acceleration
+    flight, max_items, endurance_s = ctx.flight, ctx.max_items, ctx.limits.endurance_s
+    v, a = flight.speed, ctx.limits.acceleration
     stops = stop_flags(route.points, holds)
     legs = route.leg_lengths
     out_len, out_hops = transits.bounds(route.cells, route.points)
@@ -142,16 +180,17 @@ def split(
                 total_items += int(out_hops[e])
                 total_time = route_time + out_len[e] / v + (out_hops[e] + 1) * v / a
                 total_time += vertical_time(flight.altitude, lands)
-            if total_items > limits.max_items or total_time > limits.endurance_s:
-                why = "items" if total_items > limits.max_items else "flight time"
+            if total_items > max_items or total_time > endurance_s:
+                why = "items" if total_items > max_items else "flight time"
                 break
             best = e
             if stops[e]:
                 done_time, open_len = route_time, 0.0
         if best < 0:
             raise InputError(
-                f"--max-items {limits.max_items} / --endurance {limits.endurance_s / 60:g} min: no "
-                f"sortie can fly from home to route point {s}, one more leg and back ({why} over)"
+                f"limits.max_items {max_items} / limits.endurance_min "
+                f"{ctx.limits.endurance_min:g}: no sortie can fly from home to route point {s}, "
+                f"one more leg and back ({why} over)"
             )
         slices.append(Slice(s, best, best == m - 1))
         s = best
@@ -183,6 +222,10 @@ class Sortie:
     time_s: float
     beacons: np.ndarray  # (k, 2) local metres where the beacon fires
 
+    @property
+    def length_m(self) -> float:
+        return _length(self.path)
+
 
 def _stops(points: np.ndarray) -> list[Stop]:
     return [Stop((float(x), float(y))) for x, y in points]
@@ -192,21 +235,17 @@ def _stops(points: np.ndarray) -> list[Stop]:
 class _Builder:
     """What every sortie of one plan shares, and how one slice of the route becomes a sortie."""
 
+    ctx: SortieContext
     route: Route
     transits: Transits
-    fires: np.ndarray  # route points where a virtual beacon fires (--beacon points)
-    frame: LocalFrame
-    flight: FlightSettings
-    beacon: BeaconSettings
-    limits: Limits
+    fires: np.ndarray  # route points where a virtual beacon fires (beacon mode `points`)
     fence: tuple[FencePolygon, ...]
-    source: str
 
     def _way_home(self, i: int) -> np.ndarray:
         return self.transits.path_from_home(self.route.points[i], int(self.route.cells[i]))
 
     def sortie(self, sl: Slice, fired_before: int) -> Sortie:
-        route, beacon = self.route, self.beacon
+        route, beacon, flight, frame = self.route, self.ctx.beacon, self.ctx.flight, self.ctx.frame
         way_in = self._way_home(sl.first)
         stops = _stops(way_in[1:-1])
         offset = len(stops) - sl.first  # stops[offset + i] is route point i
@@ -219,60 +258,59 @@ class _Builder:
             stops.append(Stop((float(x), float(y)), beacon.hold * fire, then))
         beacons = np.array([s.xy for s in stops if s.then]).reshape(-1, 2)
         legs = np.flatnonzero(route.broadcast[sl.first : sl.last]) + sl.first
-        if beacon.mode == "distance" and len(legs):
+        if beacon.mode == "distance" and beacon.every is not None and len(legs):
             on, off = offset + legs[0], offset + legs[-1] + 1
             stops[on] = Stop(stops[on].xy, 0.0, (trigger_distance(beacon.every, now=True),))
             stops[off] = Stop(stops[off].xy, 0.0, (trigger_distance(0.0),))
             beacons = trigger_positions(route.points[legs[0] : legs[-1] + 2], beacon.every)
-        end = self.flight.end if sl.final else "rtl"
+        end = flight.end if sl.final else "rtl"
         way_out = self._way_home(sl.last)[::-1] if end == "rtl" else np.zeros((0, 2))
         stops += _stops(way_out[1:-1])
         home = self.transits.home
         path = np.vstack([home, *(s.xy for s in stops), *([home] if end == "rtl" else [])])
         holds = np.r_[0.0, [s.hold for s in stops], [0.0] * (end == "rtl")]
-        time_s = path_time(path, holds, self.flight.speed, self.limits.acceleration)
-        time_s += vertical_time(self.flight.altitude, end in ("rtl", "land"))
-        lon, lat = self.frame.to_wgs84(home[:1], home[1:])
+        time_s = path_time(path, holds, flight.speed, self.ctx.limits.acceleration)
+        time_s += vertical_time(flight.altitude, end in ("rtl", "land"))
+        lon, lat = frame.to_wgs84(home[:1], home[1:])
         mission = Mission(
-            items=mission_items(stops, tuple(home.tolist()), self.frame, self.flight, end),
+            items=mission_items(stops, tuple(home.tolist()), frame, flight, end),
             home=(float(lat[0]), float(lon[0]), 0.0),
-            firmware=self.flight.firmware,
-            cruise_speed=self.flight.speed,
-            hover_speed=self.flight.speed,
+            firmware=self.ctx.firmware,
+            cruise_speed=flight.speed,
+            hover_speed=flight.speed,
             fence=self.fence,
-            source=self.source,
+            source=self.ctx.workspace.source,
         )
         return Sortie(mission, path, _length(way_in) + _length(way_out), time_s, beacons)
 
 
-def build_sorties(
-    traj: Trajectory,
-    ws: Workspace,
-    graph: ConnectivityGraph,
-    frame: LocalFrame,
-    home: tuple[float, float],
-    flight: FlightSettings,
-    beacon: BeaconSettings,
-    limits: Limits,
-    fence: bool = True,
-) -> list[Sortie]:
-    """The whole chain after planning: route, split, transits, items, fence, figures."""
+def check_settings(
+    flight: FlightSettings, beacon: BeaconSettings, limits: Limits, firmware: str
+) -> None:
+    """Refuse settings no mission can be built with, naming the field (before any planning)."""
+    if firmware not in FIRMWARE_AUTOPILOT:
+        raise InputError(f"firmware {firmware!r}: expected one of {', '.join(FIRMWARE_AUTOPILOT)}")
     flight.check()
     limits.check()
-    check_beacon(beacon, flight.firmware)
+    check_beacon(beacon, firmware)
+
+
+def build_sorties(ctx: SortieContext) -> list[Sortie]:
+    """The whole chain after planning: route, split, transits, items, fence, figures."""
+    beacon, ws = ctx.beacon, ctx.workspace
+    check_settings(ctx.flight, beacon, ctx.limits, ctx.firmware)
     if beacon.mode == "distance" and beacon.every is None:
-        raise ValueError("distance mode needs the trigger spacing (default: the resolution)")
-    route = build_route(traj, beacon, flight.simplify_tolerance, ws.free)
-    transits = Transits(graph, ws, home, fence)
+        raise ValueError("beacon.every unset: distance mode needs the trigger spacing")
+    route = build_route(ctx.trajectory, beacon, ctx.flight.simplify_tolerance, ws.free)
+    transits = Transits(ctx.graph, ws, ctx.home, ctx.fence)
     fires = route.beacon & (beacon.mode == "points")
     holds = np.where(fires, beacon.hold, 0.0)
-    home_item = flight.firmware == "ardupilot"  # MAVSDK uploads home as item 0 to ArduPilot
     slices = split(
-        route, transits, flight, limits, point_items=1 + fires.astype(int), holds=holds,
-        fixed_items=3 + home_item, broadcast_items=2 if beacon.mode == "distance" else 0,
+        route, transits, ctx, point_items=1 + fires.astype(int), holds=holds,
+        fixed_items=3 + ctx.home_item, broadcast_items=2 if beacon.mode == "distance" else 0,
     )
-    fence_t = fence_polygons(ws, frame) if fence else ()
-    builder = _Builder(route, transits, fires, frame, flight, beacon, limits, fence_t, ws.source)
+    fence = fence_polygons(ws, ctx.frame) if ctx.fence else ()
+    builder = _Builder(ctx, route, transits, fires, fence)
     sorties: list[Sortie] = []
     for sl in slices:
         fired = sum(len(s.beacons) for s in sorties) if beacon.mode == "points" else 0
@@ -282,52 +320,3 @@ def build_sorties(
 
 def _length(points: np.ndarray) -> float:
     return float(np.hypot(*np.diff(points, axis=0).T).sum()) if len(points) > 1 else 0.0
-
-
-def sorties_report(
-    sorties: list[Sortie],
-    frame: LocalFrame,
-    flight: FlightSettings,
-    beacon: BeaconSettings,
-    limits: Limits,
-) -> dict[str, Any]:
-    """The `mission` section of the report: settings, and every sortie's items, length and time."""
-    per = []
-    for s in sorties:
-        lon, lat = frame.to_wgs84(s.beacons[:, 0], s.beacons[:, 1])
-        per.append({
-            "items": len(s.mission.items),
-            "uploaded_items": len(s.mission.items) + (flight.firmware == "ardupilot"),
-            "length_m": _length(s.path),
-            "transit_m": s.transit_m,
-            "time_s": s.time_s,
-            "beacons": len(s.beacons),
-            "beacon_positions": np.column_stack([lat, lon]).tolist(),
-        })
-    fence = sorties[0].mission.fence
-    command = {"points": beacon.command, "distance": "DO_SET_CAM_TRIGG_DIST"}.get(beacon.mode)
-    return {
-        "firmware": flight.firmware,
-        "home": list(sorties[0].mission.home[:2]),
-        "altitude_m": flight.altitude,
-        "speed_m_s": flight.speed,
-        "acceleration_m_s2": limits.acceleration,
-        "end": flight.end,
-        "simplify_tolerance_m": flight.simplify_tolerance,
-        "beacon": {
-            "mode": beacon.mode,
-            "command": command,
-            "every_m": beacon.every,
-            "hold_s": beacon.hold if beacon.mode == "points" else 0.0,
-            "count": sum(p["beacons"] for p in per),
-        },
-        "fence": {"polygons": len(fence), "vertices": sum(len(p.vertices) for p in fence)},
-        "limits": {
-            "max_items": limits.max_items,
-            "endurance_min": None if math.isinf(limits.endurance_s) else limits.endurance_s / 60.0,
-        },
-        "items": sum(p["items"] for p in per),
-        "length_m": sum(p["length_m"] for p in per),
-        "time_s": sum(p["time_s"] for p in per),
-        "sorties": per,
-    }

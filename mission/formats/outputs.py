@@ -1,0 +1,64 @@
+"""Where a plan's files go: names per format and sortie, stale sorties of earlier runs, and
+writing them all or none.
+
+BASE.plan for one sortie, BASE_1.plan .. BASE_n.plan for several; the GeoJSON holds every sortie
+in one BASE.mission.geojson (a double extension, so it can never be the input AREA.geojson).
+"""
+
+from __future__ import annotations
+
+import glob
+import re
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+from geo.errors import InputError
+from mission.atomic import atomic_write, check_writable
+
+FORMATS = {"plan": ".plan", "waypoints": ".waypoints", "geojson": ".mission.geojson"}
+
+
+def output_paths(
+    base: Path, formats: Sequence[str], count: int, inputs: Iterable[str | Path] = ()
+) -> dict[str, list[Path]]:
+    """The files each format writes for `count` sorties; refuses to overwrite an input file."""
+    protected = {Path(f).resolve() for f in inputs}
+    out = {}
+    for fmt in dict.fromkeys(formats):
+        ext = FORMATS[fmt]
+        if fmt == "geojson" or count == 1:
+            out[fmt] = [base.with_name(base.name + ext)]
+        else:
+            out[fmt] = [base.with_name(f"{base.name}_{k}{ext}") for k in range(1, count + 1)]
+        clash = next((p for p in out[fmt] if p.resolve() in protected), None)
+        if clash is not None:
+            raise InputError(f"{clash}: output would overwrite an input file; choose another base")
+    return out
+
+
+def stale_files(base: Path, outputs: dict[str, list[Path]]) -> list[Path]:
+    """Files of an earlier run under the same name that this run does not rewrite.
+
+    Left in place, OUT_4.plan from a 17-sortie run would sit beside a new 3-sortie split and
+    could be flown by mistake; OUT.plan likewise beside a new split, and the reverse.
+    """
+    stale = []
+    for fmt, paths in outputs.items():
+        ext = FORMATS[fmt]
+        numbered = re.compile(re.escape(base.name) + r"_\d+" + re.escape(ext) + "$")
+        found = [
+            p
+            for p in base.parent.glob(f"{glob.escape(base.name)}_*{ext}")
+            if numbered.match(p.name)
+        ]
+        found.append(base.with_name(base.name + ext))
+        stale += [p for p in found if p.is_file() and p not in paths]
+    return sorted(stale)
+
+
+def write_all(files: Sequence[tuple[Path, str]]) -> None:
+    """Check every name before writing one, then write each file whole (never a partial one)."""
+    for path, _text in files:
+        check_writable(path)
+    for path, text in files:
+        atomic_write(path, text)
