@@ -250,7 +250,11 @@ def test_px4_refuses_relay_naming_the_alternative(tmp_path: Path, paper_scene_pa
         (["--speed", "nan"], "--speed: invalid finite value"),
         (["--beacon", "points", "--beacon-command", "laser"], "invalid choice: 'laser'"),
         (["--beacon-every", "0"], "--beacon-every 0: must be > 0"),
-        (["--max-items", "5"], "--max-items 5"),
+        (["--max-items", "5"], "--max-items 5: a sortie needs at least 8 items"),
+        (["--endurance", "0"], "--endurance 0: must be > 0"),
+        (["--acceleration", "0"], "--acceleration 0: must be > 0"),
+        (["--beacon-hold", "-1"], "--beacon-hold -1: must be >= 0"),
+        (["--beacon", "points", "--beacon-command", "servo", "--servo", "0"], "--servo 0: "),
         (["--endurance", "1"], "no sortie can fly"),
         (["--cell-size", "0"], "--cell-size"),
         (["--cell-size", "600"], "larger than the area"),
@@ -262,6 +266,25 @@ def test_bad_options_exit_2_with_one_line_and_no_file(tmp_path, paper_scene_path
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
     assert list(tmp_path.iterdir()) == []
+
+
+def test_every_field_the_library_names_maps_to_a_flag_of_plan() -> None:
+    """The one table from library parameters to CLI flags names real fields and real flags."""
+    import argparse
+    import re
+
+    from mission.cli import plan as plan_cli
+    from mission.cli.common import PARAMETER_FLAGS
+
+    parser = argparse.ArgumentParser()
+    plan_cli.add_arguments(parser)
+    flags = {s for action in parser._actions for s in action.option_strings}
+    for parameter, said in PARAMETER_FLAGS.items():
+        named = re.findall(r"(?<!\w)-{1,2}[a-z][\w-]*", said)
+        assert named and set(named) <= flags, parameter
+        if "." in parameter:
+            group, name = parameter.split(".")
+            assert hasattr(getattr(plan_cli.DEFAULTS, group), name), parameter
 
 
 def test_bad_area_files_exit_2(tmp_path: Path, capsys) -> None:

@@ -1,41 +1,47 @@
-"""What every command shares: JSON reports, progress on stderr, argument types."""
+"""What every command shares: JSON reports, progress on stderr, argument types, flag names."""
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import sys
 from collections.abc import Iterable, Iterator
-from dataclasses import asdict, is_dataclass
-from pathlib import Path
 from typing import Any, TypeVar
 
-import numpy as np
-
+from geo.errors import InputError
 from mission.atomic import atomic_write
+from mission.report import to_jsonable
 
 T = TypeVar("T")
 
+# Library errors name MissionOptions fields; the CLI shows the flag that sets each one.
+# (firmware has no entry: its flag's choices refuse a bad one before the library sees it.)
+PARAMETER_FLAGS = {
+    "flight.altitude": "--altitude",
+    "flight.speed": "--speed",
+    "flight.simplify_tolerance": "--simplify-tolerance",
+    "flight.end": "--end",
+    "beacon.mode": "--beacon",
+    "beacon.every": "--beacon-every",
+    "beacon.hold": "--beacon-hold",
+    "beacon.command": "--beacon-command",
+    "beacon.relay": "--relay",
+    "beacon.servo": "--servo",
+    "beacon.pwm": "--pwm",
+    "beacon.script_id": "--script-id",
+    "limits.max_items": "--max-items",
+    "limits.endurance_min": "--endurance",
+    "limits.acceleration": "--acceleration",
+    "fence False": "--no-fence",
+    "choose another base": "choose another -o",
+}
+_PARAMETER = re.compile(r"(?<![\w.-])(" + "|".join(map(re.escape, PARAMETER_FLAGS)) + r")(?![\w.])")
 
-def to_jsonable(value: Any) -> Any:
-    """numpy scalars and arrays, dataclasses, tuples and paths as plain JSON values."""
-    if is_dataclass(value) and not isinstance(value, type):
-        return to_jsonable(asdict(value))
-    if isinstance(value, dict):
-        return {str(k): to_jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [to_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return to_jsonable(value.tolist())
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.floating):
-        return float(value)
-    if isinstance(value, np.bool_):
-        return bool(value)
-    if isinstance(value, Path):
-        return str(value)
-    return value
+
+def with_flags(error: InputError) -> InputError:
+    """The library's error as the CLI says it: each parameter named by its flag."""
+    return InputError(_PARAMETER.sub(lambda m: PARAMETER_FLAGS[m.group(1)], str(error)))
 
 
 def dumps(report: Any) -> str:

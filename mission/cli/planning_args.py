@@ -95,14 +95,17 @@ def _first(value: object) -> object:
     return value[0] if isinstance(value, list) else value
 
 
-def load(args: argparse.Namespace) -> tuple[Scene, LocalFrame, Workspace, PlanOptions]:
-    """Read the scene the arguments name (repairs reported on stderr), project it, and the
-    PlanOptions (with lists of cell sizes or planners, the first of each)."""
+def read_scene(args: argparse.Namespace) -> Scene:
+    """Read the scene the arguments name; repairs reported on stderr."""
     scene = load_scene(args.area, args.obstacles, args.area_from_bounds, args.fix_geometry)
     for line in scene.repairs:
         print(f"mission-gen: {line}", file=sys.stderr)
-    frame = scene.frame()
-    options = PlanOptions(
+    return scene
+
+
+def plan_options(args: argparse.Namespace) -> PlanOptions:
+    """The PlanOptions (with lists of cell sizes or planners, the first of each)."""
+    return PlanOptions(
         cell_size=float(_first(args.cell_size)),
         planner=str(_first(args.planner)),
         local=args.local,
@@ -110,4 +113,10 @@ def load(args: argparse.Namespace) -> tuple[Scene, LocalFrame, Workspace, PlanOp
         adjacency=args.adjacency,
         tolerance=args.tolerance,
     )
-    return scene, frame, Workspace.from_scene(scene, frame), options
+
+
+def load(args: argparse.Namespace) -> tuple[Scene, LocalFrame, Workspace, PlanOptions]:
+    """The scene the arguments name, projected, and the PlanOptions."""
+    scene = read_scene(args)
+    frame = scene.frame()
+    return scene, frame, Workspace.from_scene(scene, frame), plan_options(args)
