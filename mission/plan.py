@@ -29,7 +29,10 @@ from mission.build.sorties import (
     build_sorties,
     check_settings,
 )
+from mission.formats.geojson import dumps_paths
 from mission.formats.outputs import output_paths, stale_files, write_all
+from mission.formats.plan import dumps_plan
+from mission.formats.waypoints import dumps_waypoints
 from mission.model import Mission
 from mission.report import MissionTiming, PlanningReport, PlanReport, mission_report
 from planning.pipeline import PlanOptions, PlanResult, plan
@@ -77,26 +80,16 @@ class MissionPlan:
     def missions(self) -> tuple[Mission, ...]:
         return tuple(s.mission for s in self.sorties)
 
-    def outputs(
-        self, base: str | Path, formats: Sequence[str] = ("plan",), inputs: Iterable[str] = ()
-    ) -> dict[str, list[Path]]:
-        """The files write() would write, per format (see mission.formats.outputs)."""
-        source = self.report.planning.source
-        protected = [*inputs, source] if source else list(inputs)
-        return output_paths(Path(base), formats, len(self.sorties), protected)
-
     def write(
         self, base: str | Path, formats: Sequence[str] = ("plan",), inputs: Iterable[str] = ()
     ) -> PlanReport:
         """Write every file (all or none; never over the area or `inputs`), remove the sortie
         files of an earlier run under `base` that this plan does not rewrite, and return the
-        report with both lists."""
-        from mission.formats.geojson import dumps_paths
-        from mission.formats.plan import dumps_plan
-        from mission.formats.waypoints import dumps_waypoints
-
+        report with both lists. File names: mission.formats.outputs."""
         base = Path(base)
-        outputs = self.outputs(base, formats, inputs)
+        source = self.report.planning.source
+        protected = [*inputs, source] if source else list(inputs)
+        outputs = output_paths(base, formats, len(self.sorties), protected)
         dumps = {"plan": dumps_plan, "waypoints": dumps_waypoints}
         files = []
         for fmt, paths in outputs.items():
