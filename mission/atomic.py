@@ -1,43 +1,95 @@
-"""Output files that appear whole or not at all: a failed run never leaves a partial file."""
+"""Output files that appear whole or not at all: a failed run never leaves a partial file, and a
+set of files (the sorties of one plan) is replaced as a set: all new or all old."""
 
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 
 from geo.errors import InputError
 
 
-def atomic_write(path: str | Path, data: str | bytes) -> None:
-    """Write a file through a temporary sibling and a rename: never a partial output file."""
-    path = Path(path)
+def _directory(path: Path) -> Path:
     directory = path.parent if str(path.parent) else Path(".")
     if not directory.is_dir():
         raise InputError(f"{path}: cannot write: directory {directory} does not exist")
+    return directory
+
+
+def _cannot(path: Path, exc: OSError) -> InputError:
+    return InputError(f"{path}: cannot write: {exc.strerror or exc}")
+
+
+def _write(path: Path, data: str | bytes) -> None:
+    with open(path, "wb") as fh:
+        fh.write(data.encode("utf-8") if isinstance(data, str) else data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.chmod(path, 0o644)
+
+
+def atomic_write(path: str | Path, data: str | bytes) -> None:
+    """Write a file through a temporary sibling and a rename: never a partial output file."""
+    replace_set([(Path(path), data)])
+
+
+def replace_set(files: Sequence[tuple[Path, str | bytes]], remove: Sequence[Path] = ()) -> None:
+    """Put every file of `files` in place and delete `remove`, as one change: all or nothing.
+
+    The new files are written whole into a hidden directory beside the first one (the same
+    file system, so a full disk or an error fails there, before anything visible changes);
+    the files they replace and those in `remove` are moved aside, the new ones renamed in, and
+    only then the old ones deleted. On any failure the old set is put back. Everything must lie
+    in one directory (the sorties of one plan do).
+    """
+    if not files and not remove:
+        return
+    first = Path(files[0][0] if files else remove[0])
+    directory = _directory(first)
+    paths = [Path(p) for p, _ in files]
+    if len({p.parent.resolve() for p in [*paths, *map(Path, remove)]}) > 1:
+        raise ValueError("replace_set: every file must lie in one directory")
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+        work = Path(tempfile.mkdtemp(prefix=f".{first.name}.", suffix=".tmp", dir=directory))
     except OSError as exc:
-        raise InputError(f"{path}: cannot write: {exc.strerror or exc}") from None
+        raise _cannot(first, exc) from None
+    new, old = work / "new", work / "old"
+    moved: list[Path] = []  # visible paths whose old file now sits in `old`
+    placed: list[Path] = []  # visible paths that now hold a new file
     try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data.encode("utf-8") if isinstance(data, str) else data)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except OSError as exc:
-        os.unlink(tmp)
-        raise InputError(f"{path}: cannot write: {exc.strerror or exc}") from None
-    except BaseException:
-        os.unlink(tmp)
+        new.mkdir()
+        old.mkdir()
+        for k, (path, data) in enumerate(files):
+            try:
+                _write(new / str(k), data)
+            except OSError as exc:
+                raise _cannot(path, exc) from None
+        for path in dict.fromkeys([*paths, *map(Path, remove)]):
+            if path.exists():
+                os.replace(path, old / str(len(moved)))
+                moved.append(path)
+        for k, path in enumerate(paths):
+            os.replace(new / str(k), path)
+            placed.append(path)
+    except BaseException as exc:
+        for path in placed:
+            path.unlink(missing_ok=True)
+        for k, path in enumerate(moved):
+            os.replace(old / str(k), path)
+        shutil.rmtree(work, ignore_errors=True)
+        if isinstance(exc, OSError):
+            raise _cannot(first, exc) from None
         raise
+    shutil.rmtree(work, ignore_errors=True)
 
 
 def check_writable(path: str | Path) -> None:
     """Fail early, before long work, if an output file could not be written."""
     path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
-    if not directory.is_dir():
-        raise InputError(f"{path}: cannot write: directory {directory} does not exist")
+    directory = _directory(path)
     if not os.access(directory, os.W_OK):
         raise InputError(f"{path}: cannot write: directory {directory} is not writable")
     if path.is_dir():

@@ -105,10 +105,8 @@ class MissionPlan:
                 files.append((paths[0], dumps_paths(self.frame, paths_xy, beacons, props)))
             else:
                 files += [(p, dumps[fmt](s.mission)) for p, s in zip(paths, self.sorties)]
-        write_all(files)
         removed = stale_files(base, outputs)
-        for path in removed:
-            path.unlink()
+        write_all(files, removed)
         per_sortie = [
             [paths[min(k, len(paths) - 1)] for paths in outputs.values()]
             for k in range(len(self.sorties))

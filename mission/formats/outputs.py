@@ -13,7 +13,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 from geo.errors import InputError
-from mission.atomic import atomic_write, check_writable
+from mission.atomic import check_writable, replace_set
 
 FORMATS = {"plan": ".plan", "waypoints": ".waypoints", "geojson": ".mission.geojson"}
 
@@ -56,9 +56,9 @@ def stale_files(base: Path, outputs: dict[str, list[Path]]) -> list[Path]:
     return sorted(stale)
 
 
-def write_all(files: Sequence[tuple[Path, str]]) -> None:
-    """Check every name before writing one, then write each file whole (never a partial one)."""
+def write_all(files: Sequence[tuple[Path, str]], remove: Sequence[Path] = ()) -> None:
+    """Check every name before writing one, then replace the set in one change: afterwards the
+    directory holds all the new files and none of `remove`, or (on any failure) the old set."""
     for path, _text in files:
         check_writable(path)
-    for path, text in files:
-        atomic_write(path, text)
+    replace_set(files, remove)

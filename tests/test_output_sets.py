@@ -1,0 +1,82 @@
+"""A plan's sortie files are replaced as a set: after any failure the directory holds exactly
+the old set (issue 10: a full disk left out_1/out_2 new and out_3..5 old)."""
+
+from __future__ import annotations
+
+import errno
+from pathlib import Path
+
+import pytest
+
+import mission.atomic
+from mission.cli import main
+from tests.paths import EXAMPLE
+
+
+def _snapshot(directory: Path) -> dict[str, bytes]:
+    """Every entry of the directory, hidden ones included, with its bytes."""
+    return {p.name: p.read_bytes() if p.is_file() else b"<dir>" for p in directory.iterdir()}
+
+
+def _fail_on_write(monkeypatch: pytest.MonkeyPatch, nth: int) -> None:
+    """The nth file written by the output layer fails as on a full disk."""
+    real = mission.atomic._write
+    calls = {"n": 0}
+
+    def write(path: Path, data: str | bytes) -> None:
+        calls["n"] += 1
+        if calls["n"] == nth:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real(path, data)
+
+    monkeypatch.setattr(mission.atomic, "_write", write)
+
+
+def _plan(out: Path, *options: str) -> int:
+    return main([str(EXAMPLE), "--cell-size", "25", "-o", str(out / "paper.plan"), *options])
+
+
+def test_a_full_disk_mid_set_leaves_exactly_the_old_set(tmp_path, monkeypatch, capsys) -> None:
+    assert _plan(tmp_path) == 0
+    old = _snapshot(tmp_path)
+    assert len(old) >= 5 and all(name.startswith("paper_") for name in old)
+    capsys.readouterr()
+    _fail_on_write(monkeypatch, 3)
+    assert _plan(tmp_path, "--altitude", "40") == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "No space left on device" in err[0], err
+    assert _snapshot(tmp_path) == old
+
+
+def test_a_failure_with_no_earlier_outputs_leaves_nothing(tmp_path, monkeypatch, capsys) -> None:
+    _fail_on_write(monkeypatch, 2)
+    assert _plan(tmp_path) == 2
+    assert _snapshot(tmp_path) == {}
+
+
+def test_a_shorter_split_replaces_the_whole_longer_one(tmp_path, capsys) -> None:
+    assert _plan(tmp_path) == 0
+    old = _snapshot(tmp_path)
+    assert _plan(tmp_path, "--max-items", "1500") == 0
+    new = _snapshot(tmp_path)
+    assert 1 < len(new) < len(old)
+    assert sorted(new) == sorted(f"paper_{k}.plan" for k in range(1, len(new) + 1))
+
+
+def test_a_failed_rename_puts_the_old_set_back(tmp_path, monkeypatch, capsys) -> None:
+    assert _plan(tmp_path) == 0
+    old = _snapshot(tmp_path)
+    real = mission.atomic.os.replace
+    calls = {"n": 0}
+
+    def flaky_replace(src, dst) -> None:
+        # the first renames move the old files aside; fail while the new ones go in
+        calls["n"] += 1
+        if calls["n"] == len(old) + 2:
+            raise OSError(errno.EIO, "Input/output error")
+        real(src, dst)
+
+    monkeypatch.setattr(mission.atomic.os, "replace", flaky_replace)
+    assert _plan(tmp_path, "--altitude", "40") == 2
+    monkeypatch.setattr(mission.atomic.os, "replace", real)
+    assert _snapshot(tmp_path) == old
