@@ -4,6 +4,14 @@ The grid is anchored at the south-west corner of the area's bounding box. GeoJSO
 are rounded to about a centimetre, so the area boundary gets a tolerance: a border cell that sticks
 out of the area by less than it is still inside, and the column/row counts ignore a sliver
 narrower than it. Obstacles get no tolerance: a thin pole makes its cell mixed.
+
+With a clearance the cells decompose the workspace's planning area and grown obstacles; that area
+is first shrunk by the tolerance, so that a border cell sticking out by less than the tolerance
+still keeps the clearance from the fence.
+
+A grid corner is open when it lies inside C_free, farther than the tolerance from its boundary: a
+move between diagonal neighbours passes through their shared corner, and a closed corner is where
+obstacles (or the fence) pinch that way shut.
 """
 
 from __future__ import annotations
@@ -33,6 +41,9 @@ class Grid:
     ncols: int
     nrows: int
     states: np.ndarray  # (nrows * ncols,) int8: OUTSIDE (dropped), EMPTY, MIXED or FULL
+    # ((nrows + 1) * (ncols + 1),) bool, corner id = row * (ncols + 1) + col: the corner is open.
+    # Only corners shared by two diagonal empty cells are tested; None: all open (a bare grid).
+    corners: np.ndarray | None = None
 
     @property
     def size(self) -> int:
@@ -89,14 +100,40 @@ def _interior_hits(cells: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
     return hit
 
 
+def _open_corners(grid: Grid, ws: Workspace, gap: float) -> np.ndarray:
+    """Which corners shared by two diagonal empty cells lie in C_free, more than `gap` from its
+    boundary (the others are all left open: no move passes through them)."""
+    empty = np.zeros((grid.nrows + 2, grid.ncols + 2), dtype=bool)  # padded: corner (i, j) has
+    empty[1:-1, 1:-1] = (grid.states == EMPTY).reshape(grid.nrows, grid.ncols)  # cells around
+    sw, se, nw, ne = empty[:-1, :-1], empty[:-1, 1:], empty[1:, :-1], empty[1:, 1:]
+    ids = np.flatnonzero(((sw & ne) | (se & nw)).ravel())
+    corners = np.ones((grid.nrows + 1) * (grid.ncols + 1), dtype=bool)
+    if len(ids):
+        row, col = np.divmod(ids, grid.ncols + 1)
+        l = grid.cell_size
+        pts = shapely.points(grid.origin[0] + col * l, grid.origin[1] + row * l)
+        edge = shapely.boundary(ws.free)
+        shapely.prepare(edge)
+        corners[ids] = shapely.covers(ws.free, pts) & ~shapely.dwithin(edge, pts, gap)
+    return corners
+
+
 def decompose(ws: Workspace, cell_size: float, tolerance: float = 0.01) -> Grid:
     """Classify every cell of the grid over the area's bounding box, vectorized with shapely."""
-    x0, y0, x1, y1 = ws.area.bounds
-    width, height = x1 - x0, y1 - y0
     if not (cell_size > 0 and math.isfinite(cell_size)):
         raise InputError(f"{ws.source}: cell size {cell_size} m must be a positive number")
     if tolerance < 0:
         raise InputError(f"{ws.source}: tolerance {tolerance} m must be >= 0")
+    area = ws.planning_area
+    if area.is_empty:
+        raise InputError(
+            f"{ws.source}: a clearance of {ws.clearance:g} m from the boundary leaves no area"
+        )
+    corner_gap = max(tolerance, 1e-6 * cell_size)
+    if ws.clearance > 0 and tolerance > 0:
+        area = shapely.buffer(area, -tolerance)  # a cell sticking out stays inside the margin
+    x0, y0, x1, y1 = area.bounds
+    width, height = x1 - x0, y1 - y0
     if cell_size > min(width, height) + tolerance:
         raise InputError(
             f"{ws.source}: cell size {cell_size:g} m is larger than the area "
@@ -108,7 +145,6 @@ def decompose(ws: Workspace, cell_size: float, tolerance: float = 0.01) -> Grid:
     ids = np.arange(grid.size)
     cells = grid.boxes(ids)
 
-    area = ws.area
     shapely.prepare(area)
     area_tol = shapely.buffer(area, tolerance, join_style="mitre") if tolerance > 0 else area
     shapely.prepare(area_tol)
@@ -116,7 +152,7 @@ def decompose(ws: Workspace, cell_size: float, tolerance: float = 0.01) -> Grid:
     in_c = inside.copy()
     edge = np.flatnonzero(~inside & shapely.intersects(area, cells))
     in_c[edge] = shapely.area(shapely.intersection(cells[edge], area)) > AREA_EPS
-    empty = in_c & inside & ~_interior_hits(cells, ws.obstacles)
+    empty = in_c & inside & ~_interior_hits(cells, ws.grown)
 
     states = np.full(grid.size, OUTSIDE, np.int8)
     states[empty] = EMPTY
@@ -125,18 +161,21 @@ def decompose(ws: Workspace, cell_size: float, tolerance: float = 0.01) -> Grid:
         # Full = the cell's intersection with C_free has no area.
         free_area = shapely.area(shapely.intersection(cells[rest], ws.free))
         states[rest] = np.where(free_area <= AREA_EPS, FULL, MIXED)
-    return Grid(grid.origin, grid.cell_size, ncols, nrows, states)
+    grid = Grid(grid.origin, grid.cell_size, ncols, nrows, states)
+    corners = _open_corners(grid, ws, corner_gap)
+    return Grid(grid.origin, grid.cell_size, ncols, nrows, states, corners)
 
 
 def node_counts(ws: Workspace, grid: Grid) -> dict[str, int]:
     """Nodes total / useless / useful / localizable.
 
     Useless nodes lie in C_obst, which here includes nodes outside the area C (no beacon may go
-    there either); useful nodes lie in C_free. Localizable is the paper's one-hop measure: a
-    useful node lying in an empty cell.
+    there either); useful nodes lie in C_free. Both are the scene's own: a node within the
+    clearance of a building is still a node a beacon can serve. Localizable is the paper's
+    one-hop measure: a useful node lying in an empty cell.
     """
     pts = shapely.points(ws.nodes) if len(ws.nodes) else np.array([], dtype=object)
-    useful = shapely.covers(ws.free, pts) if len(pts) else np.zeros(0, dtype=bool)
+    useful = shapely.covers(ws.scene_free, pts) if len(pts) else np.zeros(0, dtype=bool)
     cell = grid.cell_of(ws.nodes)
     in_empty = np.zeros(len(cell), dtype=bool)
     on_grid = cell >= 0

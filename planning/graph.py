@@ -1,5 +1,9 @@
 """Connectivity graph G: vertices are empty cells, edges join adjacent empty cells (Fig. 1).
 
+A move between diagonal neighbours flies through their shared corner (see trajectory.py), so it is
+an edge only where that corner is open (cells.py): where obstacles or the fence pinch the corner
+shut, the gap is narrower than the clearance (zero wide at clearance 0) and the way is not one.
+
 Stored as CSR arrays so 10^5+ cells stay cheap. Vertex v is cell `cells[v]`; vertices are in
 increasing cell id and every neighbour list is sorted by cell id, so "lowest cell id first" tie
 breaking is just "first in the list".
@@ -102,6 +106,9 @@ def build_graph(grid: Grid, adjacency: int = 8) -> ConnectivityGraph:
     for dr, dc in _OFFSETS[:adjacency]:
         r, c = rows + dr, cols + dc
         ok = (r >= 0) & (r < grid.nrows) & (c >= 0) & (c < grid.ncols)
+        if dr and dc and grid.corners is not None:  # the corner shared with the diagonal cell
+            corner = (rows + max(dr, 0)) * (grid.ncols + 1) + cols + max(dc, 0)
+            ok &= grid.corners[corner]
         nb = np.full(len(cells), -1, dtype=np.int64)
         nb[ok] = vertex[r[ok] * grid.ncols + c[ok]]
         has = nb >= 0

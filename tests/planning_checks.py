@@ -13,13 +13,24 @@ from planning.cells import EMPTY, Grid
 from planning.graph import ConnectivityGraph
 
 
+def open_corner(grid: Grid, r: int, c: int, dr: int, dc: int) -> bool:
+    """Whether the corner cell (r, c) shares with its diagonal neighbour (r + dr, c + dc) is open
+    (a grid without corner states has every corner open)."""
+    if grid.corners is None:
+        return True
+    return bool(grid.corners[(r + max(dr, 0)) * (grid.ncols + 1) + c + max(dc, 0)])
+
+
 def neighbours(grid: Grid, cell: int, adjacency: int) -> list[int]:
-    """Empty cells adjacent to `cell`, by increasing id."""
+    """Empty cells adjacent to `cell`, by increasing id; a diagonal one only through an open
+    corner (test_cells_graph checks the corner states against the geometry)."""
     r, c = divmod(cell, grid.ncols)
     out = []
     for dr in (-1, 0, 1):
         for dc in (-1, 0, 1):
             if (dr, dc) == (0, 0) or (adjacency == 4 and dr and dc):
+                continue
+            if dr and dc and not open_corner(grid, r, c, dr, dc):
                 continue
             rr, cc = r + dr, c + dc
             if (

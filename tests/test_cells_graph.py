@@ -1,7 +1,10 @@
 """Fixed cell decomposition and connectivity graph on hand-made areas."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
+import shapely
 from shapely.geometry import Point, box
 
 from geo.errors import InputError
@@ -90,3 +93,58 @@ def test_graph_adjacency_and_components(tmp_path):
     m = g8.matrix
     assert (m != m.T).nnz == 0
     assert g8.vertex_of([3, 9, 100]).tolist() == [3, -1, -1]
+
+
+def _diagonal_pairs(grid) -> list[tuple[int, int, tuple[float, float]]]:
+    """Every pair of diagonal empty cells (lower id first) and the corner they share."""
+    out = []
+    l = grid.cell_size
+    for a in np.flatnonzero(grid.states == EMPTY).tolist():
+        r, c = divmod(a, grid.ncols)
+        for dc in (-1, 1):
+            rr, cc = r + 1, c + dc
+            inside = rr < grid.nrows and 0 <= cc < grid.ncols
+            if inside and grid.states[rr * grid.ncols + cc] == EMPTY:
+                corner = (grid.origin[0] + max(c, cc) * l, grid.origin[1] + rr * l)
+                out.append((a, rr * grid.ncols + cc, corner))
+    return out
+
+
+def _edges(graph) -> set[tuple[int, int]]:
+    src = np.repeat(np.arange(graph.n), graph.degree)
+    return {(int(graph.cells[s]), int(graph.cells[d])) for s, d in zip(src, graph.indices)}
+
+
+def test_diagonal_edges_only_through_corners_clear_of_obstacles_and_fence(tmp_path):
+    """Corners at 25 m: a pinch (two obstacles touching at the corner), an obstacle touching a
+    corner from one side only (the two other cells there are empty), mixed cells whose obstacles
+    keep away from the corner (the rule "both other cells blocked" would drop those moves), and a
+    notch of the area whose tip is the corner."""
+    area = box(0, 0, 200, 100).difference(box(175, 75, 200, 100))  # notch tip (175, 75)
+    obstacles = [
+        box(48, 48, 50, 50), box(50, 50, 52, 52),  # pinch at (50, 50)
+        box(148, 48, 150, 50),  # touches (150, 50) from its south-west cell only
+        box(76, 26, 78, 28), box(122, 72, 124, 74),  # mixed cells around (100, 50) and (125, 50)
+    ]
+    ws = workspace(tmp_path, area, obstacles)
+    grid = decompose(ws, 25)
+    edges = _edges(build_graph(grid))
+    bare = _edges(build_graph(replace(grid, corners=None)))
+    union = shapely.union_all(list(ws.obstacles))
+    x0, y0 = grid.origin
+    closed, kept_between_mixed = [], []
+    for a, b, corner in _diagonal_pairs(grid):
+        pt = Point(corner)
+        gap = min(pt.distance(union), pt.distance(ws.area.boundary))
+        assert ((a, b) in edges) == (gap > 0.01), (a, b, corner, gap)
+        assert (a, b) in bare and ((b, a) in edges) == ((a, b) in edges)
+        at = (round(corner[0] - x0), round(corner[1] - y0))
+        if (a, b) not in edges:
+            closed.append(at)
+        r, c = divmod(a, grid.ncols)
+        r2, c2 = divmod(b, grid.ncols)
+        if grid.states[r * grid.ncols + c2] == MIXED and grid.states[r2 * grid.ncols + c] == MIXED:
+            kept_between_mixed.append(at)
+    assert sorted(closed) == [(50, 50), (150, 50), (175, 75)]
+    assert {(100, 50), (125, 50)} <= set(kept_between_mixed)
+    assert all(at not in closed for at in [(100, 50), (125, 50)])
