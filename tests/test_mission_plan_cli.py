@@ -174,7 +174,9 @@ def test_distance_beacons_are_where_the_report_says(paper_runs, paper_scene_path
             assert (np.hypot(*(between - b[k]).T) <= every + 0.01).all()
 
 
-def assert_every_empty_cell_has_a_beacon(source: str, cell_size: float, sorties: list[dict]) -> None:
+def assert_every_empty_cell_has_a_beacon(
+    source: str, cell_size: float, sorties: list[dict], clearance: float = 0.0
+) -> None:
     """Together the sorties put a virtual beacon in every empty cell of the decomposition."""
     from geo.scene import load_scene
     from planning.cells import EMPTY, decompose
@@ -182,7 +184,7 @@ def assert_every_empty_cell_has_a_beacon(source: str, cell_size: float, sorties:
 
     scene = load_scene(source)
     frame = scene.frame()
-    grid = decompose(Workspace.from_scene(scene, frame), cell_size)
+    grid = decompose(Workspace.from_scene(scene, frame, clearance), cell_size)
     lat, lon = np.concatenate([np.array(s["beacon_positions"]) for s in sorties]).T
     assert set(grid.ids_with(EMPTY)) <= set(grid.cell_of(np.column_stack(frame.to_local(lon, lat))).tolist())
 
@@ -190,14 +192,18 @@ def assert_every_empty_cell_has_a_beacon(source: str, cell_size: float, sorties:
 def test_every_empty_cell_gets_a_virtual_beacon(paper_runs) -> None:
     for size, (_out, report) in paper_runs.items():
         assert len(report["mission"]["sorties"]) > 1  # 650 items do not hold the paper's mission
-        assert_every_empty_cell_has_a_beacon(report["source"], size, report["mission"]["sorties"])
+        mission = report["mission"]
+        assert_every_empty_cell_has_a_beacon(
+            report["source"], size, mission["sorties"], mission["clearance"]["required_m"]
+        )
 
 
 def test_points_mode_beacons_follow_their_waypoints(tmp_path: Path, paper_scene_path: Path) -> None:
     out = tmp_path / "p.plan"
     code = main([
         str(paper_scene_path), "-o", str(out), "--cell-size", "50", "--beacon", "points",
-        "--beacon-command", "image", "--beacon-hold", "2", "--firmware", "px4", "--report", str(tmp_path / "r.json"),
+        "--beacon-command", "image", "--beacon-hold", "2", "--firmware", "px4",
+        "--clearance", "0", "--report", str(tmp_path / "r.json"),
     ])
     assert code == 0
     report = json.loads((tmp_path / "r.json").read_text())
@@ -281,7 +287,8 @@ def test_unwritable_output_exits_2(tmp_path: Path, paper_scene_path: Path, capsy
     assert main([str(paper_scene_path), "-o", str(tmp_path / "taken.plan"), "--cell-size", "50", "--max-items", "2000"]) == 2
     assert "it is a directory" in capsys.readouterr().err
     (tmp_path / "taken_3.plan").mkdir()  # the third sortie's name: nothing may be written at all
-    assert main([str(paper_scene_path), "-o", str(tmp_path / "taken.plan"), "--cell-size", "50"]) == 2
+    assert main([str(paper_scene_path), "-o", str(tmp_path / "taken.plan"), "--cell-size", "50",
+                 "--clearance", "0"]) == 2
     assert "taken_3.plan: cannot write: it is a directory" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["taken.plan", "taken_3.plan"]
 
@@ -331,7 +338,7 @@ def test_home_point_from_the_scene(tmp_path: Path, paper_scene_path: Path) -> No
                             "geometry": {"type": "Point", "coordinates": [lon, lat]}})
     area = tmp_path / "homed.geojson"
     area.write_text(json.dumps(doc))
-    assert main([str(area), "--cell-size", "50", "--max-items", "2000"]) == 0
+    assert main([str(area), "--cell-size", "50", "--max-items", "2000", "--clearance", "0"]) == 0
     plan = json.loads((tmp_path / "homed.plan").read_text())
     home = plan["mission"]["plannedHomePosition"]
     assert home[:2] == pytest.approx([lat, lon], abs=1e-9)
@@ -342,7 +349,7 @@ def test_home_point_from_the_scene(tmp_path: Path, paper_scene_path: Path) -> No
 def test_endurance_splits_the_paper_mission(tmp_path: Path, paper_scene_path: Path) -> None:
     out, rep = tmp_path / "e.plan", tmp_path / "r.json"
     assert main([str(paper_scene_path), "-o", str(out), "--cell-size", "50", "--max-items", "2000",
-                 "--endurance", "25", "--report", str(rep)]) == 0
+                 "--endurance", "25", "--clearance", "0", "--report", str(rep)]) == 0
     report = json.loads(rep.read_text())
     sorties = report["mission"]["sorties"]
     assert len(sorties) >= 7 and all(s["time_s"] <= 25 * 60 for s in sorties)

@@ -28,6 +28,7 @@ from mission.build.beacon import (
 )
 from mission.build.items import FlightSettings, Route, Stop, build_route, mission_items
 from mission.model import FencePolygon, Mission
+from planning.clearance import clearance_report, cut_turns
 from planning.graph import ConnectivityGraph
 from planning.transits import Transits
 from planning.trajectory import Trajectory
@@ -37,6 +38,12 @@ TURN_STOP_DEG = 30.0  # the vehicle stops at every turn sharper than this
 CLIMB_M_S = 2.5  # ArduPilot WPNAV_SPEED_UP default
 DESCENT_M_S = 1.5  # ArduPilot WPNAV_SPEED_DN default
 DEFAULT_MAX_ITEMS = {"ardupilot": 650, "px4": 2000}
+# A waypoint without hold time is passed on an arc from WPNAV_RADIUS before the corner to
+# WPNAV_RADIUS after it (mission/fly/vehicle.py); where that arc would leave C_free the waypoint
+# gets a hold, and the vehicle stops on it. ArduPilot keeps NAV_WAYPOINT's hold in whole seconds
+# (AP_Mission.h: Mission_Command.p1 is a uint16_t, "delay at waypoint in seconds"): 1 s.
+CORNER_RADIUS_M = 2.0
+CORNER_HOLD_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -87,6 +94,12 @@ def path_time(points: np.ndarray, holds: np.ndarray, speed: float, accel: float)
     return float(_leg_time(np.diff(cum[stops]), speed, accel).sum() + np.sum(holds))
 
 
+def corner_holds(points: np.ndarray, free: shapely.Geometry) -> np.ndarray:
+    """Per point: the hold that stops the vehicle where a rounded turn would cut into the
+    clearance, else 0."""
+    return np.where(cut_turns(points, free, CORNER_RADIUS_M), CORNER_HOLD_S, 0.0)
+
+
 def vertical_time(altitude: float, lands: bool) -> float:
     """Takeoff climb, plus the descent when the sortie ends on the ground."""
     return altitude / CLIMB_M_S + (altitude / DESCENT_M_S if lands else 0.0)
@@ -128,7 +141,8 @@ def split(
         way_in = transits.path_from_home(route.points[s], int(route.cells[s]))
         # A resumed sortie re-flies point s, whose beacon the previous sortie already fired.
         items = fixed_items + max(len(way_in) - 2, 0) + (int(point_items[0]) if s == 0 else 1)
-        done_time = path_time(way_in, np.zeros(len(way_in)), v, a) + (holds[0] if s == 0 else 0.0)
+        done_time = path_time(way_in, corner_holds(way_in, transits.free), v, a)
+        done_time += holds[0] if s == 0 else CORNER_HOLD_S  # a resumed sortie may stop at s
         open_len, broadcasts, best, why = 0.0, False, -1, ""
         for e in range(s + 1, m):
             open_len += legs[e - 1]
@@ -138,9 +152,10 @@ def split(
             total_items = items + (broadcast_items if broadcasts else 0)
             if e == m - 1 and flight.end != "rtl":
                 total_time = route_time + vertical_time(flight.altitude, flight.end == "land")
-            else:  # the way home: at most out_hops waypoints, each leg at most L/v + v/a
+            else:  # the way home: at most out_hops waypoints, each leg at most L/v + v/a + hold
                 total_items += int(out_hops[e])
-                total_time = route_time + out_len[e] / v + (out_hops[e] + 1) * v / a
+                per_leg = v / a + CORNER_HOLD_S
+                total_time = route_time + out_len[e] / v + (out_hops[e] + 1) * per_leg
                 total_time += vertical_time(flight.altitude, lands)
             if total_items > limits.max_items or total_time > limits.endurance_s:
                 why = "items" if total_items > limits.max_items else "flight time"
@@ -228,6 +243,8 @@ class _Builder:
         way_out = self._way_home(sl.last)[::-1] if end == "rtl" else np.zeros((0, 2))
         stops += _stops(way_out[1:-1])
         home = self.transits.home
+        cut = corner_holds(np.vstack([home, *(s.xy for s in stops)]), self.transits.free)[1:]
+        stops = [Stop(p.xy, max(p.hold, h), p.then) for p, h in zip(stops, cut.tolist())]
         path = np.vstack([home, *(s.xy for s in stops), *([home] if end == "rtl" else [])])
         holds = np.r_[0.0, [s.hold for s in stops], [0.0] * (end == "rtl")]
         time_s = path_time(path, holds, self.flight.speed, self.limits.acceleration)
@@ -265,7 +282,7 @@ def build_sorties(
     route = build_route(traj, beacon, flight.simplify_tolerance, ws.free)
     transits = Transits(graph, ws, home, fence)
     fires = route.beacon & (beacon.mode == "points")
-    holds = np.where(fires, beacon.hold, 0.0)
+    holds = np.maximum(np.where(fires, beacon.hold, 0.0), corner_holds(route.points, ws.free))
     home_item = flight.firmware == "ardupilot"  # MAVSDK uploads home as item 0 to ArduPilot
     slices = split(
         route, transits, flight, limits, point_items=1 + fires.astype(int), holds=holds,
@@ -290,8 +307,10 @@ def sorties_report(
     flight: FlightSettings,
     beacon: BeaconSettings,
     limits: Limits,
+    workspace: Workspace | None = None,
 ) -> dict[str, Any]:
-    """The `mission` section of the report: settings, and every sortie's items, length and time."""
+    """The `mission` section of the report: settings, and every sortie's items, length and time;
+    with the workspace, the clearance every sortie's path achieves."""
     per = []
     for s in sorties:
         lon, lat = frame.to_wgs84(s.beacons[:, 0], s.beacons[:, 1])
@@ -306,7 +325,7 @@ def sorties_report(
         })
     fence = sorties[0].mission.fence
     command = {"points": beacon.command, "distance": "DO_SET_CAM_TRIGG_DIST"}.get(beacon.mode)
-    return {
+    report = {
         "firmware": flight.firmware,
         "home": list(sorties[0].mission.home[:2]),
         "altitude_m": flight.altitude,
@@ -331,3 +350,6 @@ def sorties_report(
         "time_s": sum(p["time_s"] for p in per),
         "sorties": per,
     }
+    if workspace is not None:
+        report["clearance"] = clearance_report([s.path for s in sorties], workspace)
+    return report

@@ -148,12 +148,25 @@ def _summary(report: dict[str, Any]) -> str:
         f"{_duration(m['time_s'])} at {m['speed_m_s']:g} m/s; "
         f"beacon {m['beacon']['mode']}: {m['beacon']['count']} broadcasts",
     ]
+    if "clearance" in m:
+        lines.append(_clearance_line(m["clearance"]))
     for k, s in enumerate(m["sorties"], start=1):
         lines.append(
             f"  sortie {k}: {s['items']} items, {s['length_m']:.0f} m "
             f"({s['transit_m']:.0f} m transit), {_duration(s['time_s'])} -> {', '.join(s['files'])}"
         )
     return "\n".join(lines)
+
+
+def _clearance_line(c: dict[str, Any]) -> str:
+    def metres(value: float | None) -> str:
+        return "no obstacle" if value is None else f"{value:.1f} m"
+
+    return (
+        f"clearance: {c['required_m']:g} m required; the path keeps "
+        f"{metres(c['min_to_obstacles_m'])} from obstacles, "
+        f"{metres(c['min_to_fence_m'])} from the fence"
+    )
 
 
 def _settings(args: argparse.Namespace) -> tuple[FlightSettings, BeaconSettings, Any]:
@@ -217,7 +230,7 @@ def run(args: argparse.Namespace) -> int:
         result.trajectory, workspace, result.graph, frame, home, flight, beacon, limits,
         fence=not args.no_fence,
     )
-    mission = sorties_report(sorties, frame, flight, beacon, limits)
+    mission = sorties_report(sorties, frame, flight, beacon, limits, workspace)
     outputs = _outputs(args, len(sorties))
     for k, sortie in enumerate(mission["sorties"]):
         sortie["files"] = [str(paths[min(k, len(paths) - 1)]) for paths in outputs.values()]

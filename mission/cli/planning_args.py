@@ -14,6 +14,10 @@ from planning.routes import PLANNERS
 from planning.workspace import Workspace
 
 DEFAULTS = PlanOptions()
+# plan's margin from obstacles and fence: ArduPilot's FENCE_MARGIN default (2 m, "distance that
+# autopilots should maintain from the fence", libraries/AC_Fence/AC_Fence.h) plus a metre of GPS
+# drift. compare keeps the paper's 0.
+DEFAULT_CLEARANCE_M = 3.0
 
 
 def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = False) -> None:
@@ -72,6 +76,14 @@ def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = F
         help=f"area boundary tolerance in metres (default {DEFAULTS.tolerance:g})",
     )
     parser.add_argument(
+        "--clearance",
+        type=non_negative,
+        default=0.0 if several else DEFAULT_CLEARANCE_M,
+        metavar="M",
+        help="grow every obstacle and shrink the area by M metres before planning (default "
+        + ("0, the paper's)" if several else f"{DEFAULT_CLEARANCE_M:g})"),
+    )
+    parser.add_argument(
         "--obstacles",
         action="append",
         default=[],
@@ -110,4 +122,4 @@ def load(args: argparse.Namespace) -> tuple[Scene, LocalFrame, Workspace, PlanOp
         adjacency=args.adjacency,
         tolerance=args.tolerance,
     )
-    return scene, frame, Workspace.from_scene(scene, frame), options
+    return scene, frame, Workspace.from_scene(scene, frame, args.clearance), options
