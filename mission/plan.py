@@ -12,11 +12,13 @@ calls it and prints. Bad options raise geo.errors.InputError naming the field, e
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from geo.errors import InputError
 from geo.frame import LocalFrame
 from geo.scene import Scene, load_scene
 from mission.build.beacon import BeaconSettings
@@ -51,6 +53,12 @@ __all__ = [
 ]
 
 
+# The margin from obstacles and fence: ArduPilot's FENCE_MARGIN default (2 m, "distance that
+# autopilots should maintain from the fence", libraries/AC_Fence/AC_Fence.h) plus a metre of GPS
+# drift. `compare` keeps the paper's 0.
+DEFAULT_CLEARANCE_M = 3.0
+
+
 @dataclass(frozen=True)
 class MissionOptions:
     """Everything a user chooses; each field's defaults are those of `mission-gen plan`."""
@@ -61,10 +69,13 @@ class MissionOptions:
     limits: Limits = field(default_factory=Limits)  # max_items: None = the firmware's store
     firmware: str = "ardupilot"  # "ardupilot" or "px4"
     fence: bool = True  # the area and its obstacles as geofence
+    clearance: float = DEFAULT_CLEARANCE_M  # metres kept from every obstacle and the fence
 
     def check(self) -> None:
         """Refuse what no mission can be built with, before any planning."""
         check_settings(self.flight, self.beacon, self.limits, self.firmware)
+        if not (math.isfinite(self.clearance) and self.clearance >= 0):
+            raise InputError(f"clearance {self.clearance}: must be a finite number of metres >= 0")
 
 
 @dataclass(frozen=True)
@@ -149,7 +160,7 @@ def plan_mission(area: Scene | str | Path, options: MissionOptions | None = None
     options.check()
     scene = area if isinstance(area, Scene) else load_scene(area)
     frame = scene.frame()
-    workspace = Workspace.from_scene(scene, frame)
+    workspace = Workspace.from_scene(scene, frame, options.clearance)
     result = plan(workspace, options.planning, scene.source)
     t1 = time.perf_counter()
     ctx = _context(result, workspace, frame, options)

@@ -16,6 +16,7 @@ import numpy as np
 
 if TYPE_CHECKING:  # the CLI imports to_jsonable for every command: keep this module light
     from mission.build.sorties import Sortie, SortieContext
+    from planning.clearance import Clearance
 
 
 def to_jsonable(value: Any) -> Any:
@@ -103,6 +104,7 @@ class MissionReport:
     sorties: tuple[SortieReport, ...]
     removed_stale_files: tuple[str, ...]  # filled in by MissionPlan.write
     timing_s: MissionTiming
+    clearance: Clearance  # what the written paths keep from obstacles and fence
 
     def to_json(self) -> dict[str, Any]:
         """The fields (and those of the parts) as JSON keys."""
@@ -113,6 +115,8 @@ def mission_report(
     sorties: Sequence[Sortie], ctx: SortieContext, timing: MissionTiming
 ) -> MissionReport:
     """The mission section of a plan built from `ctx`."""
+    from planning.clearance import clearance_report
+
     per = []
     for s in sorties:
         lon, lat = ctx.frame.to_wgs84(s.beacons[:, 0], s.beacons[:, 1])
@@ -156,6 +160,7 @@ def mission_report(
         sorties=tuple(per),
         removed_stale_files=(),
         timing_s=timing,
+        clearance=clearance_report([s.path for s in sorties], ctx.workspace),
     )
 
 

@@ -100,7 +100,8 @@ def test_a_registered_planner_plans_and_compares_at_the_papers_cell_sizes(
 ):
     area = tmp_path / "paper.geojson"
     area.write_text(paper_scene_path.read_text())
-    rc, out, err = run(capsys, "plan", str(area), "--planner", "toy", "--cell-size", "50", "--json")
+    rc, out, err = run(capsys, "plan", str(area), "--planner", "toy", "--cell-size", "50",
+                       "--clearance", "0", "--json")  # fmt: skip  (the paper's grid)
     assert rc == 0, err
     report = json.loads(out)
     grid = paper_grids(paper_scene_path, (50.0,))[50.0]
@@ -210,7 +211,7 @@ def homed_scene(tmp_path: Path, home: tuple[float, float]) -> Path:
 def test_plan_starts_at_homes_cell(tmp_path, capsys, home, rule, fence, planner):
     path = homed_scene(tmp_path, home)
     rc, out, err = run(capsys, "plan", str(path), "--planner", planner, "--cell-size", "20",
-                       "--json", *fence)  # fmt: skip
+                       "--clearance", "0", "--json", *fence)  # fmt: skip
     assert rc == 0, err
     report = json.loads(out)
     scene = load_scene(path)

@@ -23,6 +23,7 @@ from mission.cli.planning_args import add_planning_arguments, plan_options, read
 from mission.formats.outputs import FORMATS, output_paths
 from mission.plan import MissionOptions, plan_mission
 from mission.report import PlanReport
+from planning.clearance import Clearance
 
 DEFAULTS = MissionOptions()
 
@@ -101,6 +102,7 @@ def options(args: argparse.Namespace) -> MissionOptions:
         limits=Limits(args.max_items, args.endurance, args.acceleration),
         firmware=args.firmware,
         fence=args.fence,
+        clearance=args.clearance,
     )
 
 
@@ -138,12 +140,23 @@ def summary(report: PlanReport) -> str:
         f"{_duration(m.time_s)} at {m.speed_m_s:g} m/s; "
         f"beacon {m.beacon.mode}: {m.beacon.count} broadcasts",
     ]
+    lines.append(_clearance_line(m.clearance))
     for k, s in enumerate(m.sorties, start=1):
         lines.append(
             f"  sortie {k}: {s.items} items, {s.length_m:.0f} m "
             f"({s.transit_m:.0f} m transit), {_duration(s.time_s)} -> {', '.join(s.files)}"
         )
     return "\n".join(lines)
+
+
+def _clearance_line(c: Clearance) -> str:
+    def metres(value: float | None) -> str:
+        return "no obstacle" if value is None else f"{value:.1f} m"
+
+    return (
+        f"clearance: {c.required_m:g} m required; the path keeps "
+        f"{metres(c.min_to_obstacles_m)} from obstacles, {metres(c.min_to_fence_m)} from the fence"
+    )
 
 
 def run(args: argparse.Namespace) -> int:

@@ -10,6 +10,7 @@ from geo.errors import InputError
 from geo.frame import LocalFrame
 from geo.scene import Scene, load_scene
 from mission.cli.common import non_negative, positive
+from mission.plan import DEFAULT_CLEARANCE_M
 from planning.patterns import PATTERNS, Pattern
 from planning.pipeline import PlanOptions
 from planning.routes import PLANNERS, Planner
@@ -81,6 +82,14 @@ def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = F
         default=DEFAULTS.tolerance,
         metavar="M",
         help=f"area boundary tolerance in metres (default {DEFAULTS.tolerance:g})",
+    )
+    parser.add_argument(
+        "--clearance",
+        type=non_negative,
+        default=0.0 if several else DEFAULT_CLEARANCE_M,
+        metavar="M",
+        help="grow every obstacle and shrink the area by M metres before planning (default "
+        + ("0, the paper's)" if several else f"{DEFAULT_CLEARANCE_M:g})"),
     )
     parser.add_argument(
         "--obstacles",
@@ -166,4 +175,4 @@ def load(args: argparse.Namespace) -> tuple[Scene, LocalFrame, Workspace, PlanOp
     """The scene the arguments name, projected, and the PlanOptions."""
     scene = read_scene(args)
     frame = scene.frame()
-    return scene, frame, Workspace.from_scene(scene, frame), plan_options(args)
+    return scene, frame, Workspace.from_scene(scene, frame, args.clearance), plan_options(args)
