@@ -12,12 +12,15 @@ import pytest
 import shapely
 from shapely.geometry import LineString
 
+from geo.frame import LocalFrame
 from geo.scene import load_scene
 from mission.cli import main
 from mission.formats import read_mission
 from mission.formats.plan import dumps_plan
+from mission.logs.tlog import TlogWriter
 from mission.model import FRAME_GLOBAL_RELATIVE_ALT, Mission, MissionItem
 from planning.workspace import Workspace
+from tests.geojson_util import write_scene
 from tests.paths import ARDUPILOT_TLOG, EXAMPLE
 from tests.vehicle_util import LAND, TAKEOFF, TRIGG_DIST, WAYPOINT, do, geodesic_length
 
@@ -95,7 +98,7 @@ def test_track_through_an_obstacle_breaks_the_rule(tmp_path: Path, scene_path, c
     code, r, _ = replay(capsys, str(tlog), "--area", str(scene_path), "--plan", str(plan))
     assert code == 1 and not r["clean"] and "inside an obstacle" in r["violations"][0]
     inside = r["area"]["inside_obstacles"]
-    chord = line.intersection(obstacle.buffer(-r["tolerance_m"])).length
+    chord = line.intersection(obstacle).length  # obstacles have no tolerance: the whole chord
     assert inside["episodes"] == 1 and inside["time_s"] == pytest.approx(chord / 5.0, abs=0.3)
     assert r["area"]["min_obstacle_distance_m"] == 0.0
     assert main(["replay", str(tlog)]) == 0  # without the area there is no rule to break
@@ -207,3 +210,79 @@ def test_points_stay_outside_the_obstacles_of_the_plan_itself(paper_flight, scen
     ws = Workspace.from_scene(scene, frame)
     x, y = frame.to_local(lon, lat)
     assert not shapely.intersects(shapely.points(x, y), ws.obstacle_union.buffer(-0.5)).any()
+
+
+def track_tlog(path: Path, frame: LocalFrame, xy: np.ndarray, rate: float = 10.0) -> Path:
+    """A vehicle reporting the positions `xy` (metres in `frame`) at `rate` Hz, 20 m up."""
+    lon, lat = frame.to_wgs84(xy[:, 0], xy[:, 1])
+    with TlogWriter(path) as w:
+        for k, (la, lo) in enumerate(zip(lat, lon)):
+            t = 1000.0 + k / rate
+            if k % int(rate) == 0:
+                w.write(w.mav.heartbeat_encode(2, 3, 0, 0, 0), t)
+            w.write(w.mav.global_position_int_encode(int(k * 1000 / rate), round(float(la) * 1e7),
+                                                     round(float(lo) * 1e7), 30000, 20000, 0, 0, 0, 0), t)
+    return path
+
+
+def straight(a: tuple[float, float], b: tuple[float, float], speed: float = 5.0, rate: float = 10.0) -> np.ndarray:
+    n = int(np.hypot(b[0] - a[0], b[1] - a[1]) / speed * rate) + 1
+    return np.linspace(a, b, n)
+
+
+@pytest.fixture()
+def mast_scene(tmp_path: Path) -> tuple[Path, LocalFrame]:
+    """A 200 m field with a 0.6 m mast at its centre and a wall to the north."""
+    area = shapely.box(-100, -100, 100, 100)
+    mast, wall = shapely.box(-0.3, -0.3, 0.3, 0.3), shapely.box(-50, 40, 50, 50)
+    path = write_scene(tmp_path / "mast.geojson", area, [mast, wall])
+    return path, load_scene(path).frame()
+
+
+def test_a_straight_flight_through_a_thin_mast_is_an_entry(tmp_path: Path, mast_scene, capsys) -> None:
+    scene, frame = mast_scene
+    ws = Workspace.from_scene(load_scene(scene), frame)
+    mast = min(ws.obstacles, key=lambda o: o.area)
+    c = mast.centroid
+    tlog = track_tlog(tmp_path / "mast.tlog", frame, straight((c.x - 30, c.y + 0.05), (c.x + 30, c.y + 0.05)))
+    code, r, _ = replay(capsys, str(tlog), "--area", str(scene))
+    inside = r["area"]["inside_obstacles"]
+    assert code == 1 and "inside an obstacle" in r["violations"][0]
+    chord = LineString([(c.x - 30, c.y + 0.05), (c.x + 30, c.y + 0.05)]).intersection(mast).length
+    assert inside["episodes"] == 1 and inside["time_s"] == pytest.approx(chord / 5.0, abs=0.02)
+    # The default 0.5 m tolerance does not hide it, nor does a larger one (it is for fence lines).
+    code, r, _ = replay(capsys, str(tlog), "--area", str(scene), "--tolerance", "2")
+    assert code == 1 and r["area"]["inside_obstacles"]["episodes"] == 1
+
+
+def test_along_a_wall_and_near_it_is_not_an_entry_but_closer_than_the_clearance(
+        tmp_path: Path, mast_scene, capsys) -> None:
+    scene, frame = mast_scene
+    ws = Workspace.from_scene(load_scene(scene), frame)
+    wall = max(ws.obstacles, key=lambda o: o.area)
+    x0, y0, x1, _ = wall.bounds
+    for name, dy in (("along", 0.0), ("near", 0.53)):
+        track = straight((x0 + 10, y0 - dy), (x1 - 10, y0 - dy))
+        tlog = track_tlog(tmp_path / f"{name}.tlog", frame, track)
+        code, r, out = replay(capsys, str(tlog), "--area", str(scene), "--clearance", "3")
+        assert code == 0 and r["area"]["inside_obstacles"]["episodes"] == 0, name
+        close = r["area"]["closer_than_clearance"]
+        assert close["min_distance_m"] == pytest.approx(dy, abs=0.02)
+        independent = shapely.distance(shapely.points(track), wall)
+        assert close["min_distance_m"] == pytest.approx(independent.min(), abs=0.01)
+        assert close["episodes"] == 1 and close["time_s"] == pytest.approx((len(track) - 1) / 10.0, abs=0.01)
+    assert main(["replay", str(tlog), "--area", str(scene), "--clearance", "3"]) == 0
+    assert "clearance 3 m:" in capsys.readouterr().out
+    _, r, _ = replay(capsys, str(tlog), "--area", str(scene))
+    assert "closer_than_clearance" not in r["area"]
+
+
+def test_a_log_far_from_the_area_is_flagged(tmp_path: Path, mast_scene, capsys) -> None:
+    scene, frame = mast_scene
+    tlog = track_tlog(tmp_path / "far.tlog", frame, straight((5000.0, 5000.0), (5100.0, 5000.0)))
+    code, r, _ = replay(capsys, str(tlog), "--area", str(scene))
+    assert code == 1 and any("wrong area file" in v for v in r["violations"])
+    assert r["area"]["distance_to_area_m"] > 5000
+    near = track_tlog(tmp_path / "near.tlog", frame, straight((150.0, 0.0), (160.0, 0.0)))
+    code, r, _ = replay(capsys, str(near), "--area", str(scene))  # outside, but the right area
+    assert code == 1 and not any("wrong area file" in v for v in r["violations"])

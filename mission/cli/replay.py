@@ -1,7 +1,7 @@
 """`mission-gen replay LOG.tlog`: audit a flight log against the area and the plan.
 
 Exit 0 for a clean flight, 1 if it broke a rule (inside an obstacle, outside the area or a plan
-fence), 2 for unreadable input.
+fence, flown far from the area), 2 for unreadable input.
 """
 
 from __future__ import annotations
@@ -20,8 +20,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="GeoJSON whose polygons are all obstacles (repeatable)")
     parser.add_argument("--plan", metavar="MISSION", help="the planned mission (.plan or .waypoints)")
     parser.add_argument("--tolerance", type=non_negative, default=0.5, metavar="M",
-                        help="positions this close to an obstacle / area / fence boundary count as on it "
-                             "(GPS accuracy; default 0.5 m)")
+                        help="positions this close to the area or a plan fence line count as on it "
+                             "(GPS accuracy; default 0.5 m); obstacles have none: any entry counts")
+    parser.add_argument("--clearance", type=non_negative, metavar="M",
+                        help="also report the time spent closer than M metres to an obstacle")
     parser.add_argument("--json", action="store_true", help="the audit as JSON on stdout")
 
 
@@ -40,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
         from mission.formats import read_mission
 
         mission = read_mission(args.plan)
-    report = audit(read_tlog(args.log), scene, mission, args.tolerance)
+    report = audit(read_tlog(args.log), scene, mission, args.tolerance, args.clearance)
     if args.json:
         emit_report(report, True)
     else:

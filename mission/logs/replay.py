@@ -38,7 +38,11 @@ from planning.trajectory import true_runs
 _NOT_VEHICLES = {6, 18, 26, 27, 30, 31}  # MAV_TYPE: GCS, onboard controller, gimbal, ADS-B, camera, charger
 _AUTOPILOT_INVALID = 8
 _NAV_LAST = 95  # MAV_CMD_NAV_LAST: commands below it are NAV commands
-TOLERANCE_M = 0.5  # default: positions this close to a boundary count as on it (GPS accuracy)
+TOLERANCE_M = 0.5  # default: positions this close to the area or a fence line count as on it (GPS)
+# GLOBAL_POSITION_INT carries 1e-7 degrees: 1.1 cm of latitude. A position that deep inside an
+# obstacle may be one flown along its wall; deeper is inside.
+_POSITION_QUANTUM_M = 0.012
+FAR_FROM_AREA_M = 1000.0  # a log whose every position is farther from the area was flown elsewhere
 _CAMERA = ("CAMERA_FEEDBACK", "CAMERA_TRIGGER")
 _WANTED = {"HEARTBEAT", "GLOBAL_POSITION_INT", "MISSION_ITEM_REACHED", "MISSION_CURRENT", "RELAY_STATUS",
            "SERVO_OUTPUT_RAW", *_CAMERA}
@@ -281,6 +285,27 @@ def _inside_share(segs: np.ndarray, lengths: np.ndarray, region: BaseGeometry, o
     return share
 
 
+def _obstacle_part(log: FlightLog, union: BaseGeometry, segs: np.ndarray, steps: np.ndarray, dt: np.ndarray,
+                   t0: float, clearance: float | None) -> dict[str, Any]:
+    """Entries into obstacles (any sample or stretch strictly inside one, however thin the
+    obstacle: no tolerance beyond the log's own resolution), and with `clearance` the time spent
+    closer than it."""
+    distance = shapely.distance(segs, union)
+    core = union.buffer(-_POSITION_QUANTUM_M)
+    part: dict[str, Any] = {
+        "min_obstacle_distance_m": round(float(distance.min()), 2),
+        "inside_obstacles": _episodes(log, _inside_share(segs, steps, core), dt, "inside an obstacle", t0),
+    }
+    if clearance is not None:
+        near = _inside_share(segs, steps, union.buffer(clearance)) if clearance > 0 else np.zeros(len(segs))
+        part["closer_than_clearance"] = {
+            "clearance_m": clearance,
+            "min_distance_m": part["min_obstacle_distance_m"],
+            **_episodes(log, near, dt, f"closer than {clearance:g} m to an obstacle", t0),
+        }
+    return part
+
+
 def _episodes(log: FlightLog, share: np.ndarray, dt: np.ndarray, label: str, t0: float) -> dict[str, Any]:
     runs = true_runs(share > 0)
     return {
@@ -295,11 +320,15 @@ def _episodes(log: FlightLog, share: np.ndarray, dt: np.ndarray, label: str, t0:
 
 
 def audit(log: FlightLog, scene: Any = None, mission: Mission | None = None,
-          tolerance: float = TOLERANCE_M) -> dict[str, Any]:
+          tolerance: float = TOLERANCE_M, clearance: float | None = None) -> dict[str, Any]:
     """The replay report; report['violations'] lists every broken rule (empty: a clean flight).
 
-    Rules: never deeper than `tolerance` inside an obstacle, never farther than `tolerance`
-    outside the area or an inclusion fence, never deeper inside an exclusion fence.
+    Rules: never strictly inside an obstacle (no tolerance beyond the 1.2 cm the log's 1e-7 degree
+    positions can show: a 0.6 m mast flown through is an entry, flying along its wall is not), never farther than `tolerance` outside the area or an
+    inclusion fence, never deeper than `tolerance` inside an exclusion fence (the tolerance is GPS
+    accuracy on lines the vehicle may legitimately fly along), never every position farther than
+    FAR_FROM_AREA_M from the area (the wrong area file). With `clearance`, the time closer than
+    it to an obstacle is a figure, not a rule (a vehicle cuts corners; the plan says how much).
     """
     eps = max(tolerance, 1e-3)
     from planning.workspace import Workspace
@@ -353,12 +382,14 @@ def audit(log: FlightLog, scene: Any = None, mission: Mission | None = None,
     if scene is not None:
         ws = Workspace.from_scene(scene, frame)
         area_part: dict[str, Any] = {"area": scene.source}
+        far = float(shapely.distance(shapely.points(xy), ws.area).min())
+        area_part["distance_to_area_m"] = round(far, 2)
+        if far > FAR_FROM_AREA_M:
+            violations.append(f"every position is {far / 1000:.1f} km or more from the area of {scene.source}: "
+                              "wrong area file?")
         if len(ws.obstacles) and len(segs):
-            union = ws.obstacle_union
-            area_part["min_obstacle_distance_m"] = round(float(shapely.distance(segs, union).min()), 2)
-            core = union.buffer(-eps)
-            inside = _episodes(log, _inside_share(segs, steps, core), dt, "inside an obstacle", t0)
-            area_part["inside_obstacles"] = inside
+            area_part.update(_obstacle_part(log, ws.obstacle_union, segs, steps, dt, t0, clearance))
+            inside = area_part["inside_obstacles"]
             if inside["episodes"]:
                 violations.append(f"inside an obstacle {inside['episodes']} time(s), {inside['time_s']} s in all")
         share = _inside_share(segs, steps, ws.area.buffer(eps), outside=True)
@@ -447,6 +478,10 @@ def summary_lines(report: dict[str, Any]) -> list[str]:
         if "min_obstacle_distance_m" in ar:
             lines.append(f"obstacles: min distance {ar['min_obstacle_distance_m']:.2f} m, "
                          f"{ar['inside_obstacles']['time_s']:.1f} s inside")
+        if "closer_than_clearance" in ar:
+            c = ar["closer_than_clearance"]
+            lines.append(f"clearance {c['clearance_m']:g} m: {c['time_s']:.1f} s closer ({c['episodes']} times), "
+                         f"min distance {c['min_distance_m']:.2f} m")
         lines.append(f"area: {ar['outside_area']['time_s']:.1f} s outside ({ar['outside_area']['episodes']} breaches)")
     if "plan" in report:
         p = report["plan"]
