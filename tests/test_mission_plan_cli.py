@@ -12,7 +12,9 @@ import shapely
 from pyproj import CRS, Transformer
 from shapely.geometry import shape
 
+from mission.build.beacon import flown_corners
 from mission.cli import main
+from mission.fly.vehicle import VehicleParams
 from mission.formats.mavsdk_import import import_plan, offline_mission_raw
 
 POSITION_COMMANDS = {16, 17, 21, 22}  # waypoint, loiter, land, takeoff
@@ -120,22 +122,26 @@ def test_every_leg_stays_in_the_free_space(paper_runs, paper_scene_path: Path) -
             assert check_legs_free(scene, json.loads(path.read_text())) > 10
 
 
-def _broadcast_path(scene: Scene, plan: dict) -> tuple[np.ndarray, float]:
-    """The flown points from the trigger-on waypoint to the trigger-off waypoint, and the spacing."""
+def _broadcast_runs(scene: Scene, plan: dict) -> tuple[list[np.ndarray], float]:
+    """The path flown from each trigger-on waypoint to its trigger-off waypoint (corners as the
+    autopilot flies them, see flown_corners: checked against the vehicle in
+    test_beacon_switching), and the spacing."""
     items = plan["mission"]["items"]
-    pos, on, off, every = [], None, None, None
+    pos, runs, every = [], [], None
     for it in items:
         if it["command"] in POSITION_COMMANDS:
             pos.append(it["params"][4:6])
         elif it["command"] == TRIGG_DIST:
             assert it["frame"] == 2
             if it["params"][0] > 0:
-                on, every = len(pos) - 1, it["params"][0]
+                runs.append([len(pos) - 1])
+                every = it["params"][0]
                 assert it["params"][2] == 1  # fire once at once, at the start
             else:
-                off = len(pos) - 1
+                runs[-1].append(len(pos) - 1)
     pos = np.array(pos)
-    return scene.local(pos[on : off + 1, 0], pos[on : off + 1, 1]), every
+    corners = flown_corners(scene.local(pos[:, 0], pos[:, 1]), VehicleParams().acceptance_radius)
+    return [np.vstack([*corners[on:off], corners[off, :1]]) for on, off in runs], every
 
 
 def _locate(points: np.ndarray, path: np.ndarray) -> list[tuple[int, float]]:
@@ -154,24 +160,30 @@ def _locate(points: np.ndarray, path: np.ndarray) -> list[tuple[int, float]]:
 
 
 def test_distance_beacons_are_where_the_report_says(paper_runs, paper_scene_path: Path) -> None:
-    """The autopilot fires at the start, then whenever it is `every` metres (straight line) from
-    the last trigger: check the report's positions against that rule on the flown path."""
+    """The autopilot fires at the start of each run, then whenever it is `every` metres (straight
+    line) from the last trigger: check the report's positions against that rule on the flown path."""
     scene = Scene(paper_scene_path)
     _out, report = paper_runs[25.0]
     for sortie, path in zip(report["mission"]["sorties"], _files(report, ".plan")):
-        flown, every = _broadcast_path(scene, json.loads(path.read_text()))
-        assert every == report["resolution_m"]
+        runs, every = _broadcast_runs(scene, json.loads(path.read_text()))
+        assert every == report["resolution_m"] and len(runs) > 1  # off between local trajectories
         beacons = np.array(sortie["beacon_positions"])
         b = scene.local(beacons[:, 0], beacons[:, 1])
         assert len(b) == sortie["beacons"] > 10
-        np.testing.assert_allclose(b[0], flown[0], atol=0.01)
-        np.testing.assert_allclose(np.hypot(*np.diff(b, axis=0).T), every, atol=0.01)
-        where = _locate(b, flown) + [(len(flown) - 1, 0.0)]  # every trigger lies on the path, in order
-        for k in range(len(b)):
-            # Between trigger k and the next (or the trigger-off point) the vehicle stays within
-            # `every` of trigger k: no trigger is missing.
-            between = flown[where[k][0] + 1 : where[k + 1][0] + 1]
-            assert (np.hypot(*(between - b[k]).T) <= every + 0.01).all()
+        starts = [0]
+        for flown in runs[1:]:  # each run starts where its trigger-on waypoint is reached
+            starts.append(next(k for k in range(starts[-1] + 1, len(b))
+                               if np.hypot(*(b[k] - flown[0])) < 0.01))
+        for flown, k0, k1 in zip(runs, starts, starts[1:] + [len(b)]):
+            run = b[k0:k1]
+            np.testing.assert_allclose(run[0], flown[0], atol=0.01)
+            np.testing.assert_allclose(np.hypot(*np.diff(run, axis=0).T), every, atol=0.01)
+            where = _locate(run, flown) + [(len(flown) - 1, 0.0)]  # on the path, in order
+            for k in range(len(run)):
+                # Between trigger k and the next (or the trigger-off point) the vehicle stays
+                # within `every` of trigger k: no trigger is missing.
+                between = flown[where[k][0] + 1 : where[k + 1][0] + 1]
+                assert (np.hypot(*(between - run[k]).T) <= every + 0.01).all()
 
 
 def assert_every_empty_cell_has_a_beacon(source: str, cell_size: float, sorties: list[dict]) -> None:

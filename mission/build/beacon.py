@@ -16,6 +16,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from geo.errors import InputError
 from mission.model import FRAME_MISSION, MissionItem
+from planning.trajectory import true_runs
 
 MODES = ("distance", "points", "none")
 
@@ -144,3 +145,80 @@ def trigger_positions(points: np.ndarray, every: float) -> np.ndarray:
             a, d = last, b - last
             dd = float(d @ d)
     return np.array(fired)
+
+
+def trigger_legs(broadcast: np.ndarray, legs: np.ndarray, bridge: float) -> np.ndarray:
+    """(M-1,) bool: the legs flown with the distance trigger on.
+
+    The trigger is on along the local trajectories (`broadcast` legs) and off on every transit,
+    backtrack and return leg between them, except where the legs between two local trajectories
+    are shorter than `bridge` m in all (the trigger spacing): switching off and on again there
+    costs two mission items and changes at most one broadcast, so the two runs become one.
+    """
+    on = np.asarray(broadcast, dtype=bool).copy()
+    runs = true_runs(on)
+    if len(runs) < 2:
+        return on
+    cum = np.r_[0.0, np.cumsum(legs)]
+    gap_first, gap_last = runs[:-1, 1] + 1, runs[1:, 0] - 1
+    short = cum[gap_last + 1] - cum[gap_first] < bridge
+    mark = np.zeros(len(on) + 1, dtype=np.int64)
+    np.add.at(mark, gap_first[short], 1)
+    np.add.at(mark, gap_last[short] + 1, -1)
+    return on | (np.cumsum(mark)[:-1] > 0)
+
+
+def flown_corners(points: np.ndarray, radius: float, samples: int = 8) -> np.ndarray:
+    """(M, samples + 1, 2): the path a multicopter flies through each point of a polyline.
+
+    Why: an autopilot passes a waypoint without stopping by turning onto the next leg on the arc
+    tangent to both legs `radius` m from the corner (shrunk to half of either leg; ArduPilot's
+    WPNAV_RADIUS, the kinematic vehicle's acceptance radius), and runs the waypoint's DO items at
+    the start of that arc. A distance trigger measures the flown path, not the polyline, so the
+    broadcasts the report predicts are placed on these arcs. Row k runs from where point k is
+    reached to where its arc ends; the end points of the polyline are reached on the spot.
+    """
+    p = np.asarray(points, dtype=float)
+    out = np.repeat(p[:, None, :], samples + 1, axis=1)
+    if len(p) < 3:
+        return out
+    d = np.diff(p, axis=0)
+    length = np.hypot(*d.T)
+    u = d / np.maximum(length, 1e-12)[:, None]
+    a, b = u[:-1], u[1:]  # incoming and outgoing directions at the interior points
+    r = np.minimum(radius, 0.5 * np.minimum(length[:-1], length[1:]))[:, None]
+    cos = np.clip(np.einsum("ij,ij->i", a, b), -1.0, 1.0)
+    half = 0.5 * np.arccos(cos)
+    start, end = p[1:-1] - a * r, p[1:-1] + b * r
+    # Circle tangent to both legs at start and end: radius r / tan(half), centre beside `start`.
+    side = np.where(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0] >= 0.0, 1.0, -1.0)[:, None]
+    turn = r / np.maximum(np.tan(half), 1e-12)[:, None]
+    centre = start + side * turn * np.column_stack([-a[:, 1], a[:, 0]])
+    sweep = side[:, 0] * 2.0 * half  # the turn's deflection, signed like the turn
+    phi = np.linspace(0.0, 1.0, samples + 1)[None, :] * sweep[:, None]
+    rel = start - centre
+    c, s_ = np.cos(phi), np.sin(phi)
+    arc = centre[:, None, :] + np.stack(
+        [c * rel[:, :1] - s_ * rel[:, 1:], s_ * rel[:, :1] + c * rel[:, 1:]], axis=2
+    )
+    # Nearly straight on (or a turn on the spot): the straight line through the point.
+    line = start[:, None, :] + np.linspace(0.0, 1.0, samples + 1)[None, :, None] * (end - start)[
+        :, None, :
+    ]
+    flat = (half < math.radians(0.5)) | (turn[:, 0] < 1e-9)
+    out[1:-1] = np.where(flat[:, None, None], line, arc)
+    return out
+
+
+def run_trigger_positions(
+    points: np.ndarray, runs: np.ndarray, every: float, radius: float
+) -> np.ndarray:
+    """Where the vehicle broadcasts when DO_SET_CAM_TRIGG_DIST(every, now) starts each run
+    (first, last leg of `points`) and DO_SET_CAM_TRIGG_DIST(0) ends it: both items run where
+    their waypoint is reached, and the trigger measures the path flown through the corners."""
+    corners = flown_corners(points, radius)
+    fired = [
+        trigger_positions(np.vstack([*corners[a : b + 1], corners[b + 1, :1]]), every)
+        for a, b in runs
+    ]
+    return np.concatenate(fired) if fired else np.zeros((0, 2))

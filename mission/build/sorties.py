@@ -11,11 +11,10 @@ by the split is always within them once its real transits are built.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
-import shapely
 
 from geo.errors import InputError
 from geo.frame import LocalFrame
@@ -23,14 +22,17 @@ from mission.build.beacon import (
     BeaconSettings,
     beacon_item,
     check_beacon,
+    run_trigger_positions,
     trigger_distance,
-    trigger_positions,
+    trigger_legs,
 )
+from mission.build.fence import fence_report, mission_fence
 from mission.build.items import FlightSettings, Route, Stop, build_route, mission_items
+from mission.fly.vehicle import VehicleParams
 from mission.model import FencePolygon, Mission
 from planning.graph import ConnectivityGraph
+from planning.trajectory import Trajectory, true_runs
 from planning.transits import Transits
-from planning.trajectory import Trajectory
 from planning.workspace import Workspace
 
 TURN_STOP_DEG = 30.0  # the vehicle stops at every turn sharper than this
@@ -161,18 +163,6 @@ def split(
 # --- sorties as missions ---------------------------------------------------------------------
 
 
-def fence_polygons(ws: Workspace, frame: LocalFrame) -> tuple[FencePolygon, ...]:
-    """The area as inclusion polygon(s), every obstacle that touches it as an exclusion polygon."""
-
-    def ring(polygon: shapely.Geometry, inclusion: bool) -> FencePolygon:
-        lon, lat = frame.to_wgs84(*np.asarray(polygon.exterior.coords)[:-1].T)  # QGC rings are open
-        return FencePolygon(tuple(zip(lat.tolist(), lon.tolist())), inclusion)
-
-    areas = getattr(ws.area, "geoms", [ws.area])
-    near = [o for o in ws.obstacles if shapely.intersects(o, ws.area)]
-    return tuple([ring(a, True) for a in areas] + [ring(o, False) for o in near])
-
-
 @dataclass(frozen=True)
 class Sortie:
     """One mission of a split plan and the figures the report gives for it."""
@@ -195,6 +185,7 @@ class _Builder:
     route: Route
     transits: Transits
     fires: np.ndarray  # route points where a virtual beacon fires (--beacon points)
+    trigger_on: np.ndarray  # route legs flown with the distance trigger on (--beacon distance)
     frame: LocalFrame
     flight: FlightSettings
     beacon: BeaconSettings
@@ -218,16 +209,21 @@ class _Builder:
             x, y = route.points[i]
             stops.append(Stop((float(x), float(y)), beacon.hold * fire, then))
         beacons = np.array([s.xy for s in stops if s.then]).reshape(-1, 2)
-        legs = np.flatnonzero(route.broadcast[sl.first : sl.last]) + sl.first
-        if beacon.mode == "distance" and len(legs):
-            on, off = offset + legs[0], offset + legs[-1] + 1
-            stops[on] = Stop(stops[on].xy, 0.0, (trigger_distance(beacon.every, now=True),))
-            stops[off] = Stop(stops[off].xy, 0.0, (trigger_distance(0.0),))
-            beacons = trigger_positions(route.points[legs[0] : legs[-1] + 2], beacon.every)
+        if beacon.mode == "distance":
+            # On at the start of each run of the slice, off at its end: never on a transit.
+            runs = true_runs(self.trigger_on[sl.first : sl.last]) + sl.first + offset  # stop indices
+            for first, last in runs:
+                stops[first] = Stop(stops[first].xy, 0.0, (trigger_distance(beacon.every, True),))
+                stops[last + 1] = Stop(stops[last + 1].xy, 0.0, (trigger_distance(0.0),))
         end = self.flight.end if sl.final else "rtl"
         way_out = self._way_home(sl.last)[::-1] if end == "rtl" else np.zeros((0, 2))
         stops += _stops(way_out[1:-1])
         home = self.transits.home
+        if beacon.mode == "distance":
+            # As flown from takeoff over home; the end item (RTL, land, loiter) is not flown through.
+            flown = np.vstack([home, *(s.xy for s in stops)])
+            radius = VehicleParams().acceptance_radius
+            beacons = run_trigger_positions(flown, runs + 1, beacon.every, radius)
         path = np.vstack([home, *(s.xy for s in stops), *([home] if end == "rtl" else [])])
         holds = np.r_[0.0, [s.hold for s in stops], [0.0] * (end == "rtl")]
         time_s = path_time(path, holds, self.flight.speed, self.limits.acceleration)
@@ -266,18 +262,26 @@ def build_sorties(
     transits = Transits(graph, ws, home, fence)
     fires = route.beacon & (beacon.mode == "points")
     holds = np.where(fires, beacon.hold, 0.0)
+    on = np.zeros(len(route) - 1, dtype=bool)
+    if beacon.mode == "distance":
+        on = trigger_legs(route.broadcast, route.leg_lengths, beacon.every)
+    switches = np.diff(np.r_[0, on.astype(np.int8), 0]) != 0  # a trigger on / off item here
     home_item = flight.firmware == "ardupilot"  # MAVSDK uploads home as item 0 to ArduPilot
-    slices = split(
-        route, transits, flight, limits, point_items=1 + fires.astype(int), holds=holds,
-        fixed_items=3 + home_item, broadcast_items=2 if beacon.mode == "distance" else 0,
+    slices = split(  # a slice cut inside a run needs its own on / off: count the trigger's legs
+        replace(route, broadcast=on), transits, flight, limits,
+        point_items=1 + fires.astype(int) + switches,
+        holds=holds, fixed_items=3 + home_item,
+        broadcast_items=2 if beacon.mode == "distance" else 0,  # on / off where a cut ends a run
     )
-    fence_t = fence_polygons(ws, frame) if fence else ()
-    builder = _Builder(route, transits, fires, frame, flight, beacon, limits, fence_t, ws.source)
+    builder = _Builder(route, transits, fires, on, frame, flight, beacon, limits, (), ws.source)
     sorties: list[Sortie] = []
     for sl in slices:
         fired = sum(len(s.beacons) for s in sorties) if beacon.mode == "points" else 0
         sorties.append(builder.sortie(sl, fired))
-    return sorties
+    if not fence:
+        return sorties
+    fence_t = mission_fence(ws, frame, flight.firmware, [s.path for s in sorties])
+    return [replace(s, mission=replace(s.mission, fence=fence_t)) for s in sorties]
 
 
 def _length(points: np.ndarray) -> float:
@@ -304,7 +308,6 @@ def sorties_report(
             "beacons": len(s.beacons),
             "beacon_positions": np.column_stack([lat, lon]).tolist(),
         })
-    fence = sorties[0].mission.fence
     command = {"points": beacon.command, "distance": "DO_SET_CAM_TRIGG_DIST"}.get(beacon.mode)
     return {
         "firmware": flight.firmware,
@@ -321,7 +324,7 @@ def sorties_report(
             "hold_s": beacon.hold if beacon.mode == "points" else 0.0,
             "count": sum(p["beacons"] for p in per),
         },
-        "fence": {"polygons": len(fence), "vertices": sum(len(p.vertices) for p in fence)},
+        "fence": fence_report(sorties[0].mission.fence, flight.firmware),
         "limits": {
             "max_items": limits.max_items,
             "endurance_min": None if math.isinf(limits.endurance_s) else limits.endurance_s / 60.0,
