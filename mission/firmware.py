@@ -29,6 +29,14 @@ def _version(major: int, minor: int, patch: int) -> int:
 
 
 @dataclass(frozen=True)
+class FenceCapacity:
+    """What a firmware's fence storage holds, counted in vertices."""
+
+    vertices: float
+    per_polygon: float = 0.0  # storage one polygon takes beyond its vertices, in vertices
+
+
+@dataclass(frozen=True)
 class Firmware:
     """What a ground station sees of one autopilot flavour, and what it accepts."""
 
@@ -40,7 +48,8 @@ class Firmware:
     base_flags: int  # HEARTBEAT base_mode bits set in every mode
     mode_flags: dict[str, int]  # base_mode bits a mode adds
     mission_capacity: int  # items, home included where home_is_item_0
-    fence_capacity: int  # fence items (polygon vertices)
+    fence_capacity: int  # fence items (polygon vertices) the mission protocol accepts
+    fence_storage: FenceCapacity  # what the stored polygons may take (fence.fit_fence)
     rally_capacity: int
     refused: frozenset[int]  # mission commands it refuses outright (MAV_MISSION_UNSUPPORTED)
     positionless_frames: frozenset[int] | None  # frames for commands without a position; None: any
@@ -133,6 +142,10 @@ FIRMWARES: dict[str, Firmware] = {
         # 90 + 300 + 300 bytes at 15 a point (AP_Rally) = 46.
         mission_capacity=650,
         fence_capacity=70,
+        # AC_PolyFence_loader::fence_storage_space_required (libraries/AC_Fence/
+        # AC_PolyFence_loader.cpp): 4 header bytes, 1 end marker, per polygon 1 type byte and 1
+        # count byte, 8 bytes a vertex; write_fence refuses more than the 560 bytes above.
+        fence_storage=FenceCapacity((560 - 4 - 1) / 8, 2 / 8),
         rally_capacity=46,
         refused=cmd.USER_COMMANDS,
         positionless_frames=None,
@@ -177,6 +190,7 @@ FIRMWARES: dict[str, Firmware] = {
         # MAX_COUNT keeps for the stats.
         mission_capacity=2000,
         fence_capacity=63,
+        fence_storage=FenceCapacity(63),  # one dataman fence point a vertex
         rally_capacity=31,
         refused=cmd.USER_COMMANDS | _ARDUPILOT_ONLY,
         # src/modules/mavlink/mavlink_mission.cpp parse_mavlink_mission_item(): commands without

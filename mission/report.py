@@ -68,8 +68,12 @@ class BeaconReport:
 
 @dataclass(frozen=True)
 class FenceReport:
+    """The written fence against the firmware's fence storage (in vertices)."""
+
     polygons: int
     vertices: int
+    storage_vertices: float
+    capacity_vertices: float
 
 
 @dataclass(frozen=True)
@@ -115,6 +119,7 @@ def mission_report(
     sorties: Sequence[Sortie], ctx: SortieContext, timing: MissionTiming
 ) -> MissionReport:
     """The mission section of a plan built from `ctx`."""
+    from mission.build.fence import fence_report
     from planning.clearance import clearance_report
 
     per = []
@@ -150,7 +155,7 @@ def mission_report(
             hold_s=beacon.hold if beacon.mode == "points" else 0.0,
             count=sum(p.beacons for p in per),
         ),
-        fence=FenceReport(len(fence), sum(len(p.vertices) for p in fence)),
+        fence=fence_report(fence, ctx.firmware),
         limits=LimitsReport(
             ctx.max_items, None if math.isinf(limits.endurance_min) else limits.endurance_min
         ),

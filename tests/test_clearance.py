@@ -22,7 +22,7 @@ from geo.errors import InputError
 from geo.frame import LocalFrame
 from mission.build.beacon import BeaconSettings
 from mission.build.items import FlightSettings, Stop, mission_items
-from mission.build.sorties import Limits, build_sorties, corner_holds
+from mission.build.sorties import Limits, SortieContext, build_sorties, corner_holds
 from mission.cli import main
 from mission.fly.sim import fly
 from mission.formats.plan import parse_plan
@@ -281,10 +281,10 @@ def test_random_aligned_scenes_keep_the_clearance_and_cover_every_empty_cell(cas
         raise
     home = result.grid.centres(result.trajectory.cells[:1])[0]
     beacon = BeaconSettings(every=RESOLUTION)
-    sorties = build_sorties(
+    sorties = build_sorties(SortieContext(
         result.trajectory, ws, result.graph, frame, tuple(home), FlightSettings(), beacon,
-        Limits(max_items=650),
-    )
+        Limits(max_items=650), firmware="ardupilot",
+    ))
     obstacles = shapely.union_all(boxes)
     lit = []
     for s in sorties:

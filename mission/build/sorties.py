@@ -11,7 +11,7 @@ by the split is always within them once its real transits are built.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import shapely
@@ -22,15 +22,18 @@ from mission.build.beacon import (
     BeaconSettings,
     beacon_item,
     check_beacon,
+    run_trigger_positions,
     trigger_distance,
-    trigger_positions,
+    trigger_legs,
 )
+from mission.build.fence import mission_fence
 from mission.build.items import FlightSettings, Route, Stop, build_route, mission_items
 from mission.firmware import FIRMWARES
+from mission.fly.dynamics import VehicleParams
 from mission.model import FencePolygon, Mission
 from planning.clearance import cut_turns
 from planning.graph import ConnectivityGraph
-from planning.trajectory import Trajectory
+from planning.trajectory import Trajectory, true_runs
 from planning.transits import Transits
 from planning.workspace import Workspace
 
@@ -215,18 +218,6 @@ def split(
 # --- sorties as missions ---------------------------------------------------------------------
 
 
-def fence_polygons(ws: Workspace, frame: LocalFrame) -> tuple[FencePolygon, ...]:
-    """The area as inclusion polygon(s), every obstacle that touches it as an exclusion polygon."""
-
-    def ring(polygon: shapely.Geometry, inclusion: bool) -> FencePolygon:
-        lon, lat = frame.to_wgs84(*np.asarray(polygon.exterior.coords)[:-1].T)  # QGC rings are open
-        return FencePolygon(tuple(zip(lat.tolist(), lon.tolist())), inclusion)
-
-    areas = getattr(ws.area, "geoms", [ws.area])
-    near = [o for o in ws.obstacles if shapely.intersects(o, ws.area)]
-    return tuple([ring(a, True) for a in areas] + [ring(o, False) for o in near])
-
-
 @dataclass(frozen=True)
 class Sortie:
     """One mission of a split plan and the figures the report gives for it."""
@@ -254,6 +245,7 @@ class _Builder:
     route: Route
     transits: Transits
     fires: np.ndarray  # route points where a virtual beacon fires (beacon mode `points`)
+    trigger_on: np.ndarray  # route legs flown with the distance trigger on (beacon mode `distance`)
     fence: tuple[FencePolygon, ...]
 
     def _way_home(self, i: int) -> np.ndarray:
@@ -272,18 +264,23 @@ class _Builder:
             x, y = route.points[i]
             stops.append(Stop((float(x), float(y)), beacon.hold * fire, then))
         beacons = np.array([s.xy for s in stops if s.then]).reshape(-1, 2)
-        legs = np.flatnonzero(route.broadcast[sl.first : sl.last]) + sl.first
-        if beacon.mode == "distance" and beacon.every is not None and len(legs):
-            on, off = offset + legs[0], offset + legs[-1] + 1
-            stops[on] = Stop(stops[on].xy, 0.0, (trigger_distance(beacon.every, now=True),))
-            stops[off] = Stop(stops[off].xy, 0.0, (trigger_distance(0.0),))
-            beacons = trigger_positions(route.points[legs[0] : legs[-1] + 2], beacon.every)
+        if beacon.mode == "distance":
+            # On at the start of each run of the slice, off at its end: never on a transit.
+            runs = true_runs(self.trigger_on[sl.first : sl.last]) + sl.first + offset  # stop indices
+            for first, last in runs:
+                stops[first] = Stop(stops[first].xy, 0.0, (trigger_distance(beacon.every, True),))
+                stops[last + 1] = Stop(stops[last + 1].xy, 0.0, (trigger_distance(0.0),))
         end = flight.end if sl.final else "rtl"
         way_out = self._way_home(sl.last)[::-1] if end == "rtl" else np.zeros((0, 2))
         stops += _stops(way_out[1:-1])
         home = self.transits.home
         cut = corner_holds(np.vstack([home, *(s.xy for s in stops)]), self.transits.free)[1:]
         stops = [Stop(p.xy, max(p.hold, h), p.then) for p, h in zip(stops, cut.tolist())]
+        if beacon.mode == "distance":
+            # As flown from takeoff over home; the end item (RTL, land, loiter) is not flown through.
+            flown = np.vstack([home, *(s.xy for s in stops)])
+            radius = VehicleParams().acceptance_radius
+            beacons = run_trigger_positions(flown, runs + 1, beacon.every, radius)
         path = np.vstack([home, *(s.xy for s in stops), *([home] if end == "rtl" else [])])
         holds = np.r_[0.0, [s.hold for s in stops], [0.0] * (end == "rtl")]
         time_s = path_time(path, holds, flight.speed, self.ctx.limits.acceleration)
@@ -322,17 +319,25 @@ def build_sorties(ctx: SortieContext) -> list[Sortie]:
     transits = Transits(ctx.graph, ws, ctx.home, ctx.fence)
     fires = route.beacon & (beacon.mode == "points")
     holds = np.maximum(np.where(fires, beacon.hold, 0.0), corner_holds(route.points, ws.free))
-    slices = split(
-        route, transits, ctx, point_items=1 + fires.astype(int), holds=holds,
-        fixed_items=ctx.uploaded_count(3), broadcast_items=2 if beacon.mode == "distance" else 0,
+    on = np.zeros(len(route) - 1, dtype=bool)
+    if beacon.mode == "distance":
+        on = trigger_legs(route.broadcast, route.leg_lengths, beacon.every)
+    switches = np.diff(np.r_[0, on.astype(np.int8), 0]) != 0  # a trigger on / off item here
+    slices = split(  # a slice cut inside a run needs its own on / off: count the trigger's legs
+        replace(route, broadcast=on), transits, ctx,
+        point_items=1 + fires.astype(int) + switches,
+        holds=holds, fixed_items=ctx.uploaded_count(3),
+        broadcast_items=2 if beacon.mode == "distance" else 0,  # on / off where a cut ends a run
     )
-    fence = fence_polygons(ws, ctx.frame) if ctx.fence else ()
-    builder = _Builder(ctx, route, transits, fires, fence)
+    builder = _Builder(ctx, route, transits, fires, on, ())
     sorties: list[Sortie] = []
     for sl in slices:
         fired = sum(len(s.beacons) for s in sorties) if beacon.mode == "points" else 0
         sorties.append(builder.sortie(sl, fired))
-    return sorties
+    if not ctx.fence:
+        return sorties
+    fence_t = mission_fence(ws, ctx.frame, ctx.firmware, [s.path for s in sorties])
+    return [replace(s, mission=replace(s.mission, fence=fence_t)) for s in sorties]
 
 
 def _length(points: np.ndarray) -> float:
