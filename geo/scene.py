@@ -1,7 +1,10 @@
 """Scene: the deployment area, obstacles, sensor nodes and home, read from GeoJSON (WGS84).
 
 Everything a user can get wrong is checked here, before any planning, so that a bad file gives one
-line naming the file, the feature and the problem.  Geometries stay in lon/lat; longitudes are
+line naming the file, the feature and the problem. Exports (OpenStreetMap, Overture, geojson.io)
+are read as they come: features with no role that are not polygons (markers, roads) are left out,
+with a one-line count in Scene.repairs, and a file with no roles whose largest polygon encloses all
+the others reads as area plus obstacles.  Geometries stay in lon/lat; longitudes are
 unwrapped (continuous across the antimeridian, possibly beyond 180) so shapely sees the true shape.
 """
 
@@ -103,7 +106,7 @@ def _features(path: Path) -> list[_Feature]:
     out = []
     for i, f in enumerate(feats):
         where = f"{path}: feature {i}"
-        if not isinstance(f, dict) or not isinstance(f.get("geometry"), dict):
+        if not isinstance(f, dict) or not isinstance(f.get("geometry", {}), (dict, type(None))):
             raise _fail(where, "has no geometry object")
         props = f.get("properties") or {}
         if not isinstance(props, dict):
@@ -111,9 +114,12 @@ def _features(path: Path) -> list[_Feature]:
         role = props.get("role")
         if role is not None and role not in ROLES:
             raise _fail(where, f"unknown role {role!r} (expected one of {', '.join(ROLES)})")
-        if props.get("name"):
+        if isinstance(props.get("name"), str) and props["name"]:
             where += f" ({props['name']})"
-        g = f["geometry"]
+        g = f.get("geometry")
+        if g is None and role is not None:
+            raise _fail(where, f"has role {role!r} but no geometry")
+        g = g or {"type": "null geometry"}  # RFC 7946 allows it; left out like a marker
         out.append(_Feature(where, role, str(g.get("type")), g.get("coordinates"), props))
     return out
 
@@ -232,6 +238,32 @@ def _bounds_area(geoms: Sequence[BaseGeometry], margin: float, unwrap: bool) -> 
     )
 
 
+_POLYGONAL = ("Polygon", "MultiPolygon")
+
+
+def _left_out(path: Path, features: Sequence[_Feature]) -> list[str]:
+    """One line counting the features left out of a file, by geometry type."""
+    if not features:
+        return []
+    kinds: dict[str, int] = {}
+    for f in features:
+        kinds[f.kind] = kinds.get(f.kind, 0) + 1
+    counts = ", ".join(f"{n} {k}" for k, n in sorted(kinds.items()))
+    n = len(features)
+    return [f"{path}: left out {n} feature(s) that are no area, obstacle, node or home ({counts})"]
+
+
+def _enclosing(polys: Sequence[_Feature], shapes: dict[int, BaseGeometry]) -> _Feature | None:
+    """The one polygon that encloses every other, larger than each (a field drawn around its
+    buildings), if there is one."""
+    big = max(polys, key=lambda f: shapes[id(f)].area)
+    outer = shapes[id(big)]
+    others = [shapes[id(f)] for f in polys if f is not big]
+    if all(outer.contains(o) and outer.area > o.area for o in others):
+        return big
+    return None
+
+
 def load_scene(
     path: str | Path,
     obstacle_files: Sequence[str | Path] = (),
@@ -241,17 +273,42 @@ def load_scene(
     """Read and validate a scene; raise InputError with one line on anything wrong."""
     path = Path(path)
     main = _features(path)
-    extra = [f for p in obstacle_files for f in _features(Path(p))]
+    files = [(Path(p), _features(Path(p))) for p in obstacle_files]
+    extra = [f for _, fs in files for f in fs if f.kind in _POLYGONAL]
     unwrap = _unwrap_needed(main + extra)
     repairs: list[str] = []
+    shapes: dict[int, BaseGeometry] = {}
 
     def shape(f: _Feature) -> Polygon | MultiPolygon:
-        return _to_shapely(f.where, _polygons(f), unwrap, fix_geometry, repairs)
+        if id(f) not in shapes:
+            shapes[id(f)] = _to_shapely(f.where, _polygons(f), unwrap, fix_geometry, repairs)
+        return shapes[id(f)]
 
     areas = [f for f in main if f.role == "area"]
     labelled = any(f.role is not None for f in main)
-    unlabelled_polys = [f for f in main if f.role is None and f.kind in ("Polygon", "MultiPolygon")]
+    unlabelled_polys = [f for f in main if f.role is None and f.kind in _POLYGONAL]
+    for p, fs in files:
+        repairs += _left_out(p, [f for f in fs if f.kind not in _POLYGONAL])
+    # Points with no role are sensor nodes, except in an obstacle export (--area-from-bounds).
+    points_used = not labelled and area_from_bounds is None
+    stray = [f for f in main if f.role is None and f.kind not in _POLYGONAL
+             and not (points_used and f.kind == "Point")]
+    repairs += _left_out(path, stray)
     obstacles_f = [f for f in main if f.role == "obstacle"] + extra
+    outer = None
+    if not labelled and len(unlabelled_polys) > 1:
+        for f in unlabelled_polys:
+            shape(f)
+        outer = _enclosing(unlabelled_polys, shapes)
+    if outer is not None:
+        unlabelled_polys.remove(outer)
+        use = "the area"
+        if area_from_bounds is not None:
+            use = "no obstacle (--area-from-bounds makes the area)"
+        repairs.append(
+            f"{outer.where}: no roles; this polygon encloses the {len(unlabelled_polys)} others, "
+            f"so it is {use} and they are obstacles"
+        )
     if area_from_bounds is not None:
         if area_from_bounds < 0 or not math.isfinite(area_from_bounds):
             raise InputError(f"{path}: --area-from-bounds must be a margin >= 0 m")
@@ -260,12 +317,16 @@ def load_scene(
         obstacles_f = obstacles_f + unlabelled_polys
         if not obstacles_f:
             raise InputError(f"{path}: --area-from-bounds needs at least one polygon")
+    elif outer is not None:
+        areas = [outer]
+        obstacles_f = obstacles_f + unlabelled_polys
     elif not labelled and len(unlabelled_polys) == 1:
         areas = unlabelled_polys
     elif not labelled and len(unlabelled_polys) > 1:
         raise InputError(
-            f"{path}: {len(unlabelled_polys)} polygons and no 'role' properties: say which is the "
-            "area (role: area), or use --area-from-bounds M to take their bounding box"
+            f"{path}: {len(unlabelled_polys)} polygons and no 'role' properties, and none encloses "
+            "the others: say which is the area (role: area), or use --area-from-bounds M to take "
+            "their bounding box"
         )
     if area_from_bounds is None and not areas:
         raise InputError(f"{path}: no deployment area (a Polygon feature with role 'area')")
@@ -277,7 +338,8 @@ def load_scene(
         # Obstacles are solid (the paper's assumption 3): a courtyard cannot be reached anyway.
         obstacles.extend(Polygon(p.exterior) for p in _parts(shape(f)))
     if area_from_bounds is not None:
-        area: Polygon | MultiPolygon = _bounds_area(obstacles, area_from_bounds, unwrap)
+        inputs = obstacles + ([shape(outer)] if outer is not None else [])
+        area: Polygon | MultiPolygon = _bounds_area(inputs, area_from_bounds, unwrap)
     else:
         raw_area = shape(areas[0])
         shells = [Polygon(p.exterior) for p in _parts(raw_area)]
@@ -286,7 +348,7 @@ def load_scene(
 
     nodes, ids, homes = [], [], []
     for i, f in enumerate(main):
-        if f.role == "node" or (f.role is None and f.kind == "Point" and not labelled):
+        if f.role == "node" or (f.role is None and f.kind == "Point" and points_used):
             lon, lat = _point(f)
             nodes.append((float(_unwrap_lon(lon, unwrap)), lat))
             ids.append(f.props.get("id", i))

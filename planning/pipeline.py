@@ -12,10 +12,13 @@ import numpy as np
 from geo.errors import InputError
 from planning import metrics
 from planning.cells import Grid, decompose, node_counts
+from planning.components import join, select, subgraph
+from planning.freepaths import free_paths
 from planning.graph import ConnectivityGraph, build_graph
 from planning.patterns import PATTERNS
 from planning.routes import PLANNERS
 from planning.trajectory import Trajectory, complete_trajectory
+from planning.transits import default_home, entry
 from planning.workspace import Workspace
 
 
@@ -29,6 +32,7 @@ class PlanOptions:
     resolution: float = 5.0
     adjacency: int = 8
     tolerance: float = 0.01
+    min_pocket: float = 0.0  # m^2: smaller components of empty cells are left out
 
 
 @dataclass(frozen=True)
@@ -46,7 +50,7 @@ class PlanResult:
 
     grid: Grid
     graph: ConnectivityGraph
-    walk: np.ndarray  # vertex indices, the flown global walk
+    walk: np.ndarray  # vertex indices, the flown global walk (components one after another)
     trajectory: Trajectory
     report: dict[str, Any]
 
@@ -65,7 +69,7 @@ def _check(options: PlanOptions, source: str) -> None:
 
 
 def decomposition(workspace: Workspace, options: PlanOptions, source: str = "") -> Decomposition:
-    """Cells and connectivity graph; refuses a graph the paper's planners cannot traverse."""
+    """Cells and connectivity graph; refuses a cell size that leaves no empty cell."""
     source = source or workspace.source
     t0 = time.perf_counter()
     grid = decompose(workspace, options.cell_size, options.tolerance)
@@ -76,7 +80,6 @@ def decomposition(workspace: Workspace, options: PlanOptions, source: str = "") 
         raise InputError(
             f"{source}: at {options.cell_size:g} m cells there is no empty cell; use smaller cells"
         )
-    graph.require_connected(source)
     return Decomposition(grid, graph, {"decompose": t1 - t0, "graph": t2 - t1})
 
 
@@ -91,14 +94,10 @@ def plan(
     _check(options, source)
     d = decomposed or decomposition(workspace, options, source)
     grid, graph = d.grid, d.graph
-    t0 = time.perf_counter()
-    try:
-        walk = PLANNERS[options.planner](graph, None)
-    except ValueError as exc:
-        raise InputError(f"{source}: {options.planner} planner: {exc}") from None
-    t1 = time.perf_counter()
-    trajectory = complete_trajectory(graph, walk, PATTERNS[options.local], options.resolution)
-    t2 = time.perf_counter()
+    timing = {"plan": 0.0, "complete": 0.0}
+    planned, walk, trajectory, components = _plan_components(
+        workspace, options, graph, source, timing
+    )
     report = {
         "source": source,
         "cell_size_m": grid.cell_size,
@@ -109,9 +108,68 @@ def plan(
         "tolerance_m": options.tolerance,
         "cells": grid.counts(),
         "nodes": node_counts(workspace, grid),
-        "global": metrics.global_report(graph, walk),
-        "complete": metrics.complete_report(graph, walk, trajectory, options.resolution),
+        "components": components,
+        "global": metrics.global_report(planned, walk),
+        "complete": metrics.complete_report(planned, walk, trajectory, options.resolution),
         "grid": {"origin_local_m": list(grid.origin), "ncols": grid.ncols, "nrows": grid.nrows},
-        "timing_s": {**d.timing_s, "plan": t1 - t0, "complete": t2 - t1},
+        "timing_s": {**d.timing_s, **timing},
     }
-    return PlanResult(grid, graph, walk, trajectory, report)
+    return PlanResult(grid, planned, walk, trajectory, report)
+
+
+def _plan_components(
+    ws: Workspace,
+    options: PlanOptions,
+    graph: ConnectivityGraph,
+    source: str,
+    timing: dict[str, float],
+) -> tuple[ConnectivityGraph, np.ndarray, Trajectory, dict[str, Any]]:
+    """Plan each component worth covering and join them (planning.components): the planned
+    graph (pockets left out), the walk on it, the complete trajectory and the report section.
+    Adds the planners' and the complete trajectories' seconds to `timing`."""
+    count = graph.components()[0]
+    home = np.asarray(ws.home or default_home(ws), dtype=float)
+    if count == 1 and options.min_pocket <= graph.n * graph.grid.cell_size**2:
+        keep, pockets, paths = [np.arange(graph.n)], [], None
+    else:
+        paths = free_paths(ws.free)
+        v = entry(ws, graph, home)[0]
+        keep, pockets = select(graph, paths, graph.centres()[v], options.min_pocket)
+    if not keep:
+        raise InputError(
+            f"{source}: at {options.cell_size:g} m cells no component of empty cells of at least "
+            f"--min-pocket {options.min_pocket:g} m^2 can be reached from home through C_free"
+        )
+    whole = len(keep) == 1 and not pockets
+    planned = graph if whole else subgraph(graph, np.sort(np.concatenate(keep)))
+    walks, trajectories = [], []
+    for members in keep:
+        sub = planned if planned.n == len(members) else subgraph(graph, members)
+        t0 = time.perf_counter()
+        try:
+            w = PLANNERS[options.planner](sub, None)
+        except ValueError as exc:
+            raise InputError(f"{source}: {options.planner} planner: {exc}") from None
+        t1 = time.perf_counter()
+        trajectories.append(
+            complete_trajectory(sub, w, PATTERNS[options.local], options.resolution)
+        )
+        timing["plan"] += t1 - t0
+        timing["complete"] += time.perf_counter() - t1
+        walks.append(planned.vertex_of(sub.cells[w]))
+    if paths is None:
+        trajectory, order = trajectories[0], [0]
+    else:
+        t0 = time.perf_counter()
+        trajectory, order = join(trajectories, home, paths)
+        timing["complete"] += time.perf_counter() - t0
+    joins = float(trajectory.leg_lengths[~trajectory.broadcast].sum()) - sum(
+        float(t.leg_lengths[~t.broadcast].sum()) for t in trajectories
+    )
+    report = {
+        "planned": len(keep),
+        "min_pocket_m2": options.min_pocket,
+        "join_length_m": joins,
+        "pockets": [p.report() for p in pockets],
+    }
+    return planned, np.concatenate([walks[k] for k in order]), trajectory, report

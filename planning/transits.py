@@ -1,110 +1,200 @@
 """Transits: shortest obstacle-free ways between home and any point of the route, through C_free.
 
 One Dijkstra from home's empty cell on the connectivity graph gives every empty cell its way home
-and an upper bound on that way's length and waypoint count; a way is then pulled taut inside
-C_free (string pulling), so it never leaves the free space the cells were decomposed from.
+and an upper bound on that way's length and waypoint count. Components of the graph that C_free
+connects are bridged by shortest C_free paths (planning.freepaths, the machinery that joins the
+complete trajectory), and a way is pulled taut inside C_free (string pulling), so it never leaves
+the free space the cells were decomposed from. A home outside C_free (the road beside a field)
+flies the shortest obstacle-free way to the nearest empty cell; `corridor` is what the inclusion
+fence must add for it.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import shapely
+from scipy import sparse
 from scipy.sparse import csgraph
+from shapely.geometry import Point, Polygon
 
 from geo.errors import InputError
+from planning.freepaths import free_paths, length
 from planning.graph import ConnectivityGraph
 from planning.workspace import Workspace
+
+# A home inside the area is put this far inside C_free: ArduPilot refuses to arm closer than its
+# fence margin to the fence (FENCE_MARGIN, default 2 m: libraries/AC_Fence/AC_Fence.cpp).
+HOME_INSET_M = 2.0
+# Half-width of the inclusion-fence corridor around the way from an outside home to the area.
+CORRIDOR_M = 10.0
+_ENTRY_CANDIDATES = 16  # nearest empty cells an outside home tries to reach
 
 
 def segments(start: np.ndarray, ends: np.ndarray) -> np.ndarray:
     """Shapely segments from one point to each of several."""
-    return shapely.linestrings(np.stack([np.broadcast_to(start, ends.shape), ends], axis=1))
+    return segments_between(np.broadcast_to(start, ends.shape), ends)
+
+
+def segments_between(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """Shapely segments starts[k] -> ends[k]."""
+    return shapely.linestrings(np.stack([starts, ends], axis=1).reshape(-1, 2, 2))
+
+
+def default_home(ws: Workspace) -> tuple[float, float]:
+    """Home when the scene gives none: the area's boundary point nearest its centroid, moved
+    HOME_INSET_M inside the largest part of C_free. It depends on the scene alone, never on the
+    cell size or the planner."""
+    parts = list(getattr(ws.free, "geoms", [ws.free]))
+    if not parts or ws.free.is_empty:
+        raise InputError(f"{ws.source}: the area has no free space left around its obstacles")
+    edge = shapely.shortest_line(ws.area.boundary, ws.area.centroid).coords[0]
+    largest = max(parts, key=lambda p: p.area)
+    inner = shapely.buffer(largest, -HOME_INSET_M)
+    target = largest if inner.is_empty else inner
+    x, y = shapely.shortest_line(target, Point(edge)).coords[0]
+    return float(x), float(y)
+
+
+def corridor(path: np.ndarray, width: float = CORRIDOR_M) -> Polygon:
+    """The inclusion-fence corridor (local metres) around a way from home: `width` either side."""
+    path = np.asarray(path, dtype=float)
+    line = shapely.linestrings(path) if len(path) > 1 else shapely.points(path[0])
+    return shapely.buffer(line, width)
+
+
+def _outer_space(ws: Workspace, home: np.ndarray) -> shapely.Geometry:
+    """Where the way from an outside home may go: around the area and home, off the obstacles."""
+    hull = shapely.convex_hull(shapely.union(ws.area, Point(home)))
+    return shapely.difference(shapely.buffer(hull, CORRIDOR_M), ws.obstacle_union)
+
+
+def entry(
+    ws: Workspace, graph: ConnectivityGraph, home: np.ndarray
+) -> tuple[int, np.ndarray, bool]:
+    """Where the beacon enters the cells from home: a vertex of G, the obstacle-free path home ..
+    that vertex's centre (just [home] when home lies in its cell), and whether that path leaves
+    C_free (home outside the area or inside its clearance)."""
+    home = np.asarray(home, dtype=float)
+    v = int(graph.vertex_of(graph.grid.cell_of(home[None, :]))[0])
+    if v >= 0:
+        return v, home[None, :], False
+    where = f"{ws.source}: the home point"
+    if shapely.contains(ws.obstacle_union, Point(home)):
+        raise InputError(f"{where} lies inside an obstacle; move it")
+    inside = bool(shapely.covers(ws.free, Point(home)))
+    space = ws.free if inside else _outer_space(ws, home)
+    centres = graph.centres()
+    near = np.argsort(np.hypot(*(centres - home).T), kind="stable")[:_ENTRY_CANDIDATES]
+    ways = free_paths(space).paths(home, centres[near])
+    found = [(length(w), k) for k, w in enumerate(ways) if w is not None]
+    if not found:
+        raise InputError(f"{where} cannot reach the empty cells without crossing an obstacle")
+    k = min(found)[1]
+    return int(near[k]), ways[k], not inside
 
 
 class Transits:
     """Shortest obstacle-free ways between home and any point of the route.
 
-    One Dijkstra from home's empty cell on the connectivity graph gives, for every empty cell,
-    the way home and an upper bound on its length and waypoint count.
+    One Dijkstra from home's empty cell on the connectivity graph (with C_free bridges between
+    its components) gives, for every empty cell, the way home and an upper bound on its length
+    and waypoint count. `corridor` is the fence corridor an outside home needs (else None).
     """
 
-    def __init__(
-        self, graph: ConnectivityGraph, ws: Workspace, home: tuple[float, float], fence: bool
-    ) -> None:
+    def __init__(self, graph: ConnectivityGraph, ws: Workspace, home: tuple[float, float]) -> None:
         self.graph = graph
         self.free = free = ws.free
-        self.obstacles = ws.obstacle_union
+        self.source = ws.source
         self.home = np.asarray(home, dtype=float)
         self.centres = graph.centres()
-        home_v = int(graph.vertex_of(graph.grid.cell_of(self.home[None, :]))[0])
-        # A home outside every empty cell is joined to the nearest empty cell it sees directly.
-        self.outside = not bool(shapely.covers(free, shapely.points(self.home)))
-        if self.outside and fence:
-            raise InputError(
-                f"home ({self.home[0]:.1f}, {self.home[1]:.1f}) m is outside the area or inside "
-                "an obstacle: the vehicle could not arm inside the geofence; move home or use "
-                "--no-fence"
-            )
-        self.entry: list[np.ndarray] = []
-        if home_v < 0:
-            home_v = self._visible_vertex()
-            self.entry = [self.centres[home_v]]
+        self.paths = free_paths(free)
+        self.home_v, way_in, self.outside = entry(ws, graph, self.home)
+        self.entry = list(way_in[1:-1])
+        self.corridor = corridor(way_in) if self.outside else None
+        self.bridges = self._bridges()
+        rows = [a for a, b in self.bridges] + [b for a, b in self.bridges]
+        cols = [b for a, b in self.bridges] + [a for a, b in self.bridges]
+        w = [length(p) for p in self.bridges.values()] * 2
+        matrix = graph.matrix + sparse.csr_matrix((w, (rows, cols)), shape=graph.matrix.shape)
         dist, self.pred = csgraph.dijkstra(
-            graph.matrix, directed=False, indices=home_v, return_predecessors=True
+            matrix, directed=False, indices=self.home_v, return_predecessors=True
         )
-        self.home_v = home_v
-        self.dist = dist + float(np.hypot(*(self.centres[home_v] - self.home)))
+        self.dist = dist + length(way_in)
         self.hops = self._hops(dist)
 
-    def _visible_vertex(self) -> int:
-        order = np.argsort(np.hypot(*(self.centres - self.home).T), kind="stable")
-        lines = segments(self.home, self.centres[order])
-        if self.outside:
-            ok = ~shapely.relate_pattern(lines, self.obstacles, "T********")
-        else:
-            ok = shapely.covers(self.free, lines)
-        if not ok.any():
-            raise InputError(
-                f"home ({self.home[0]:.1f}, {self.home[1]:.1f}) m: no empty cell can be reached "
-                "in a straight line without crossing an obstacle"
-            )
-        return int(order[np.argmax(ok)])
+    def _bridges(self) -> dict[tuple[int, int], np.ndarray]:
+        """A shortest C_free path from home's cell to the nearest cell of each other component."""
+        count, labels = self.graph.components()
+        if count == 1:
+            return {}
+        start = self.centres[self.home_v]
+        gap = np.hypot(*(self.centres - start).T)
+        others = [c for c in range(count) if c != labels[self.home_v]]
+        reps = [int(np.flatnonzero(labels == c)[np.argmin(gap[labels == c])]) for c in others]
+        ways = self.paths.paths(start, self.centres[reps])
+        if any(w is None for w in ways):
+            raise InputError(f"{self.source}: part of the route cannot be reached from home")
+        return {(self.home_v, r): w for r, w in zip(reps, ways)}
 
     def _hops(self, dist: np.ndarray) -> np.ndarray:
-        """Number of graph vertices on the way home from each vertex (-1: unreachable)."""
+        """Number of waypoints on the way home from each vertex (-1: unreachable)."""
         hops = np.full(self.graph.n, -1, dtype=np.int64)
         hops[self.home_v] = 1
         for v in np.argsort(dist, kind="stable"):
             p = self.pred[v]
             if p >= 0 and np.isfinite(dist[v]):
-                hops[v] = hops[p] + 1
+                bridge = self.bridges.get((p, v), self.bridges.get((v, p), np.zeros((2, 2))))
+                hops[v] = hops[p] + 1 + len(bridge) - 2
         return hops
 
-    def _vertices(self, cells: np.ndarray, what: str) -> np.ndarray:
+    def _vertices(self, cells: np.ndarray) -> np.ndarray:
         v = self.graph.vertex_of(cells)
-        if (v < 0).any() or (self.hops[v] < 0).any():
-            bad = int(np.asarray(cells)[(v < 0) | (self.hops[np.maximum(v, 0)] < 0)][0])
-            raise InputError(f"{what}: cell {bad} cannot be reached from home through empty cells")
+        if (v < 0).any() or (self.hops[np.maximum(v, 0)] < 0).any():
+            raise InputError(f"{self.source}: part of the route cannot be reached from home")
         return v
+
+    def _last_hops(self, v: np.ndarray, points: np.ndarray) -> list[np.ndarray]:
+        """Way from each vertex's centre to its point: straight, or the C_free shortest path
+        where the point is not in sight (a point of a join between components)."""
+        v = np.asarray(v)
+        ways = list(np.stack([self.centres[v], points], axis=1))
+        blind = np.flatnonzero(~self.paths.clear(self.centres[v], points))
+        blind = blind[~shapely.covers(self.free, segments_between(self.centres[v[blind]],
+                                                                  points[blind]))]
+        for u in np.unique(v[blind]):
+            ks = blind[v[blind] == u]
+            for k, w in zip(ks, self.paths.paths(self.centres[u], points[ks])):
+                if w is not None:  # else the point is outside C_free by the area tolerance
+                    ways[k] = w
+        return ways
 
     def bounds(self, cells: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per route point: an upper bound on the transit length home and on its waypoints."""
-        v = self._vertices(cells, "route")
-        length = self.dist[v] + np.hypot(*(points - self.centres[v]).T)
-        return length, self.hops[v] + len(self.entry)
+        v = self._vertices(cells)
+        last = self._last_hops(v, np.asarray(points, dtype=float))
+        extra = np.array([length(w) for w in last]), np.array([len(w) - 2 for w in last])
+        return self.dist[v] + extra[0], self.hops[v] + extra[1] + len(self.entry)
 
     def path_from_home(self, xy: np.ndarray, cell: int) -> np.ndarray:
         """Polyline home -> xy, obstacle-free, pulled taut."""
-        v = int(self._vertices(np.array([cell]), "route")[0])
+        v = int(self._vertices(np.array([cell]))[0])
         chain = [v]
         while chain[-1] != self.home_v:
             chain.append(int(self.pred[chain[-1]]))
-        pts = np.vstack([self.home, *self.entry, self.centres[chain[::-1]], xy])
-        return self._taut(pts)
+        chain.reverse()
+        pts = [self.home, *self.entry, self.centres[chain[0]]]
+        for a, b in zip(chain[:-1], chain[1:]):
+            bridge = self.bridges.get((a, b))
+            back = self.bridges.get((b, a))
+            pts += list(bridge[1:-1]) if bridge is not None else []
+            pts += list(back[-2:0:-1]) if back is not None else []
+            pts.append(self.centres[b])
+        pts += list(self._last_hops(np.array([v]), np.asarray(xy, float)[None, :])[0][1:])
+        return self._taut(np.array(pts), len(self.entry) + 1 if self.outside else 0)
 
-    def _taut(self, pts: np.ndarray) -> np.ndarray:
-        """String pulling: from each kept point, jump to the farthest later point seen in C_free."""
-        first = 1 if self.outside else 0  # the entry segment of an outside home stays as it is
+    def _taut(self, pts: np.ndarray, first: int) -> np.ndarray:
+        """String pulling: from each kept point, jump to the farthest later point seen in C_free.
+        The first `first` legs (an outside home's way in) stay as they are."""
         out = [pts[i] for i in range(first + 1)]
         i = first
         while i < len(pts) - 1:

@@ -9,4 +9,6 @@ MUMBAI = EXAMPLES / "mumbai_buildings.geojson"  # 147 real OpenStreetMap buildin
 DATA = ROOT / "tests" / "data"
 ARDUPILOT_TLOG = DATA / "arducopter_flight.tlog"  # a real ArduPilot flight (see data/README.md)
 MISSION_PLANNER_FILE = DATA / "mission_planner_mission.waypoints"  # written by Mission Planner
+GEOJSONIO = DATA / "geojsonio_export.geojson"  # synthetic, shaped like a geojson.io export
+OVERTURE = DATA / "overture_buildings.geojson"  # synthetic, shaped like an Overture export
 EXAMPLE_README = EXAMPLES / "README.md"  # the scenario's independent reference cell counts

@@ -10,7 +10,7 @@ from shapely.geometry import box
 from geo.errors import InputError
 from geo.scene import load_scene
 from tests.geojson_util import feature, write_scene
-from tests.paths import MUMBAI
+from tests.paths import GEOJSONIO, MUMBAI, OVERTURE
 
 SQUARE = [[[0.0, 0.0], [0.001, 0.0], [0.001, 0.001], [0.0, 0.001], [0.0, 0.0]]]
 
@@ -165,3 +165,37 @@ def test_area_from_bounds_across_the_antimeridian_stays_small(tmp_path):
     ux0, uy0, ux1, uy1 = union.bounds
     ax0, ay0, ax1, ay1 = area.bounds
     assert (ux0 - ax0, uy0 - ay0, ax1 - ux1, ay1 - uy1) == pytest.approx((30, 30, 30, 30), abs=1e-3)
+
+
+def test_geojsonio_export_reads_as_area_plus_obstacles():
+    """A field drawn around three barns, a marker and a line, simplestyle, no roles."""
+    s = load_scene(GEOJSONIO)
+    assert len(s.obstacles) == 3 and len(s.nodes) == 1
+    assert all(s.area.contains(o) for o in s.obstacles)
+    assert any("encloses the 3 others" in r and "feature 0" in r for r in s.repairs)
+    assert any("left out 1 feature(s)" in r and "1 LineString" in r for r in s.repairs)
+    # --area-from-bounds keeps the field out of the obstacles.
+    b = load_scene(GEOJSONIO, area_from_bounds=10.0)
+    assert len(b.obstacles) == 3 and len(b.nodes) == 0
+    assert b.area.contains(s.area)
+
+
+def test_overture_export_loads_with_points_and_lines_left_out(tmp_path):
+    s = load_scene(OVERTURE, area_from_bounds=20.0)
+    assert len(s.obstacles) == 13  # 11 Polygons, one MultiPolygon of two parts
+    assert all(not o.interiors for o in s.obstacles)  # the courtyard house is solid
+    assert len(s.nodes) == 0
+    assert any("left out 2 feature(s)" in r and "1 LineString, 1 Point" in r for r in s.repairs)
+    area = write(tmp_path, fc(feature(s.area, role="area")), "area.geojson")
+    o = load_scene(area, obstacle_files=[OVERTURE])
+    assert len(o.obstacles) == 13
+    assert any(str(OVERTURE) in r and "left out 2" in r for r in o.repairs)
+
+
+def test_null_geometry_is_left_out_unless_it_has_a_role(tmp_path):
+    blank = {"type": "Feature", "properties": {}, "geometry": None}
+    s = load_scene(write(tmp_path, fc(poly(SQUARE), blank)))
+    assert any("left out 1" in r for r in s.repairs)
+    with pytest.raises(InputError, match="feature 1: has role 'obstacle' but no geometry"):
+        role = dict(blank, properties={"role": "obstacle"})
+        load_scene(write(tmp_path, fc(poly(SQUARE, role="area"), role)))

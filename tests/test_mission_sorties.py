@@ -46,7 +46,7 @@ def test_path_time_trapezoid_and_stops() -> None:
 
 def test_transit_goes_around_the_wall(scene) -> None:
     ws, result = scene
-    transits = Transits(result.graph, ws, HOME, fence=True)
+    transits = Transits(result.graph, ws, HOME)
     target = np.array([-10.0, -90.0])  # behind the wall, near its foot
     cell = int(result.grid.cell_of(target[None, :])[0])
     path = transits.path_from_home(target, cell)
@@ -60,14 +60,14 @@ def test_transit_goes_around_the_wall(scene) -> None:
 
 
 def test_home_outside_the_area(scene) -> None:
+    """Home beside the area: the way in avoids obstacles, the fence corridor covers it."""
     ws, result = scene
-    with pytest.raises(InputError, match="outside the area .* --no-fence"):
-        Transits(result.graph, ws, (-200.0, 0.0), fence=True)
-    transits = Transits(result.graph, ws, (-200.0, 0.0), fence=False)
+    transits = Transits(result.graph, ws, (-200.0, 0.0))
     path = transits.path_from_home(np.array([100.0, 50.0]), int(result.grid.cell_of(np.array([[100.0, 50.0]]))[0]))
     legs = shapely.linestrings(np.stack([path[:-1], path[1:]], axis=1))
     assert not shapely.intersects(shapely.union_all(OBSTACLES).buffer(-1e-6), legs).any()
     assert shapely.covers(ws.free, legs[1:]).all()
+    assert shapely.covers(shapely.union(ws.area, transits.corridor), legs).all()
 
 
 def _flown(mission) -> tuple[np.ndarray, list[tuple[int, int]]]:

@@ -192,31 +192,23 @@ def test_fix_geometry_repairs_and_reports(tmp_path, capsys):
     assert json.loads(out)[0]["cells"]["mixed"] > 0
 
 
-def test_empty_cells_split_by_a_narrow_gap_name_the_components(tmp_path, capsys):
-    """C_free is connected through a 4 m gap; at 10 m the empty cells are not (assumption 3)."""
+def test_empty_cells_split_by_a_narrow_gap_are_joined(tmp_path, capsys):
+    """C_free is connected through a 4 m gap; at 10 m the empty cells are not (assumption 3), so
+    the two components are planned one after the other (tests/test_components.py checks the
+    join's legs)."""
     path = write_scene(tmp_path / "wall.geojson", box(0, 0, 100, 100), [box(45, 0, 55, 96)])
-    err = _one_line_exit_2(capsys, str(path), "--cell-size", "10", "--planner", "dfs")
-    assert "2 separate connectivity-graph components" in err
-    assert "#1: 40 cells from cell 0" in err and "#2: 40 cells from cell 6" in err
+    rc, out, err = run(capsys, str(path), "--cell-size", "10", "--planner", "dfs", "--json")
+    assert rc == 0, err
+    (report,) = json.loads(out)
+    assert report["components"]["planned"] == 2 and report["components"]["pockets"] == []
+    assert report["components"]["join_length_m"] >= 10  # at least across the 10 m wall
     rc, _, err = run(capsys, str(path), "--cell-size", "2", "--planner", "dfs", "--json")
     assert rc == 0, err
 
 
 def test_mumbai_buildings_as_obstacles(tmp_path, capsys):
     buildings = MUMBAI
-    # Their bounding box + 30 m loads; at 10 m some courtyards become separate components.
-    err = _one_line_exit_2(
-        capsys,
-        str(buildings),
-        "--area-from-bounds",
-        "30",
-        "--cell-size",
-        "10",
-        "--planner",
-        "greedy",
-    )
-    assert str(buildings) in err and "components" in err
-    # A drawn area (the north-east quarter of that box) with --obstacles plans.
+    # Their bounding box + 30 m: tests/test_components.py. A drawn area (the north-east quarter of that box) with --obstacles plans.
     scene = load_scene(buildings, area_from_bounds=30.0)
     frame = scene.frame()
     x0, y0, x1, y1 = Workspace.from_scene(scene, frame).area.bounds

@@ -25,6 +25,7 @@ from tests.planning_checks import (
     check_inside_empty_cells,
     check_planner_walk,
     check_walk,
+    neighbours,
     reference_aca,
 )
 
@@ -132,12 +133,35 @@ def test_random_areas_counts_add_up_and_walks_are_valid(area, obstacles, l):
     if graph.n == 0:
         return
     if graph.components()[0] > 1:
-        with pytest.raises(InputError, match="components"):
-            plan(ws, PlanOptions(cell_size=l))
+        check_joined(ws, graph, l)
         return
     res = plan(ws, PlanOptions(cell_size=l, planner="greedy"))
     check_walk(grid, res.graph.cells[res.walk].tolist(), 8)
     check_inside_empty_cells(res.graph, res.trajectory.points)
+
+
+def check_joined(ws: Workspace, graph, l: float) -> None:
+    """Several components: each reachable one is covered with a valid walk, the joins between
+    them stay in C_free and do not broadcast, the rest are listed as pockets."""
+    try:
+        res = plan(ws, PlanOptions(cell_size=l, planner="greedy"))
+    except InputError as exc:  # only when no component is reachable from home
+        assert "can be reached from home" in str(exc)
+        return
+    pockets = res.report["components"]["pockets"]
+    assert res.graph.n == graph.n - sum(p["cells"] for p in pockets)
+    assert sorted(set(res.trajectory.spans[:, 0].tolist())) == res.graph.cells.tolist()
+    labels = res.graph.components()[1][res.walk]
+    joins = np.flatnonzero(np.diff(labels))
+    assert len(joins) == res.report["components"]["planned"] - 1
+    for a, b in np.stack([res.walk[:-1], res.walk[1:]], axis=1)[np.diff(labels) == 0].tolist():
+        assert int(res.graph.cells[b]) in neighbours(graph.grid, int(res.graph.cells[a]), 8)
+    pts = res.trajectory.points
+    legs = shapely.linestrings(np.stack([pts[:-1], pts[1:]], axis=1))
+    cells = shapely.union_all(graph.grid.boxes(res.graph.cells))
+    in_cells = shapely.covers(cells.buffer(1e-6 * l), legs)
+    assert shapely.covers(ws.free.buffer(1e-6), legs[~in_cells]).all()
+    assert not res.trajectory.broadcast[~in_cells].any()
 
 
 CENTRES = st.one_of(

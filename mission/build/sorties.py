@@ -161,15 +161,22 @@ def split(
 # --- sorties as missions ---------------------------------------------------------------------
 
 
-def fence_polygons(ws: Workspace, frame: LocalFrame) -> tuple[FencePolygon, ...]:
-    """The area as inclusion polygon(s), every obstacle that touches it as an exclusion polygon."""
+def fence_polygons(
+    ws: Workspace, frame: LocalFrame, corridor: shapely.Geometry | None = None
+) -> tuple[FencePolygon, ...]:
+    """The area as inclusion polygon(s), every obstacle that touches it as an exclusion polygon.
+
+    An outside home's corridor is merged into the area's polygon: ArduPilot breaches outside any
+    one inclusion polygon (AC_PolyFence_loader::breached, intersection unless FENCE_OPTIONS bit 1).
+    """
 
     def ring(polygon: shapely.Geometry, inclusion: bool) -> FencePolygon:
         lon, lat = frame.to_wgs84(*np.asarray(polygon.exterior.coords)[:-1].T)  # QGC rings are open
         return FencePolygon(tuple(zip(lat.tolist(), lon.tolist())), inclusion)
 
-    areas = getattr(ws.area, "geoms", [ws.area])
-    near = [o for o in ws.obstacles if shapely.intersects(o, ws.area)]
+    inside = ws.area if corridor is None else shapely.union(ws.area, corridor)
+    areas = getattr(inside, "geoms", [inside])
+    near = [o for o in ws.obstacles if shapely.intersects(o, inside)]
     return tuple([ring(a, True) for a in areas] + [ring(o, False) for o in near])
 
 
@@ -263,7 +270,7 @@ def build_sorties(
     if beacon.mode == "distance" and beacon.every is None:
         raise ValueError("distance mode needs the trigger spacing (default: the resolution)")
     route = build_route(traj, beacon, flight.simplify_tolerance, ws.free)
-    transits = Transits(graph, ws, home, fence)
+    transits = Transits(graph, ws, home)
     fires = route.beacon & (beacon.mode == "points")
     holds = np.where(fires, beacon.hold, 0.0)
     home_item = flight.firmware == "ardupilot"  # MAVSDK uploads home as item 0 to ArduPilot
@@ -271,7 +278,7 @@ def build_sorties(
         route, transits, flight, limits, point_items=1 + fires.astype(int), holds=holds,
         fixed_items=3 + home_item, broadcast_items=2 if beacon.mode == "distance" else 0,
     )
-    fence_t = fence_polygons(ws, frame) if fence else ()
+    fence_t = fence_polygons(ws, frame, transits.corridor) if fence else ()
     builder = _Builder(route, transits, fires, frame, flight, beacon, limits, fence_t, ws.source)
     sorties: list[Sortie] = []
     for sl in slices:
@@ -282,6 +289,13 @@ def build_sorties(
 
 def _length(points: np.ndarray) -> float:
     return float(np.hypot(*np.diff(points, axis=0).T).sum()) if len(points) > 1 else 0.0
+
+
+def locate_pockets(pockets: list[dict[str, Any]], frame: LocalFrame) -> None:
+    """Give each pocket of the planning report its position as lat/lon."""
+    for p in pockets:
+        lon, lat = frame.to_wgs84(*np.array([p["centroid_local_m"]]).T)
+        p["lat_lon"] = [float(lat[0]), float(lon[0])]
 
 
 def sorties_report(

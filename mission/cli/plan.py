@@ -148,6 +148,11 @@ def _summary(report: dict[str, Any]) -> str:
         f"{_duration(m['time_s'])} at {m['speed_m_s']:g} m/s; "
         f"beacon {m['beacon']['mode']}: {m['beacon']['count']} broadcasts",
     ]
+    lines += [
+        f"  pocket left out ({p['reason']}): {p['cells']} cells, {p['area_m2']:.0f} m^2 at "
+        f"{p['lat_lon'][0]:.6f}, {p['lat_lon'][1]:.6f}"
+        for p in report["components"]["pockets"]
+    ]
     for k, s in enumerate(m["sorties"], start=1):
         lines.append(
             f"  sortie {k}: {s['items']} items, {s['length_m']:.0f} m "
@@ -198,8 +203,9 @@ def _render(
 
 
 def run(args: argparse.Namespace) -> int:
-    from mission.build.sorties import build_sorties, sorties_report
+    from mission.build.sorties import build_sorties, locate_pockets, sorties_report
     from planning.pipeline import plan
+    from planning.transits import default_home
 
     t0 = time.perf_counter()
     flight, beacon, limits = _settings(args)
@@ -212,7 +218,7 @@ def run(args: argparse.Namespace) -> int:
         beacon = replace(beacon, every=options.resolution)
     result = plan(workspace, options, scene.source)
     t1 = time.perf_counter()
-    home = workspace.home or tuple(result.grid.centres(result.trajectory.cells[:1])[0])
+    home = workspace.home or default_home(workspace)
     sorties = build_sorties(
         result.trajectory, workspace, result.graph, frame, home, flight, beacon, limits,
         fence=not args.no_fence,
@@ -232,6 +238,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"removed {p}: a sortie file of an earlier run under the same name", file=sys.stderr)
     mission["timing_s"] = {"mission": time.perf_counter() - t1, "total": time.perf_counter() - t0}
     report = {**result.report, "mission": mission}
+    locate_pockets(report["components"]["pockets"], frame)
     emit_report(report, args.json, args.report)
     if not args.json:
         print(_summary(report))

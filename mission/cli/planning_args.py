@@ -72,6 +72,14 @@ def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = F
         help=f"area boundary tolerance in metres (default {DEFAULTS.tolerance:g})",
     )
     parser.add_argument(
+        "--min-pocket",
+        type=non_negative,
+        default=DEFAULTS.min_pocket,
+        metavar="M2",
+        help="smallest component of empty cells worth covering, in square metres (default "
+        f"{DEFAULTS.min_pocket:g}: all that C_free reaches); smaller ones are listed as pockets",
+    )
+    parser.add_argument(
         "--obstacles",
         action="append",
         default=[],
@@ -109,5 +117,6 @@ def load(args: argparse.Namespace) -> tuple[Scene, LocalFrame, Workspace, PlanOp
         resolution=args.resolution,
         adjacency=args.adjacency,
         tolerance=args.tolerance,
+        min_pocket=args.min_pocket,
     )
     return scene, frame, Workspace.from_scene(scene, frame), options

@@ -1,0 +1,178 @@
+"""Shortest obstacle-free paths through a polygonal free space (C_free): a visibility graph.
+
+A shortest path through a polygon with holes bends only at the polygon's reflex corners (the
+convex corners of obstacles and the inward corners of the area), so those corners are the graph's
+nodes. Each is pushed NODE_OFFSET_M into the free space: a path then never grazes a corner, and
+the corners of a finely segmented round obstacle (an obstacle grown by a clearance) can be thinned
+to those that survive a SIMPLIFY_M simplification while the chords between the pushed nodes still
+clear it. Two nodes are joined if they see each other and the edge is tangent to the boundary at
+both ends (no shortest path uses any other edge); scipy's Dijkstra does the rest.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+from scipy import sparse
+from scipy.sparse import csgraph
+from shapely.geometry import MultiPolygon, Polygon
+from shapely.geometry.polygon import orient
+
+SIMPLIFY_M = 0.25
+NODE_OFFSET_M = 0.5
+_EPS = 1e-6  # metres a query segment is shortened by, so that an end on the boundary is allowed
+# A query point this close outside the space (a cell corner within the area tolerance, projection
+# round-off) is searched from its nearest point of the space.
+_SNAP_M = 0.1
+_PAIRS_PER_BLOCK = 2_000_000  # node pairs tested at once (memory, not speed)
+
+
+def _cross(d: np.ndarray, v: np.ndarray) -> np.ndarray:
+    return d[..., 0] * v[..., 1] - d[..., 1] * v[..., 0]
+
+
+def _side(d: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """-1, 0 or 1: the side of direction d that v lies on (0 within a nanoradian: collinear)."""
+    sin = _cross(d, v) / np.maximum(np.hypot(*d.T) * np.hypot(*v.T), 1e-300)
+    return np.where(np.abs(sin) < 1e-9, 0.0, np.sign(sin))
+
+
+def _corners(space: Polygon | MultiPolygon) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Reflex corners of the space pushed inside it, and their ring neighbours moved with them."""
+    nodes, prevs, nexts = [], [], []
+    simple = shapely.simplify(space, SIMPLIFY_M)
+    for part in getattr(simple, "geoms", [simple]):
+        part = orient(part, 1.0)  # the free space on the left of every ring
+        for ring in (part.exterior, *part.interiors):
+            c = np.asarray(ring.coords)[:-1]
+            p, q = np.roll(c, 1, axis=0), np.roll(c, -1, axis=0)
+            din, dout = c - p, q - c
+            reflex = _cross(din, dout) < 0
+            n1 = np.column_stack([-din[:, 1], din[:, 0]]) / np.hypot(*din.T)[:, None]
+            n2 = np.column_stack([-dout[:, 1], dout[:, 0]]) / np.hypot(*dout.T)[:, None]
+            bis = n1 + n2
+            bis /= np.maximum(np.hypot(*bis.T), 1e-12)[:, None]
+            m = c + NODE_OFFSET_M * bis
+            # A neighbour that is a node too is taken where it was pushed: the edge between the
+            # two is then exactly tangent at both.
+            for out, k, far in ((prevs, 1, p), (nexts, -1, q)):
+                pushed = np.roll(reflex, k)[:, None]
+                out.append(np.where(pushed, np.roll(m, k, axis=0), m + far - c)[reflex])
+            nodes.append(m[reflex])
+    nodes_a = np.concatenate(nodes) if nodes else np.zeros((0, 2))
+    keep = shapely.contains_xy(space, nodes_a[:, 0], nodes_a[:, 1]) if len(nodes_a) else []
+    return nodes_a[keep], np.concatenate(prevs)[keep], np.concatenate(nexts)[keep]
+
+
+class FreePaths:
+    """Shortest paths between any two points of one free space, on its visibility graph."""
+
+    def __init__(self, space: Polygon | MultiPolygon) -> None:
+        self.space = space
+        shapely.prepare(space)
+        self.boundary = shapely.boundary(space)
+        shapely.prepare(self.boundary)
+        self.nodes, prev, nxt = _corners(space)
+        n = len(self.nodes)
+        rows, cols = [], []
+        block = max(1, _PAIRS_PER_BLOCK // max(n, 1))
+        for start in range(0, n, block):
+            i, j = np.nonzero(np.triu(np.ones((min(block, n - start), n), bool), start + 1))
+            i = i + start
+            tangent = np.ones(len(i), bool)
+            for k, other in ((i, j), (j, i)):
+                dk = self.nodes[other] - self.nodes[k]
+                before = _side(dk, prev[k] - self.nodes[k])
+                tangent &= before * _side(dk, nxt[k] - self.nodes[k]) >= 0
+            i, j = i[tangent], j[tangent]
+            seen = self.clear(self.nodes[i], self.nodes[j])
+            rows.append(i[seen])
+            cols.append(j[seen])
+        r = np.concatenate(rows) if rows else np.zeros(0, np.int64)
+        c = np.concatenate(cols) if cols else np.zeros(0, np.int64)
+        w = np.hypot(*(self.nodes[c] - self.nodes[r]).T)
+        self.edges = (np.r_[r, c], np.r_[c, r], np.r_[w, w])
+
+    def clear(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Whether each straight segment a[k] -> b[k] stays inside the space (ends may touch its
+        boundary; a segment that runs along the boundary counts as blocked)."""
+        a, b = np.broadcast_arrays(np.asarray(a, float).reshape(-1, 2), np.asarray(b, float))
+        d = b - a
+        length = np.hypot(*d.T)
+        u = d / np.maximum(length, _EPS)[:, None]
+        long = length > 2 * _EPS
+        lines = shapely.linestrings(np.stack([a + u * _EPS, b - u * _EPS], axis=1)[long])
+        ok = shapely.dwithin(self.space, shapely.points(a), _EPS)
+        mid = (a[long] + b[long]) / 2
+        ok[long] &= ~shapely.intersects(self.boundary, lines)
+        ok[long] &= shapely.contains_xy(self.space, mid[:, 0], mid[:, 1])
+        return ok
+
+    def paths(self, a: np.ndarray, targets: np.ndarray) -> list[np.ndarray | None]:
+        """The shortest path from a to each target (a polyline a .. target), None if none."""
+        given_a = np.asarray(a, float)
+        given = np.asarray(targets, float).reshape(-1, 2)
+        a, targets = self._snap(given_a[None, :])[0], self._snap(given)
+        n = len(self.nodes)
+        sees = np.flatnonzero(self.clear(a, self.nodes)) if n else np.zeros(0, np.int64)
+        r, c, w = self.edges
+        lengths = np.hypot(*(self.nodes[sees] - a).T)
+        graph = sparse.csr_matrix(
+            (np.r_[w, lengths, lengths], (np.r_[r, sees, np.full(len(sees), n)],
+                                          np.r_[c, np.full(len(sees), n), sees])),
+            shape=(n + 1, n + 1),
+        )
+        dist, pred = csgraph.dijkstra(graph, indices=n, return_predecessors=True)
+        direct = self.clear(a, targets)
+        out: list[np.ndarray | None] = []
+        for t, straight in zip(targets, direct):
+            if straight:
+                out.append(np.array([given_a, t]))
+                continue
+            seen = np.flatnonzero(self.clear(t, self.nodes)) if n else np.zeros(0, np.int64)
+            cost = dist[seen] + np.hypot(*(self.nodes[seen] - t).T)
+            if not len(seen) or not np.isfinite(cost.min()):
+                out.append(None)
+                continue
+            chain = [int(seen[np.argmin(cost)])]
+            while chain[-1] != n:
+                chain.append(int(pred[chain[-1]]))
+            out.append(np.vstack([given_a, self.nodes[chain[-2::-1]], t]))
+        for w, t in zip(out, given):
+            if w is not None:
+                w[-1] = t
+        return out
+
+    def _snap(self, pts: np.ndarray) -> np.ndarray:
+        """Points just outside the space moved onto it (within _SNAP_M); the rest as they are."""
+        pts = pts.copy()
+        geoms = shapely.points(pts)
+        near = np.flatnonzero(
+            ~shapely.covers(self.space, geoms) & shapely.dwithin(self.space, geoms, _SNAP_M)
+        )
+        for k in near:
+            pts[k] = shapely.shortest_line(self.space, geoms[k]).coords[0]
+        return pts
+
+    def path(self, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+        """The shortest path a .. b through the space, None if the space does not connect them."""
+        return self.paths(a, np.asarray(b, float)[None, :])[0]
+
+
+_CACHE: dict[bytes, FreePaths] = {}
+
+
+def free_paths(space: Polygon | MultiPolygon) -> FreePaths:
+    """The visibility graph of `space`, built once: planning and the transits of one mission ask
+    for the same C_free (and an outside home's wider space), so the last two are kept."""
+    key = shapely.to_wkb(space)
+    if key not in _CACHE:
+        if len(_CACHE) >= 2:
+            del _CACHE[next(iter(_CACHE))]
+        _CACHE[key] = FreePaths(space)
+    return _CACHE[key]
+
+
+def length(path: np.ndarray) -> float:
+    """Length of a polyline in metres."""
+    return float(np.hypot(*np.diff(path, axis=0).T).sum()) if len(path) > 1 else 0.0
