@@ -22,8 +22,8 @@ from planning.freepaths import free_paths, length
 from planning.graph import ConnectivityGraph
 from planning.workspace import Workspace
 
-# A home inside the area is put this far inside C_free: ArduPilot refuses to arm closer than its
-# fence margin to the fence (FENCE_MARGIN, default 2 m: libraries/AC_Fence/AC_Fence.cpp).
+# A default home is put this far inside C_free: the distance ArduPilot keeps from the fence
+# (FENCE_MARGIN, AC_FENCE_MARGIN_DEFAULT = 2 m in libraries/AC_Fence/AC_Fence.h).
 HOME_INSET_M = 2.0
 # Half-width of the inclusion-fence corridor around the way from an outside home to the area.
 CORRIDOR_M = 10.0
