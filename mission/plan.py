@@ -39,6 +39,7 @@ from mission.model import Mission
 from mission.report import MissionTiming, PlanningReport, PlanReport, mission_report
 from planning.pipeline import PlanOptions, PlanResult, plan
 from planning.trajectory import Trajectory
+from planning.transits import default_home
 from planning.workspace import Workspace
 
 # The options' parts, importable from here with the entry point.
@@ -128,10 +129,11 @@ class MissionPlan:
 def _context(
     result: PlanResult, workspace: Workspace, frame: LocalFrame, options: MissionOptions
 ) -> SortieContext:
-    """Every default of a mission, applied: home defaults to the centre of the first cell of the
-    trajectory, the distance-mode beacon spacing to the resolution r (one broadcast per r metres,
-    as the local trajectories are spaced), the items per sortie to the firmware's store."""
-    home = workspace.home or tuple(result.grid.centres(result.trajectory.cells[:1])[0])
+    """Every default of a mission, applied (home already is, by plan_mission: the scene's, else
+    planning.transits.default_home): the distance-mode beacon spacing to the resolution r (one
+    broadcast per r metres, as the local trajectories are spaced), the items per sortie to the
+    firmware's store."""
+    home = workspace.home or default_home(workspace)
     beacon, limits = options.beacon, options.limits
     if beacon.mode == "distance" and beacon.every is None:
         beacon = replace(beacon, every=options.planning.resolution)
@@ -161,13 +163,15 @@ def plan_mission(area: Scene | str | Path, options: MissionOptions | None = None
     scene = area if isinstance(area, Scene) else load_scene(area)
     frame = scene.frame()
     workspace = Workspace.from_scene(scene, frame, options.clearance)
+    if workspace.home is None:  # a stated, stable home: the planners start at its cell
+        workspace = replace(workspace, home=default_home(workspace))
     result = plan(workspace, options.planning, scene.source)
     t1 = time.perf_counter()
     ctx = _context(result, workspace, frame, options)
     sorties = build_sorties(ctx)
     t2 = time.perf_counter()
     report = PlanReport(
-        PlanningReport.from_pipeline(result.report),
+        PlanningReport.from_pipeline(result.report, frame),
         mission_report(sorties, ctx, MissionTiming(mission=t2 - t1, total=t2 - t0)),
     )
     return MissionPlan(tuple(sorties), result.trajectory, frame, report)

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:  # the CLI imports to_jsonable for every command: keep this module light
+    from geo.frame import LocalFrame
     from mission.build.sorties import Sortie, SortieContext
     from planning.clearance import Clearance
 
@@ -177,6 +178,17 @@ class CellCounts:
 
 
 @dataclass(frozen=True)
+class Pocket:
+    """A component of empty cells left out of the plan, where a user can find it."""
+
+    cells: int
+    area_m2: float
+    lat: float
+    lon: float
+    reason: str
+
+
+@dataclass(frozen=True)
 class PlanningReport:
     """planning.pipeline's report: the figures mission/ uses as fields, and all of it as built.
 
@@ -193,11 +205,21 @@ class PlanningReport:
     nodes: int
     localizable_nodes: int
     complete_length_m: float
-    data: Mapping[str, Any]  # the pipeline's report unchanged: written as the JSON's top level
+    pockets: tuple[Pocket, ...]
+    data: Mapping[str, Any]  # the pipeline's report, pockets with lat/lon: the JSON's top level
 
     @classmethod
-    def from_pipeline(cls, report: Mapping[str, Any]) -> PlanningReport:
+    def from_pipeline(cls, report: Mapping[str, Any], frame: LocalFrame) -> PlanningReport:
         cells, nodes = report["cells"], report["nodes"]
+        found = report["components"]["pockets"]
+        xy = np.array([p["centroid_local_m"] for p in found], dtype=float).reshape(-1, 2)
+        lon, lat = frame.to_wgs84(xy[:, 0], xy[:, 1])
+        located = [{**p, "lat_lon": [float(a), float(o)]} for p, a, o in zip(found, lat, lon)]
+        pockets = tuple(
+            Pocket(p["cells"], p["area_m2"], p["lat_lon"][0], p["lat_lon"][1], p["reason"])
+            for p in located
+        )
+        data = {**report, "components": {**report["components"], "pockets": located}}
         return cls(
             source=report["source"],
             cell_size_m=report["cell_size_m"],
@@ -208,7 +230,8 @@ class PlanningReport:
             nodes=nodes["total"],
             localizable_nodes=nodes["localizable"],
             complete_length_m=report["complete"]["length_m"],
-            data=report,
+            pockets=pockets,
+            data=data,
         )
 
 

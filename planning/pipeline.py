@@ -12,10 +12,13 @@ import numpy as np
 from geo.errors import InputError
 from planning import metrics
 from planning.cells import Grid, decompose, node_counts
+from planning.components import join, select, subgraph
+from planning.freepaths import free_paths
 from planning.graph import ConnectivityGraph, build_graph
 from planning.patterns import PATTERNS
 from planning.routes import PLANNERS, Number
 from planning.trajectory import Trajectory, complete_trajectory
+from planning.transits import default_home, entry
 from planning.workspace import Workspace
 
 
@@ -32,6 +35,7 @@ class PlanOptions:
     adjacency: int = 8
     tolerance: float = 0.01
     planner_params: tuple[tuple[str, float], ...] = ()
+    min_pocket: float = 0.0  # m^2: smaller components of empty cells are left out
 
 
 @dataclass(frozen=True)
@@ -49,7 +53,7 @@ class PlanResult:
 
     grid: Grid
     graph: ConnectivityGraph
-    walk: np.ndarray  # vertex indices, the flown global walk
+    walk: np.ndarray  # vertex indices, the flown global walk (components one after another)
     trajectory: Trajectory
     report: dict[str, Any]
 
@@ -90,7 +94,7 @@ def start_vertex(
 
 
 def decomposition(workspace: Workspace, options: PlanOptions, source: str = "") -> Decomposition:
-    """Cells and connectivity graph; refuses a graph the paper's planners cannot traverse."""
+    """Cells and connectivity graph; refuses a cell size that leaves no empty cell."""
     source = source or workspace.source
     t0 = time.perf_counter()
     grid = decompose(workspace, options.cell_size, options.tolerance)
@@ -101,7 +105,6 @@ def decomposition(workspace: Workspace, options: PlanOptions, source: str = "") 
         raise InputError(
             f"{source}: at {options.cell_size:g} m cells there is no empty cell; use smaller cells"
         )
-    graph.require_connected(source)
     return Decomposition(grid, graph, {"decompose": t1 - t0, "graph": t2 - t1})
 
 
@@ -116,16 +119,10 @@ def plan(
     params = _check(options, source)
     d = decomposed or decomposition(workspace, options, source)
     grid, graph = d.grid, d.graph
-    start, start_rule = start_vertex(graph, workspace.home)
-    t0 = time.perf_counter()
-    try:
-        walk = PLANNERS[options.planner](graph, start, **params)
-    except ValueError as exc:
-        raise InputError(f"{source}: {options.planner} planner: {exc}") from None
-    t1 = time.perf_counter()
-    pattern = PATTERNS[options.local]
-    trajectory = complete_trajectory(graph, walk, pattern, options.resolution, workspace.home)
-    t2 = time.perf_counter()
+    timing = {"plan": 0.0, "complete": 0.0}
+    planned, walk, trajectory, components, start_rule = _plan_components(
+        workspace, options, params, graph, source, timing
+    )
     report = {
         "source": source,
         "cell_size_m": grid.cell_size,
@@ -138,9 +135,74 @@ def plan(
         "tolerance_m": options.tolerance,
         "cells": grid.counts(),
         "nodes": node_counts(workspace, grid),
-        "global": metrics.global_report(graph, walk),
-        "complete": metrics.complete_report(graph, walk, trajectory, options.resolution),
+        "components": components,
+        "global": metrics.global_report(planned, walk),
+        "complete": metrics.complete_report(planned, walk, trajectory, options.resolution),
         "grid": {"origin_local_m": list(grid.origin), "ncols": grid.ncols, "nrows": grid.nrows},
-        "timing_s": {**d.timing_s, "plan": t1 - t0, "complete": t2 - t1},
+        "timing_s": {**d.timing_s, **timing},
     }
-    return PlanResult(grid, graph, walk, trajectory, report)
+    return PlanResult(grid, planned, walk, trajectory, report)
+
+
+def _plan_components(
+    ws: Workspace,
+    options: PlanOptions,
+    params: dict[str, Number],
+    graph: ConnectivityGraph,
+    source: str,
+    timing: dict[str, float],
+) -> tuple[ConnectivityGraph, np.ndarray, Trajectory, dict[str, Any], str]:
+    """Plan each component worth covering and join them (planning.components): the planned
+    graph (pockets left out), the walk on it, the complete trajectory, the report section and
+    the start rule of the component flown first. Each component starts at its empty cell
+    nearest the scene's home (start_vertex), or where the planner starts by default.
+    Adds the planners' and the complete trajectories' seconds to `timing`."""
+    count = graph.components()[0]
+    home = np.asarray(ws.home or default_home(ws), dtype=float)
+    if count == 1 and options.min_pocket <= graph.n * graph.grid.cell_size**2:
+        keep, pockets, paths = [np.arange(graph.n)], [], None
+    else:
+        paths = free_paths(ws.free)
+        v = entry(ws, graph, home)[0]
+        keep, pockets = select(graph, paths, graph.centres()[v], options.min_pocket)
+    if not keep:
+        raise InputError(
+            f"{source}: at {options.cell_size:g} m cells no component of empty cells of at least "
+            f"--min-pocket {options.min_pocket:g} m^2 can be reached from home through C_free"
+        )
+    whole = len(keep) == 1 and not pockets
+    planned = graph if whole else subgraph(graph, np.sort(np.concatenate(keep)))
+    walks, trajectories, rules = [], [], []
+    for members in keep:
+        sub = planned if planned.n == len(members) else subgraph(graph, members)
+        start, rule = start_vertex(sub, ws.home)
+        t0 = time.perf_counter()
+        try:
+            w = PLANNERS[options.planner](sub, start, **params)
+        except ValueError as exc:
+            raise InputError(f"{source}: {options.planner} planner: {exc}") from None
+        t1 = time.perf_counter()
+        trajectories.append(
+            complete_trajectory(sub, w, PATTERNS[options.local], options.resolution, ws.home)
+        )
+        rules.append(rule)
+        timing["plan"] += t1 - t0
+        timing["complete"] += time.perf_counter() - t1
+        walks.append(planned.vertex_of(sub.cells[w]))
+    if paths is None:
+        trajectory, order = trajectories[0], [0]
+    else:
+        t0 = time.perf_counter()
+        trajectory, order = join(trajectories, home, paths)
+        timing["complete"] += time.perf_counter() - t0
+    joins = float(trajectory.leg_lengths[~trajectory.broadcast].sum()) - sum(
+        float(t.leg_lengths[~t.broadcast].sum()) for t in trajectories
+    )
+    report = {
+        "planned": len(keep),
+        "min_pocket_m2": options.min_pocket,
+        "join_length_m": joins,
+        "pockets": [p.report() for p in pockets],
+    }
+    walk = np.concatenate([walks[k] for k in order])
+    return planned, walk, trajectory, report, rules[order[0]]

@@ -24,7 +24,7 @@ from mission.plan import (
     PlanOptions,
     plan_mission,
 )
-from planning.cells import decompose
+from planning.transits import default_home
 from planning.workspace import Workspace
 from tests.paths import EXAMPLE, ROOT
 
@@ -65,11 +65,11 @@ def test_the_library_applies_the_cli_defaults() -> None:
     assert m.beacon.every_m == planning.resolution  # distance mode: one trigger per r metres
     assert m.limits.max_items == 650 and m.limits.endurance_min is None
     assert len(ardupilot.sorties) > 1 and all(f.uploaded_items <= 650 for f in m.sorties)
-    # home: the centre of the first cell of the trajectory (the scene has no home point)
+    # home: planning.transits.default_home, the area's boundary point nearest its centroid
+    # (moved into C_free), since the scene has no home point; the walk starts at its cell
     scene = load_scene(EXAMPLE)
     ws = Workspace.from_scene(scene, ardupilot.frame, MissionOptions().clearance)
-    grid = decompose(ws, planning.cell_size)
-    (centre,) = grid.centres(ardupilot.trajectory.cells[:1])
+    centre = default_home(ws)
     home = ardupilot.frame.to_local(np.array([m.home[1]]), np.array([m.home[0]]))
     np.testing.assert_allclose(np.ravel(home), centre, atol=1e-6)
     assert ardupilot.missions[0].items[0].params[4:6] == pytest.approx(m.home, abs=1e-12)
@@ -96,20 +96,6 @@ def test_options_are_checked_before_the_scene_is_read(tmp_path: Path) -> None:
 
 
 def test_the_cli_names_flags_where_the_library_names_fields(tmp_path: Path, capsys) -> None:
-    outside = json.loads(EXAMPLE.read_text())
-    outside["features"].append(
-        {
-            "type": "Feature",
-            "properties": {"role": "home"},
-            "geometry": {"type": "Point", "coordinates": [121.0, 36.0]},
-        }
-    )
-    area = tmp_path / "outside.geojson"
-    area.write_text(json.dumps(outside))
-    with pytest.raises(InputError, match=r"\(fence False\)$"):
-        plan_mission(area, MissionOptions(planning=FAST))
-    assert main([str(area), "--cell-size", "50", "--resolution", "25"]) == 2
-    assert capsys.readouterr().err.strip().endswith("(--no-fence)")
     options = MissionOptions(planning=FAST, limits=Limits(max_items=650, endurance_min=0.5))
     with pytest.raises(InputError, match="^limits.max_items 650 / limits.endurance_min 0.5: "):
         plan_mission(EXAMPLE, options)
@@ -132,7 +118,7 @@ def test_the_cli_names_flags_where_the_library_names_fields(tmp_path: Path, caps
     assert capsys.readouterr().err.startswith(
         "mission-gen plan: error: --max-items 650 / --endurance 0.5: no sortie can fly"
     )
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["outside.geojson"]
+    assert list(tmp_path.iterdir()) == []  # no partial output
 
 
 def test_the_cli_prints_the_library_report(tmp_path: Path, capsys) -> None:

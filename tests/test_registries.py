@@ -107,7 +107,9 @@ def test_a_registered_planner_plans_and_compares_at_the_papers_cell_sizes(
     grid = paper_grids(paper_scene_path, (50.0,))[50.0]
     assert report["planner"] == "toy" and report["planner_params"] == {"reverse": 0}
     check_walk(grid, report["global"]["walk"], 8)
-    assert report["global"]["walk"][0] == toy_start(grid) == report["start"]["cell"]
+    # plan always has a home (the scene's or the stated default), and the toy starts at its cell
+    assert report["start"]["rule"] in ("home", "nearest to home")
+    assert report["global"]["walk"][0] == report["start"]["cell"]
     assert report["global"]["backtracks"] > 0  # the shortest paths back are flown
     assert (tmp_path / "paper.plan").is_file() or (tmp_path / "paper_1.plan").is_file()
 

@@ -174,13 +174,21 @@ def fence_polygons(fence: Fence, frame: LocalFrame) -> tuple[FencePolygon, ...]:
 FENCE_MARGIN_M = 2.0  # ArduPilot FENCE_MARGIN default (libraries/AC_Fence/AC_Fence.h)
 
 
-def mission_fence(ws: Workspace, frame: LocalFrame, firmware: str,
-                  paths: list[np.ndarray]) -> tuple[FencePolygon, ...]:
+def mission_fence(
+    ws: Workspace,
+    frame: LocalFrame,
+    firmware: str,
+    paths: list[np.ndarray],
+    corridor: BaseGeometry | None = None,
+) -> tuple[FencePolygon, ...]:
     """The fence of a plan whose sorties fly `paths` (local metres), fitted to the firmware's
-    storage without coming onto those paths."""
+    storage without coming onto those paths. An outside home's `corridor` is merged into the
+    area's polygon: ArduPilot breaches outside any one inclusion polygon
+    (AC_PolyFence_loader::breached, intersection unless FENCE_OPTIONS bit 1)."""
     flown = shapely.multilinestrings([shapely.linestrings(p) for p in paths if len(p) > 1])
     capacity = FIRMWARES[firmware].fence_storage
-    fence = fit_fence(ws.area, list(ws.obstacles), capacity.vertices, FENCE_MARGIN_M, flown,
+    inside = ws.area if corridor is None else shapely.union(ws.area, corridor)
+    fence = fit_fence(inside, list(ws.obstacles), capacity.vertices, FENCE_MARGIN_M, flown,
                       capacity.per_polygon, ws.source)
     return fence_polygons(fence, frame)
 

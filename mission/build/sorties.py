@@ -316,7 +316,7 @@ def build_sorties(ctx: SortieContext) -> list[Sortie]:
     if beacon.mode == "distance" and beacon.every is None:
         raise ValueError("beacon.every unset: distance mode needs the trigger spacing")
     route = build_route(ctx.trajectory, beacon, ctx.flight.simplify_tolerance, ws.free)
-    transits = Transits(ctx.graph, ws, ctx.home, ctx.fence)
+    transits = Transits(ctx.graph, ws, ctx.home)
     fires = route.beacon & (beacon.mode == "points")
     holds = np.maximum(np.where(fires, beacon.hold, 0.0), corner_holds(route.points, ws.free))
     on = np.zeros(len(route) - 1, dtype=bool)
@@ -336,7 +336,9 @@ def build_sorties(ctx: SortieContext) -> list[Sortie]:
         sorties.append(builder.sortie(sl, fired))
     if not ctx.fence:
         return sorties
-    fence_t = mission_fence(ws, ctx.frame, ctx.firmware, [s.path for s in sorties])
+    fence_t = mission_fence(
+        ws, ctx.frame, ctx.firmware, [s.path for s in sorties], transits.corridor
+    )
     return [replace(s, mission=replace(s.mission, fence=fence_t)) for s in sorties]
 
 

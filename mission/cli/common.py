@@ -33,7 +33,6 @@ PARAMETER_FLAGS = {
     "limits.max_items": "--max-items",
     "limits.endurance_min": "--endurance",
     "limits.acceleration": "--acceleration",
-    "fence False": "--no-fence",
     "choose another base": "choose another -o",
 }
 _PARAMETER = re.compile(r"(?<![\w.-])(" + "|".join(map(re.escape, PARAMETER_FLAGS)) + r")(?![\w.])")

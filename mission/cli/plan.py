@@ -141,6 +141,11 @@ def summary(report: PlanReport) -> str:
         f"beacon {m.beacon.mode}: {m.beacon.count} broadcasts",
     ]
     lines.append(_clearance_line(m.clearance))
+    lines += [
+        f"  pocket left out ({q.reason}): {q.cells} cells, {q.area_m2:.0f} m^2 at "
+        f"{q.lat:.6f}, {q.lon:.6f}"
+        for q in p.pockets
+    ]
     for k, s in enumerate(m.sorties, start=1):
         lines.append(
             f"  sortie {k}: {s.items} items, {s.length_m:.0f} m "

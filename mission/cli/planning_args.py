@@ -92,6 +92,14 @@ def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = F
         + ("0, the paper's)" if several else f"{DEFAULT_CLEARANCE_M:g})"),
     )
     parser.add_argument(
+        "--min-pocket",
+        type=non_negative,
+        default=DEFAULTS.min_pocket,
+        metavar="M2",
+        help="smallest component of empty cells worth covering, in square metres (default "
+        f"{DEFAULTS.min_pocket:g}: all that C_free reaches); smaller ones are listed as pockets",
+    )
+    parser.add_argument(
         "--obstacles",
         action="append",
         default=[],
@@ -168,6 +176,7 @@ def plan_options(args: argparse.Namespace) -> PlanOptions:
         adjacency=args.adjacency,
         tolerance=args.tolerance,
         planner_params=params,
+        min_pocket=args.min_pocket,
     )
 
 
