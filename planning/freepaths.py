@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
-from scipy import sparse
-from scipy.sparse import csgraph
 from shapely.geometry import MultiPolygon, Polygon
 from shapely.geometry.polygon import orient
 
@@ -110,6 +108,9 @@ class FreePaths:
 
     def paths(self, a: np.ndarray, targets: np.ndarray) -> list[np.ndarray | None]:
         """The shortest path from a to each target (a polyline a .. target), None if none."""
+        from scipy import sparse  # here, not at import: scipy costs start-up (bench/startup.py)
+        from scipy.sparse import csgraph
+
         given_a = np.asarray(a, float)
         given = np.asarray(targets, float).reshape(-1, 2)
         a, targets = self._snap(given_a[None, :])[0], self._snap(given)

@@ -13,13 +13,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy import sparse
-from scipy.sparse import csgraph
 
 from geo.errors import InputError
 from planning.cells import EMPTY, Grid
+
+if TYPE_CHECKING:
+    from scipy import sparse
 
 # (drow, dcol) of the 4 edge neighbours, then the 4 diagonal ones (Fig. 1a, 1b)
 _OFFSETS = ((-1, 0), (0, -1), (0, 1), (1, 0), (-1, -1), (-1, 1), (1, -1), (1, 1))
@@ -64,6 +66,8 @@ class ConnectivityGraph:
 
     @cached_property
     def matrix(self) -> sparse.csr_matrix:
+        from scipy import sparse  # here, not at import: scipy costs start-up (bench/startup.py)
+
         return sparse.csr_matrix((self.weights, self.indices, self.indptr), shape=(self.n, self.n))
 
     def centres(self) -> np.ndarray:
@@ -71,6 +75,8 @@ class ConnectivityGraph:
 
     def components(self) -> tuple[int, np.ndarray]:
         """Number of connected components and the component label of each vertex."""
+        from scipy.sparse import csgraph
+
         count, labels = csgraph.connected_components(self.matrix, directed=False)
         return int(count), labels
 

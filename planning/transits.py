@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
-from scipy import sparse
-from scipy.sparse import csgraph
 from shapely.geometry import Point, Polygon
 
 from geo.errors import InputError
@@ -102,6 +100,9 @@ class Transits:
     """
 
     def __init__(self, graph: ConnectivityGraph, ws: Workspace, home: tuple[float, float]) -> None:
+        from scipy import sparse  # here, not at import: scipy costs start-up (bench/startup.py)
+        from scipy.sparse import csgraph
+
         self.graph = graph
         self.free = free = ws.free
         self.source = ws.source

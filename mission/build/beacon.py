@@ -12,8 +12,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+import mission.commands as cmd
 from geo.errors import InputError
 from mission.commands import FRAME_MISSION
 from mission.firmware import FIRMWARES
@@ -62,32 +62,32 @@ def _runs(command: int) -> frozenset[str]:
 COMMANDS: dict[str, BeaconCommand] = {
     # One on/off cycle of the relay, as long as the hold at the beacon.
     "relay": BeaconCommand(
-        lambda s, n: _do(mavlink.MAV_CMD_DO_REPEAT_RELAY, s.relay, 1, max(s.hold, 0.1)),
-        _runs(mavlink.MAV_CMD_DO_REPEAT_RELAY),
+        lambda s, n: _do(cmd.DO_REPEAT_RELAY, s.relay, 1, max(s.hold, 0.1)),
+        _runs(cmd.DO_REPEAT_RELAY),
         "DO_REPEAT_RELAY",
     ),
     # One pulse of the servo to `pwm` and back to its trim, as long as the hold: DO_SET_SERVO
     # would leave the output at `pwm`, so every later beacon would change nothing on it.
     "servo": BeaconCommand(
-        lambda s, n: _do(mavlink.MAV_CMD_DO_REPEAT_SERVO, s.servo, s.pwm, 1, max(s.hold, 0.1)),
-        _runs(mavlink.MAV_CMD_DO_REPEAT_SERVO),
+        lambda s, n: _do(cmd.DO_REPEAT_SERVO, s.servo, s.pwm, 1, max(s.hold, 0.1)),
+        _runs(cmd.DO_REPEAT_SERVO),
         "DO_REPEAT_SERVO",
     ),
     "digicam": BeaconCommand(
-        lambda s, n: _do(mavlink.MAV_CMD_DO_DIGICAM_CONTROL, p5=1),
-        _runs(mavlink.MAV_CMD_DO_DIGICAM_CONTROL),
+        lambda s, n: _do(cmd.DO_DIGICAM_CONTROL, p5=1),
+        _runs(cmd.DO_DIGICAM_CONTROL),
         "DO_DIGICAM_CONTROL",
     ),
     # Single capture (count 1); the sequence number must grow with every capture command.
     "image": BeaconCommand(
-        lambda s, n: _do(mavlink.MAV_CMD_IMAGE_START_CAPTURE, 0, 0, 1, n + 1),
-        _runs(mavlink.MAV_CMD_IMAGE_START_CAPTURE),
+        lambda s, n: _do(cmd.IMAGE_START_CAPTURE, 0, 0, 1, n + 1),
+        _runs(cmd.IMAGE_START_CAPTURE),
         "IMAGE_START_CAPTURE",
     ),
     # ArduPilot hands p1..p4 to a Lua script's mission_receive(); p2 carries the beacon number.
     "script": BeaconCommand(
-        lambda s, n: _do(mavlink.MAV_CMD_DO_SEND_SCRIPT_MESSAGE, s.script_id, n),
-        _runs(mavlink.MAV_CMD_DO_SEND_SCRIPT_MESSAGE),
+        lambda s, n: _do(cmd.DO_SEND_SCRIPT_MESSAGE, s.script_id, n),
+        _runs(cmd.DO_SEND_SCRIPT_MESSAGE),
         "DO_SEND_SCRIPT_MESSAGE",
     ),
 }
@@ -128,7 +128,7 @@ def beacon_item(settings: BeaconSettings, n: int) -> MissionItem:
 
 def trigger_distance(distance: float, now: bool = False) -> MissionItem:
     """DO_SET_CAM_TRIGG_DIST: fire every `distance` metres (0 stops), p3 = 1 fires once now too."""
-    return _do(mavlink.MAV_CMD_DO_SET_CAM_TRIGG_DIST, distance, 0, 1 if now else 0)
+    return _do(cmd.DO_SET_CAM_TRIGG_DIST, distance, 0, 1 if now else 0)
 
 
 def trigger_positions(points: np.ndarray, every: float) -> np.ndarray:

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from pymavlink.dialects.v20 import common as mavlink
 
+import mission.commands as cmd
 from geo.errors import InputError
 from geo.frame import LocalFrame
 from mission.build.beacon import BeaconSettings
@@ -195,11 +195,11 @@ def _nav(command: int, lat: float, lon: float, alt: float, p1: float = 0.0) -> M
 def end_items(end: str, lat: float, lon: float, altitude: float) -> tuple[MissionItem, ...]:
     """The mission's last item: RTL, land or loiter at the last point, or nothing."""
     if end == "rtl":
-        return (_nav(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, 0.0, 0.0, 0.0),)
+        return (_nav(cmd.NAV_RETURN_TO_LAUNCH, 0.0, 0.0, 0.0),)
     if end == "land":
-        return (_nav(mavlink.MAV_CMD_NAV_LAND, lat, lon, 0.0),)
+        return (_nav(cmd.NAV_LAND, lat, lon, 0.0),)
     if end == "loiter":
-        return (_nav(mavlink.MAV_CMD_NAV_LOITER_UNLIM, lat, lon, altitude),)
+        return (_nav(cmd.NAV_LOITER_UNLIM, lat, lon, altitude),)
     return ()
 
 
@@ -215,16 +215,16 @@ def mission_items(
     lon, lat = frame.to_wgs84(xy[:, 0], xy[:, 1])
     alt = flight.altitude
     items = [
-        _nav(mavlink.MAV_CMD_NAV_TAKEOFF, lat[0], lon[0], alt),
+        _nav(cmd.NAV_TAKEOFF, lat[0], lon[0], alt),
         # p1 1 = ground speed, p3 -1 = throttle unchanged
         MissionItem(
-            mavlink.MAV_CMD_DO_CHANGE_SPEED,
+            cmd.DO_CHANGE_SPEED,
             FRAME_MISSION,
             (1.0, float(flight.speed), -1.0, 0.0, 0.0, 0.0, 0.0),
         ),
     ]
     for k, stop in enumerate(stops, start=1):
-        items.append(_nav(mavlink.MAV_CMD_NAV_WAYPOINT, lat[k], lon[k], alt, p1=stop.hold))
+        items.append(_nav(cmd.NAV_WAYPOINT, lat[k], lon[k], alt, p1=stop.hold))
         items.extend(stop.then)
     items.extend(end_items(end, lat[-1], lon[-1], alt))
     return tuple(items)
