@@ -94,7 +94,8 @@ def complete_trajectory(
         if first_visit:
             covered[v] = True
             nxt = tuple(centres[i + 1]) if i + 1 < len(walk) else None
-            pts = np.asarray(pattern(tuple(bounds[i]), corner or here, nxt, r), dtype=float)
+            pts = pattern(tuple(bounds[i]), corner or here, nxt, r, origin=grid.origin)
+            pts = np.asarray(pts, dtype=float)
         else:
             pts = np.array([centres[i]])
         if corner is not None and not _on_segment(here, corner, tuple(pts[0]), eps):

@@ -3,6 +3,8 @@
 Every pattern is `pattern(bounds, entry_point, exit_hint, r) -> (k, 2) points`: bounds is the
 cell (xmin, ymin, xmax, ymax), entry_point where the beacon comes from, exit_hint a point towards
 the next cell (None for the last cell), r the resolution. The points stay inside the closed cell.
+A pattern that lays lanes on a global lattice also takes `origin=` (the grid origin, None: the
+cell's own south-west corner); the registry passes it only to a pattern whose signature has it.
 A new pattern is one module plus one line in PATTERNS; `plan --local`, `compare --local` and
 bench/planning.py then offer it.
 """
@@ -11,11 +13,11 @@ from __future__ import annotations
 
 import inspect
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from planning.patterns import scan
+from planning.patterns import circles, double_scan, hilbert, s_curves, scan
 
 Point = tuple[float, float]
 Bounds = tuple[float, float, float, float]
@@ -25,8 +27,13 @@ Bounds = tuple[float, float, float, float]
 class Pattern:
     """A registered local pattern: its function and the name tables print."""
 
-    pattern: Callable[[Bounds, Point, "Point | None", float], np.ndarray]
+    pattern: Callable[..., np.ndarray]
     label: str
+    takes_origin: bool = field(init=False)
+
+    def __post_init__(self) -> None:
+        params = inspect.signature(self.pattern).parameters
+        object.__setattr__(self, "takes_origin", "origin" in params)
 
     @property
     def doc(self) -> str:
@@ -34,9 +41,22 @@ class Pattern:
         return (inspect.getdoc(inspect.getmodule(self.pattern)) or "").partition("\n")[0]
 
     def __call__(
-        self, bounds: Bounds, entry: Point, exit_hint: Point | None, r: float
+        self,
+        bounds: Bounds,
+        entry: Point,
+        exit_hint: Point | None,
+        r: float,
+        origin: Point | None = None,
     ) -> np.ndarray:
+        if self.takes_origin:
+            return self.pattern(bounds, entry, exit_hint, r, origin=origin)
         return self.pattern(bounds, entry, exit_hint, r)
 
 
-PATTERNS: dict[str, Pattern] = {"scan": Pattern(scan.pattern, "SCAN")}
+PATTERNS: dict[str, Pattern] = {
+    "scan": Pattern(scan.pattern, "SCAN"),
+    "double-scan": Pattern(double_scan.pattern, "DOUBLE-SCAN"),
+    "hilbert": Pattern(hilbert.pattern, "HILBERT"),
+    "circles": Pattern(circles.pattern, "CIRCLES"),
+    "s-curves": Pattern(s_curves.pattern, "S-CURVES"),
+}

@@ -1,0 +1,42 @@
+"""DOUBLE-SCAN (the paper's ref. [15]): SCAN along one axis, then SCAN along the other.
+
+Both passes use SCAN's lanes on the global lattice (lanes.py), so every point of the cell is
+within r/2 of either pass and nodes see the beacon from two directions (fewer collinear virtual
+beacons). Of the 4 x 4 pairs of sweeps (first pass along x or y) the one with the least transit
+in, between the passes and out towards the next cell is flown (ends.py); the second pass starts
+where the first ended, so the pattern can leave on the side it entered whatever the lane parity.
+Length: about twice SCAN's, 2 l^2/r + 2 (l - r) plus the leg between the passes.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import partial
+from itertools import product
+
+import numpy as np
+
+from planning.patterns.ends import cheapest, detour
+from planning.patterns.lanes import Sweep, sweeps
+
+Point = tuple[float, float]
+
+
+def pair_cost(entry: Point, exit_hint: Point | None, pair: tuple[Sweep, Sweep]) -> float:
+    a, b = pair
+    between = math.hypot(b.first[0] - a.last[0], b.first[1] - a.last[1])
+    return detour(entry, a.first, b.last, exit_hint) + between
+
+
+def pattern(
+    bounds: tuple[float, float, float, float],
+    entry_point: Point,
+    exit_hint: Point | None,
+    r: float,
+    origin: Point | None = None,
+) -> np.ndarray:
+    """The DOUBLE-SCAN points of one cell, in flying order."""
+    options = list(sweeps(bounds, r, origin))
+    pairs = ((a, b) for a, b in product(options, options) if a.axis != b.axis)
+    first, second = cheapest(pairs, partial(pair_cost, entry_point, exit_hint))
+    return np.array(first.points() + second.points())

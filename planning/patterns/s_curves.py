@@ -1,0 +1,83 @@
+"""S-CURVES (the paper's ref. [17]): SCAN whose lanes are 'S' curves instead of straight lines.
+
+Each lane is a chain of half circles of diameter w <= r/2 bulging alternately to either side of
+the SCAN lane (radius <= r/4), sampled as points with at most r/10 chord error, so the beacon's
+positions along a lane are not collinear. The lanes are SCAN's (lanes.py, kept a radius inside
+the edges) and the bulges alternate by their absolute index along the lattice, so every lane of
+every cell has the same shape, two neighbouring lanes are one shape r apart and a lane continues
+into the next cell's lane in phase. Coverage: every point of the cell within r/2 + w/2 <= 3r/4
+of the path. Length: SCAN's with every lane q sin(pi/2q) times as long for q chords per half
+circle (sqrt 2 at r/4 radius and r/10 error, at most pi/2).
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache, partial
+
+import numpy as np
+
+from planning.patterns.ends import cheapest
+from planning.patterns.lanes import Sweep, sweeps
+from planning.patterns.scan import sweep_cost
+
+Point = tuple[float, float]
+CHORD_ERROR = 0.1  # of r: the largest gap between a sampled arc and the true one
+
+
+def half_waves(length: float, r: float) -> int:
+    """Half circles along a lane: the fewest whose diameter is <= r/2."""
+    return max(1, math.ceil(length / (r / 2) - 1e-9))
+
+
+@lru_cache(maxsize=256)
+def wave(length: float, r: float, odd: bool) -> np.ndarray:
+    """(m, 2) one lane along its axis from 0 to `length`: (along, across offset), the first half
+    circle bulging to -across if `odd`, else to +across."""
+    h = half_waves(length, r)
+    rho = length / h / 2
+    e = CHORD_ERROR * r
+    q = 1 if rho <= e else math.ceil(math.pi / (2 * math.acos(1 - e / rho)))
+    phi = math.pi * (1 - np.arange(1, q + 1) / q)  # from the left end of a half circle rightwards
+    i = np.arange(h)[:, None]
+    along = (i + 0.5) * 2 * rho + rho * np.cos(phi)
+    side = np.where((i + odd) % 2 == 0, 1.0, -1.0)
+    across = side * rho * np.sin(phi)
+    out = np.column_stack([np.r_[0.0, along.ravel()], np.r_[0.0, across.ravel()]])
+    out[-1] = (length, 0.0)  # exact end: the lane meets the next cell's lane on the edge
+    return out
+
+
+def lane_points(s: Sweep, i: int, lo: float, hi: float, anchor: float, r: float) -> np.ndarray:
+    """Lane i of sweep s as S-curve points in flying order (straight if the cell is too narrow
+    across for a half circle: only cells narrower than 3r/4)."""
+    a, b = sorted((s.start, s.other))
+    c = s.across[i]
+    w = (b - a) / half_waves(b - a, r)
+    shape = wave(b - a, r, bool(round((a - anchor) / w) % 2))
+    if c - w / 2 < lo - 1e-9 or c + w / 2 > hi + 1e-9:
+        shape = np.array([[0.0, 0.0], [b - a, 0.0]])
+    pts = np.column_stack([a + shape[:, 0], c + shape[:, 1]])
+    if (s.start > s.other) != (i % 2 == 1):  # this lane is flown from b to a
+        pts = pts[::-1]
+    return pts if s.axis == 0 else pts[:, ::-1]
+
+
+def pattern(
+    bounds: tuple[float, float, float, float],
+    entry_point: Point,
+    exit_hint: Point | None,
+    r: float,
+    origin: Point | None = None,
+) -> np.ndarray:
+    """The S-CURVES points of one cell, in flying order."""
+    x0, y0, x1, y1 = (float(v) for v in bounds)
+    ox, oy = (x0, y0) if origin is None else origin
+    margins = tuple((b - a) / half_waves(b - a, r) / 2 for a, b in ((x0, x1), (y0, y1)))
+    best = cheapest(
+        sweeps(bounds, r, origin, margins), partial(sweep_cost, entry_point, exit_hint)
+    )
+    lo, hi, anchor = (y0, y1, ox) if best.axis == 0 else (x0, x1, oy)
+    return np.concatenate(
+        [lane_points(best, i, lo, hi, anchor, r) for i in range(len(best.across))]
+    )
