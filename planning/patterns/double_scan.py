@@ -16,27 +16,28 @@ from itertools import product
 
 import numpy as np
 
-from planning.patterns.ends import cheapest, detour
-from planning.patterns.lanes import Sweep, sweeps
+from planning.patterns.ends import Cost, Ends, cheapest
+from planning.patterns.frame import framed, frozen
+from planning.patterns.lanes import Sweep, lattice_phase, sweeps
 
 Point = tuple[float, float]
 
 
-def pair_cost(entry: Point, exit_hint: Point | None, pair: tuple[Sweep, Sweep]) -> float:
+def pair_cost(ends: Ends, pair: tuple[Sweep, Sweep]) -> Cost:
     a, b = pair
-    between = math.hypot(b.first[0] - a.last[0], b.first[1] - a.last[1])
-    return detour(entry, a.first, b.last, exit_hint) + between
+    sides, transit = ends.cost(a.first, b.last)
+    return sides, transit + math.hypot(b.first[0] - a.last[0], b.first[1] - a.last[1])
 
 
-def pattern(
-    bounds: tuple[float, float, float, float],
-    entry_point: Point,
-    exit_hint: Point | None,
-    r: float,
-    origin: Point | None = None,
+def compute(
+    w: float, h: float, r: float, entry: Point, exit_hint: Point | None, phase: Point
 ) -> np.ndarray:
-    """The DOUBLE-SCAN points of one cell, in flying order."""
-    options = list(sweeps(bounds, r, origin))
+    """The DOUBLE-SCAN points of a w x h cell in its own frame, in flying order."""
+    box = (0.0, 0.0, w, h)
+    options = list(sweeps(box, r, phase))
     pairs = ((a, b) for a, b in product(options, options) if a.axis != b.axis)
-    first, second = cheapest(pairs, partial(pair_cost, entry_point, exit_hint))
-    return np.array(first.points() + second.points())
+    first, second = cheapest(pairs, partial(pair_cost, Ends(box, entry, exit_hint)))
+    return frozen(first.points() + second.points())
+
+
+pattern = framed(compute, lattice_phase)

@@ -15,7 +15,8 @@ from functools import lru_cache, partial
 
 import numpy as np
 
-from planning.patterns.ends import cheapest, detour
+from planning.patterns.ends import Cost, Ends, cheapest
+from planning.patterns.frame import framed, frozen
 
 Point = tuple[float, float]
 
@@ -61,25 +62,30 @@ def images(k: int) -> tuple[np.ndarray, ...]:
     return tuple(np.column_stack(p) for p in pairs)
 
 
+@lru_cache(maxsize=32)
+def corners(k: int) -> tuple[tuple[int, int, int, int], ...]:
+    """Each image's first and last sub-cell (column, row, column, row)."""
+    return tuple(tuple(ij[[0, -1]].ravel().tolist()) for ij in images(k))
+
+
 def ends_cost(
-    x0: float, y0: float, px: float, py: float,
-    entry: Point, exit_hint: Point | None, ij: np.ndarray,
-) -> float:  # fmt: skip
-    (a, b), (c, d) = ij[0].tolist(), ij[-1].tolist()
+    ends: Ends, x0: float, y0: float, px: float, py: float, abcd: tuple[int, int, int, int]
+) -> Cost:
+    a, b, c, d = abcd
     first = (x0 + (a + 0.5) * px, y0 + (b + 0.5) * py)
     last = (x0 + (c + 0.5) * px, y0 + (d + 0.5) * py)
-    return detour(entry, first, last, exit_hint)
+    return ends.cost(first, last)
 
 
-def pattern(
-    bounds: tuple[float, float, float, float],
-    entry_point: Point,
-    exit_hint: Point | None,
-    r: float,
+def compute(
+    w: float, h: float, r: float, entry: Point, exit_hint: Point | None, phase: None
 ) -> np.ndarray:
-    """The HILBERT points of one cell, (4^n, 2), in flying order."""
-    x0, y0, x1, y1 = (float(b) for b in bounds)
-    k = order(max(x1 - x0, y1 - y0), r)
-    px, py = (x1 - x0) / k, (y1 - y0) / k
-    ij = cheapest(images(k), partial(ends_cost, x0, y0, px, py, entry_point, exit_hint))
-    return np.column_stack([x0 + (ij[:, 0] + 0.5) * px, y0 + (ij[:, 1] + 0.5) * py])
+    """The HILBERT points of a w x h cell in its own frame, (4^n, 2), in flying order."""
+    k = order(max(w, h), r)
+    px, py = w / k, h / k
+    cost = partial(ends_cost, Ends((0.0, 0.0, w, h), entry, exit_hint), 0.0, 0.0, px, py)
+    ij = images(k)[corners(k).index(cheapest(corners(k), cost))]
+    return frozen(np.column_stack([(ij[:, 0] + 0.5) * px, (ij[:, 1] + 0.5) * py]))
+
+
+pattern = framed(compute)

@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
-from dataclasses import dataclass
+
+from planning.patterns.frame import snap
 
 Point = tuple[float, float]
 Bounds = tuple[float, float, float, float]
@@ -40,15 +41,18 @@ def offsets(lo: float, hi: float, r: float, anchor: float, margin: float = 0.0) 
     return out
 
 
-@dataclass(frozen=True)
 class Sweep:
     """One boustrophedon: lanes along `axis` (0: x, 1: y) at `across` offsets in flying order,
-    the first lane flown from `start` to `other` (coordinates along the axis), the next back."""
+    the first lane flown from `start` to `other` (coordinates along the axis), the next back.
+    A plain class with its ends computed once: a cell weighs all 8 of its sweeps."""
 
-    axis: int
-    across: tuple[float, ...]
-    start: float
-    other: float
+    __slots__ = ("axis", "across", "start", "other", "first", "last")
+
+    def __init__(self, axis: int, across: list[float], start: float, other: float) -> None:
+        self.axis, self.across, self.start, self.other = axis, across, start, other
+        end = start if len(across) % 2 == 0 else other
+        self.first = self.point(start, across[0])
+        self.last = self.point(end, across[-1])
 
     def point(self, along: float, across: float) -> Point:
         return (along, across) if self.axis == 0 else (across, along)
@@ -59,18 +63,14 @@ class Sweep:
             u, v = (self.start, self.other) if i % 2 == 0 else (self.other, self.start)
             yield self.point(u, c), self.point(v, c)
 
-    @property
-    def first(self) -> Point:
-        return self.point(self.start, self.across[0])
-
-    @property
-    def last(self) -> Point:
-        end = self.start if len(self.across) % 2 == 0 else self.other
-        return self.point(end, self.across[-1])
-
     def points(self) -> list[Point]:
         """The straight-lane polyline: every lane's two ends, in flying order."""
         return [p for lane in self.lanes() for p in lane]
+
+
+def lattice_phase(bounds: Bounds, r: float, origin: Point) -> tuple[float, float]:
+    """Where the lattice lies relative to a cell: its anchor in the cell's frame, modulo r."""
+    return (snap((origin[0] - bounds[0]) % r), snap((origin[1] - bounds[1]) % r))
 
 
 def sweeps(
@@ -85,7 +85,7 @@ def sweeps(
     x0, y0, x1, y1 = (float(b) for b in bounds)
     ox, oy = (x0, y0) if origin is None else (float(origin[0]), float(origin[1]))
     for axis, (a, b, lo, hi, anchor) in enumerate(((x0, x1, y0, y1, oy), (y0, y1, x0, x1, ox))):
-        across = tuple(offsets(lo, hi, r, anchor, margins[axis]))
+        across = offsets(lo, hi, r, anchor, margins[axis])
         for order in (across, across[::-1]):
             for start, other in ((a, b), (b, a)):
                 yield Sweep(axis, order, start, other)

@@ -17,11 +17,13 @@ from functools import lru_cache, partial
 
 import numpy as np
 
-from planning.patterns.ends import cheapest
-from planning.patterns.lanes import Sweep, sweeps
+from planning.patterns.ends import Ends, cheapest
+from planning.patterns.frame import framed, frozen
+from planning.patterns.lanes import Sweep, lattice_phase, sweeps
 from planning.patterns.scan import sweep_cost
 
 Point = tuple[float, float]
+Bounds = tuple[float, float, float, float]
 CHORD_ERROR = 0.1  # of r: the largest gap between a sampled arc and the true one
 
 
@@ -48,36 +50,42 @@ def wave(length: float, r: float, odd: bool) -> np.ndarray:
     return out
 
 
-def lane_points(s: Sweep, i: int, lo: float, hi: float, anchor: float, r: float) -> np.ndarray:
-    """Lane i of sweep s as S-curve points in flying order (straight if the cell is too narrow
-    across for a half circle: only cells narrower than 3r/4)."""
-    a, b = sorted((s.start, s.other))
+def wave_phase(bounds: Bounds, r: float, origin: Point) -> tuple[float, float, int, int]:
+    """The lattice's anchor in the cell's frame (lanes.lattice_phase) and, along x and along y,
+    the parity of the absolute index of the cell's first half circle."""
+    x0, y0, x1, y1 = bounds
+    wx, wy = ((b - a) / half_waves(b - a, r) for a, b in ((x0, x1), (y0, y1)))
+    odd_x, odd_y = round((x0 - origin[0]) / wx) % 2, round((y0 - origin[1]) / wy) % 2
+    return (*lattice_phase(bounds, r, origin), int(odd_x), int(odd_y))
+
+
+def lane_points(s: Sweep, i: int, length: float, width: float, r: float, odd: int) -> np.ndarray:
+    """Lane i of sweep s as S-curve points in flying order, in the cell's frame (straight if the
+    cell is too narrow across for a half circle: only cells narrower than 3r/4)."""
     c = s.across[i]
-    w = (b - a) / half_waves(b - a, r)
-    shape = wave(b - a, r, bool(round((a - anchor) / w) % 2))
-    if c - w / 2 < lo - 1e-9 or c + w / 2 > hi + 1e-9:
-        shape = np.array([[0.0, 0.0], [b - a, 0.0]])
-    pts = np.column_stack([a + shape[:, 0], c + shape[:, 1]])
-    if (s.start > s.other) != (i % 2 == 1):  # this lane is flown from b to a
+    radius = length / half_waves(length, r) / 2
+    shape = wave(length, r, bool(odd))
+    if c - radius < -1e-9 or c + radius > width + 1e-9:
+        shape = np.array([[0.0, 0.0], [length, 0.0]])
+    pts = np.column_stack([shape[:, 0], c + shape[:, 1]])
+    if (s.start > s.other) != (i % 2 == 1):  # this lane is flown from `length` back to 0
         pts = pts[::-1]
     return pts if s.axis == 0 else pts[:, ::-1]
 
 
-def pattern(
-    bounds: tuple[float, float, float, float],
-    entry_point: Point,
-    exit_hint: Point | None,
-    r: float,
-    origin: Point | None = None,
-) -> np.ndarray:
-    """The S-CURVES points of one cell, in flying order."""
-    x0, y0, x1, y1 = (float(v) for v in bounds)
-    ox, oy = (x0, y0) if origin is None else origin
-    margins = tuple((b - a) / half_waves(b - a, r) / 2 for a, b in ((x0, x1), (y0, y1)))
-    best = cheapest(
-        sweeps(bounds, r, origin, margins), partial(sweep_cost, entry_point, exit_hint)
-    )
-    lo, hi, anchor = (y0, y1, ox) if best.axis == 0 else (x0, x1, oy)
-    return np.concatenate(
-        [lane_points(best, i, lo, hi, anchor, r) for i in range(len(best.across))]
-    )
+def compute(
+    w: float, h: float, r: float, entry: Point, exit_hint: Point | None,
+    phase: tuple[float, float, int, int],
+) -> np.ndarray:  # fmt: skip
+    """The S-CURVES points of a w x h cell in its own frame, in flying order."""
+    box = (0.0, 0.0, w, h)
+    margins = (w / half_waves(w, r) / 2, h / half_waves(h, r) / 2)
+    options = sweeps(box, r, phase[:2], margins)
+    best = cheapest(options, partial(sweep_cost, Ends(box, entry, exit_hint)))
+    length, width = (w, h) if best.axis == 0 else (h, w)
+    odd = phase[2 + best.axis]
+    lanes = [lane_points(best, i, length, width, r, odd) for i in range(len(best.across))]
+    return frozen(np.concatenate(lanes))
+
+
+pattern = framed(compute, wave_phase)

@@ -4,7 +4,8 @@ The lanes lie on the global lane lattice (lanes.py): r/2 + j r from the grid ori
 side that is a multiple of r gets l/r lanes half a spacing from its edges, the beacon never flies
 along an edge that an obstacle may touch, and the lanes of neighbouring cells in a row are at the
 same offsets. Each lane spans the cell from edge to edge. Of the 8 sweeps the one with the least
-(entry point -> start) + (end -> exit hint) is flown (ends.py): entering at the end of the lane
+(entry point -> start) + (end -> exit hint) that starts and ends on the facing sides is
+flown (ends.py): entering at the end of the lane
 the previous cell left on, that lane is continued, so neighbours in a row join into one transect
 (the mission merges the collinear points into one leg).
 
@@ -20,27 +21,24 @@ from functools import partial
 
 import numpy as np
 
-from planning.patterns.ends import cheapest, detour
-from planning.patterns.lanes import Sweep, sweeps
+from planning.patterns.ends import Cost, Ends, cheapest
+from planning.patterns.frame import framed, frozen
+from planning.patterns.lanes import Sweep, lattice_phase, sweeps
 
 Point = tuple[float, float]
 
 
-def sweep_cost(entry: Point, exit_hint: Point | None, s: Sweep) -> float:
-    return detour(entry, s.first, s.last, exit_hint)
+def sweep_cost(ends: Ends, s: Sweep) -> Cost:
+    return ends.cost(s.first, s.last)
 
 
-def pattern(
-    bounds: tuple[float, float, float, float],
-    entry_point: Point,
-    exit_hint: Point | None,
-    r: float,
-    origin: Point | None = None,
+def compute(
+    w: float, h: float, r: float, entry: Point, exit_hint: Point | None, phase: Point
 ) -> np.ndarray:
-    """The SCAN points of one cell, (2k, 2), in flying order.
+    """The SCAN points of a w x h cell in its own frame, (2k, 2), in flying order."""
+    box = (0.0, 0.0, w, h)
+    best = cheapest(sweeps(box, r, phase), partial(sweep_cost, Ends(box, entry, exit_hint)))
+    return frozen(best.points())
 
-    Plain floats and lists: this runs once per empty cell, where numpy's per-call overhead on a
-    handful of points would dominate.
-    """
-    best = cheapest(sweeps(bounds, r, origin), partial(sweep_cost, entry_point, exit_hint))
-    return np.array(best.points())
+
+pattern = framed(compute, lattice_phase)
