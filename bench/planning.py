@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import resource
 import subprocess
 import sys
@@ -107,6 +108,37 @@ def run_case(case: str) -> dict:
     }
 
 
+def local_pattern_rows(r: float = 5.0) -> list[dict]:
+    """Every registered local pattern on the paper's scenario at 50, 25, 20 and 10 m cells, on
+    the greedy walk (the default planner): the time of the complete trajectory, and its true
+    length over the sweep limit n l^2 / r (the length of lanes r apart over the n empty cells,
+    no turns, no transits). Baseline: SCAN's time on the same walk in the same run."""
+    scene = load_scene(ROOT / "examples" / "paper_fig2.geojson")
+    ws = Workspace.from_scene(scene, scene.frame())
+    rows = []
+    for cell_size in (50.0, 25.0, 20.0, 10.0):
+        graph = build_graph(decompose(ws, cell_size))
+        walk = PLANNERS["greedy"](graph)
+        limit = graph.n * cell_size**2 / r
+        for local, pattern in PATTERNS.items():
+            times: dict[str, float] = {}
+            traj = timed(local, times, complete_trajectory, graph, walk, pattern, r)
+            rows.append({"cell_size": cell_size, "local": local, "seconds": times[local],
+                         "points": len(traj.points), "sweep_ratio": traj.length / limit})  # fmt: skip
+    return rows
+
+
+def print_local_pattern_rows(rows: list[dict]) -> None:
+    print("local patterns (paper scenario, greedy walk, r = 5 m; time ratio to SCAN's):")
+    base = {row["cell_size"]: row["seconds"] for row in rows if row["local"] == "scan"}
+    for row in rows:
+        ratio = row["seconds"] / base[row["cell_size"]] if row["cell_size"] in base else math.nan
+        print(
+            f"  {row['cell_size']:4g} m {row['local']:<12} {row['seconds']:7.3f} s {ratio:5.2f} x"
+            f"  {row['points']:7d} points  length / (n l^2/r) {row['sweep_ratio']:.3f}"
+        )
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -145,6 +177,7 @@ def main() -> int:
         print(f"  {label:<36} {value:8.3f} s  goal {goal:g} s  ratio {value / goal:.2f}")
     peak, goal = results["large"]["peak_rss_mb"], MEMORY_GOAL_MB
     print(f"  {'large: peak RSS':<36} {peak:8.0f} MB goal {goal:g} MB  ratio {peak / goal:.2f}")
+    print_local_pattern_rows(local_pattern_rows())
     return 0
 
 
