@@ -17,7 +17,6 @@ import shapely
 from geo.scene import load_scene
 from mission.build.beacon import BeaconSettings
 from mission.build.items import build_route
-from mission.cli import main
 from planning.cells import EMPTY, Grid
 from planning.graph import build_graph
 from planning.patterns import PATTERNS
@@ -26,6 +25,7 @@ from planning.pipeline import PlanOptions, decomposition, plan
 from planning.trajectory import complete_trajectory
 from planning.workspace import Workspace
 from tests.planning_checks import check_inside_empty_cells
+from tests.test_registries import run  # the CLI in-process: exit status, stdout, stderr
 
 NAMES = ("scan", "double-scan", "hilbert", "circles", "s-curves")
 # The distance from every point of the cell to the path, in units of r, as each module states it.
@@ -208,15 +208,6 @@ def test_every_pattern_stays_in_the_empty_cells_of_the_paper_scene(workspace, na
             shapely.points(gx.ravel(), gy.ravel()), path(traj.points[a : b + 1])
         )
         assert reach.max() <= COVER[name] * r + 1e-9
-
-
-def run(capsys, *argv: str) -> tuple[int, str, str]:
-    try:
-        rc = main(list(argv))
-    except SystemExit as exc:
-        rc = exc.code
-    out, err = capsys.readouterr()
-    return rc, out, err
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -2,9 +2,10 @@
 
 Both passes use SCAN's lanes on the global lattice (lanes.py), so every point of the cell is
 within r/2 of either pass and nodes see the beacon from two directions (fewer collinear virtual
-beacons). Of the 4 x 4 pairs of sweeps (first pass along x or y) the one with the least transit
-in, between the passes and out towards the next cell is flown (ends.py); the second pass starts
-where the first ended, so the pattern can leave on the side it entered whatever the lane parity.
+beacons). Of the 8 x 8 pairs of sweeps (the passes along different axes) the one that starts
+and ends on the sides facing the previous and next cell with the least transit in, between the
+passes and out towards the next cell is flown (ends.py). The leg between the passes (up to the
+cell's diagonal where the lane parity demands it) lets any pair of sides be served.
 Length: about twice SCAN's, 2 l^2/r + 2 (l - r) plus the leg between the passes.
 """
 

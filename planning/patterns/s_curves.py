@@ -4,8 +4,8 @@ Each lane is a chain of half circles of diameter w <= r/2 bulging alternately to
 the SCAN lane (radius <= r/4), sampled as points with at most r/10 chord error, so the beacon's
 positions along a lane are not collinear. The lanes are SCAN's (lanes.py, kept a radius inside
 the edges) and the bulges alternate by their absolute index along the lattice, so every lane of
-every cell has the same shape, two neighbouring lanes are one shape r apart and a lane continues
-into the next cell's lane in phase. Coverage: every point of the cell within r/2 + w/2 <= 3r/4
+every cell has the same shape, two neighbouring lanes are one shape <= r apart and a lane goes on
+in the next cell's lane in phase. Coverage: every point of the cell within r/2 + w/2 <= 3r/4
 of the path. Length: SCAN's with every lane q sin(pi/2q) times as long for q chords per half
 circle (sqrt 2 at r/4 radius and r/10 error, at most pi/2).
 """

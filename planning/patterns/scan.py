@@ -3,11 +3,11 @@
 The lanes lie on the global lane lattice (lanes.py): r/2 + j r from the grid origin, so a cell
 side that is a multiple of r gets l/r lanes half a spacing from its edges, the beacon never flies
 along an edge that an obstacle may touch, and the lanes of neighbouring cells in a row are at the
-same offsets. Each lane spans the cell from edge to edge. Of the 8 sweeps the one with the least
-(entry point -> start) + (end -> exit hint) that starts and ends on the facing sides is
-flown (ends.py): entering at the end of the lane
-the previous cell left on, that lane is continued, so neighbours in a row join into one transect
-(the mission merges the collinear points into one leg).
+same offsets. Each lane spans the cell from edge to edge. Of the 8 sweeps the one that starts and
+ends on the sides facing the previous and next cell with the least (entry point -> start) +
+(end -> exit hint) is flown (ends.py): entering at the end of the lane the previous cell left on,
+it goes on along that lane, so neighbours in a row join into transects (the mission merges the
+collinear points into one leg).
 
 One cell's pattern is k*l + (k - 1)*r long with k = l/r (l^2/r + l - r); the paper's eq. (3)
 counts l/r + 1 lanes and l/r connectors, l*(l/r + 2). Parity: k lanes starting on one side end
