@@ -2,7 +2,7 @@
 
 Both passes use SCAN's lanes on the global lattice (lanes.py), so every point of the cell is
 within r/2 of either pass and nodes see the beacon from two directions (fewer collinear virtual
-beacons). Of the 8 x 8 pairs of sweeps (the passes along different axes) the one that starts
+beacons). Of the 32 pairs of sweeps (the passes along different axes) the one that starts
 and ends on the sides facing the previous and next cell with the least transit in, between the
 passes and out towards the next cell is flown (ends.py). The leg between the passes (up to the
 cell's diagonal where the lane parity demands it) lets any pair of sides be served.
