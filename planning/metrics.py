@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from planning.graph import ConnectivityGraph
+from planning.routes.walk import walk_length
 from planning.trajectory import Trajectory
 
 
@@ -44,23 +45,48 @@ def backtracks(n: int, walk: np.ndarray) -> int:
     return len(walk) - 1 - (n - 1)
 
 
-def walk_length(graph: ConnectivityGraph, walk: np.ndarray) -> float:
-    """True centre-to-centre length of a flown walk in metres."""
-    c = graph.centres()[np.asarray(walk, dtype=np.int64)]
-    return float(np.hypot(*np.diff(c, axis=0).T).sum())
+def certified_lower_bound(graph: ConnectivityGraph, start: int | None = None) -> float:
+    """A length in metres no walk covering G (from vertex `start`, or from any) can beat.
+
+    Entry bound: every vertex but the start is first entered by a move of its own, at least as
+    long as its shortest edge, so length >= sum of those minima (without a start, less the
+    largest one); this is (n - 1) l and more wherever a cell is joined only diagonally.
+    Colour bound, 4-adjacency: colour cell (row + col) mod 2; every move changes colour, so the
+    k + 1 positions of a k-move walk alternate colours, at most ceil((k + 1) / 2) of one. To visit
+    N_a cells of colour a takes k + 1 >= 2 N_a - 1 positions, and 2 N_a if the walk starts on the
+    other colour: k >= 2 max(N_a, N_b) - 2 moves of l, and k >= 2 N_a - 1 from a start of colour b.
+    """
+    n, l = graph.n, graph.grid.cell_size
+    if n <= 1:
+        return 0.0
+    shortest = np.minimum.reduceat(graph.weights, graph.indptr[:-1])
+    entry = float(shortest.sum()) - (float(shortest.max()) if start is None else float(shortest[start]))
+    if graph.adjacency != 4:
+        return entry
+    rows, cols = graph.grid.rows_cols(graph.cells)
+    colour = (rows + cols) % 2
+    count = np.bincount(colour, minlength=2)
+    moves = 2 * int(count.max()) - 2
+    if start is not None:
+        moves = max(moves, 2 * int(count[1 - colour[start]]) - 1)
+    return max(entry, moves * l)
 
 
 def global_report(graph: ConnectivityGraph, walk: np.ndarray) -> dict[str, Any]:
-    """The global trajectory's figures: walk as cell ids, moves, backtracks, lengths."""
+    """The global trajectory's figures: walk as cell ids, moves, backtracks, lengths, eq. (1), the
+    certified lower bound on any walk from the same start and the walk's gap to it."""
     n, l = graph.n, graph.grid.cell_size
     m = backtracks(n, walk)
+    length, bound = walk_length(graph, walk), certified_lower_bound(graph, int(walk[0]))
     return {
         "walk": graph.cells[np.asarray(walk, dtype=np.int64)].tolist(),
         "moves": len(walk) - 1,
         "backtracks": m,
-        "length_m": walk_length(graph, walk),
+        "length_m": length,
         "paper_length_m": global_length(n, m, l),
         "lower_bound_m": lower_bound(n, l),
+        "certified_lower_bound_m": bound,
+        "gap_to_bound_pct": 100.0 * (length - bound) / bound if bound > 0 else 0.0,
     }
 
 

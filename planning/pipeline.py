@@ -15,8 +15,11 @@ from planning.cells import Grid, decompose, node_counts
 from planning.graph import ConnectivityGraph, build_graph
 from planning.patterns import PATTERNS
 from planning.routes import PLANNERS, Number
+from planning.routes.shortest import shortest_backtracks
 from planning.trajectory import Trajectory, complete_trajectory
 from planning.workspace import Workspace
+
+BACKTRACKS = ("parent", "shortest")  # the paper's chain of parents; shortest paths in G
 
 
 @dataclass(frozen=True)
@@ -32,6 +35,7 @@ class PlanOptions:
     adjacency: int = 8
     tolerance: float = 0.01
     planner_params: tuple[tuple[str, float], ...] = ()
+    backtrack: str = "parent"  # or "shortest": backtracks fly shortest paths in G
 
 
 @dataclass(frozen=True)
@@ -63,6 +67,10 @@ def _check(options: PlanOptions, source: str) -> dict[str, Number]:
     if options.local not in PATTERNS:
         raise InputError(
             f"{source}: unknown local pattern {options.local!r} (one of {', '.join(PATTERNS)})"
+        )
+    if options.backtrack not in BACKTRACKS:
+        raise InputError(
+            f"{source}: unknown backtrack {options.backtrack!r} (one of {', '.join(BACKTRACKS)})"
         )
     if not options.resolution > 0:
         raise InputError(f"{source}: resolution {options.resolution} m must be > 0")
@@ -120,6 +128,8 @@ def plan(
     t0 = time.perf_counter()
     try:
         walk = PLANNERS[options.planner](graph, start, **params)
+        if options.backtrack == "shortest":
+            walk = shortest_backtracks(graph, walk)
     except ValueError as exc:
         raise InputError(f"{source}: {options.planner} planner: {exc}") from None
     t1 = time.perf_counter()
@@ -132,6 +142,7 @@ def plan(
         "adjacency": graph.adjacency,
         "planner": options.planner,
         "planner_params": params,
+        "backtrack": options.backtrack,
         "start": {"cell": int(graph.cells[walk[0]]), "rule": start_rule},
         "local": options.local,
         "resolution_m": options.resolution,

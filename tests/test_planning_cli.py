@@ -10,6 +10,7 @@ from shapely.geometry import box
 
 from geo.scene import load_scene
 from mission.cli import main
+from planning.routes import PLANNERS
 from planning.workspace import Workspace
 from tests.geojson_util import feature, write_scene
 from tests.paths import MUMBAI
@@ -60,7 +61,7 @@ def test_json_reports_one_per_cell_size_and_planner(capsys, paper_scene_path):
     assert rc == 0, err
     reports = json.loads(out)
     assert [(r["cell_size_m"], r["planner"]) for r in reports] == [
-        (s, p) for s in (50.0, 20.0) for p in ("dfs", "greedy", "aca")
+        (s, p) for s in (50.0, 20.0) for p in PLANNERS
     ]
     for r in reports:
         assert KEYS <= set(r)
@@ -71,13 +72,15 @@ def test_json_reports_one_per_cell_size_and_planner(capsys, paper_scene_path):
             "length_m",
             "paper_length_m",
             "lower_bound_m",
+            "certified_lower_bound_m",
+            "gap_to_bound_pct",
         }
         assert set(r["complete"]) >= {"length_m", "paper_length_m", "paper_lower_bound_m"}
         assert set(r["timing_s"]) == {"decompose", "graph", "plan", "complete"}
         assert r["grid"]["ncols"] * r["cell_size_m"] == pytest.approx(500, abs=r["cell_size_m"])
         assert len(r["global"]["walk"]) == r["global"]["moves"] + 1
         assert len(set(r["global"]["walk"])) == r["cells"]["empty"]
-    assert reports[3]["cells"] == {"empty": 499, "mixed": 92, "full": 34}
+    assert reports[len(PLANNERS)]["cells"] == {"empty": 499, "mixed": 92, "full": 34}
 
 
 def test_tables_show_all_planners_the_bounds_and_the_papers_figures(capsys, paper_scene_path):
@@ -179,7 +182,9 @@ def test_empty_obstacle_list_is_fine(tmp_path, capsys):
     assert '"obstacle"' not in path.read_text()
     rc, out, err = run(capsys, str(path), "--cell-size", "50", "--json")
     assert rc == 0, err
-    assert [r["cells"] for r in json.loads(out)] == [{"empty": 80, "mixed": 0, "full": 0}] * 3
+    assert [r["cells"] for r in json.loads(out)] == [{"empty": 80, "mixed": 0, "full": 0}] * len(
+        PLANNERS
+    )
 
 
 def test_fix_geometry_repairs_and_reports(tmp_path, capsys):

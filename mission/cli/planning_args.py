@@ -11,7 +11,7 @@ from geo.frame import LocalFrame
 from geo.scene import Scene, load_scene
 from mission.cli.common import non_negative, positive
 from planning.patterns import PATTERNS, Pattern
-from planning.pipeline import PlanOptions
+from planning.pipeline import BACKTRACKS, PlanOptions
 from planning.routes import PLANNERS, Planner
 from planning.workspace import Workspace
 
@@ -53,6 +53,13 @@ def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = F
         metavar="NAME=VALUE",
         help="a planner parameter (repeatable); "
         + "; ".join(f"{k}: {p.describe()}" for k, p in PLANNERS.items() if p.params),
+    )
+    parser.add_argument(
+        "--backtrack",
+        choices=BACKTRACKS,
+        default=DEFAULTS.backtrack,
+        help="how a backtrack flies to the next new cell: parent (the paper's chain of parents, "
+        f"default {DEFAULTS.backtrack}) or shortest (a shortest path in the connectivity graph)",
     )
     parser.add_argument(
         "--local",
@@ -156,5 +163,6 @@ def load(args: argparse.Namespace) -> tuple[Scene, LocalFrame, Workspace, PlanOp
         adjacency=args.adjacency,
         tolerance=args.tolerance,
         planner_params=params,
+        backtrack=args.backtrack,
     )
     return scene, frame, Workspace.from_scene(scene, frame), options

@@ -19,7 +19,7 @@ from types import MappingProxyType
 import numpy as np
 
 from planning.graph import ConnectivityGraph
-from planning.routes import aca, dfs, greedy
+from planning.routes import aca, best, dfs, greedy
 
 Number = int | float
 
@@ -88,4 +88,5 @@ PLANNERS: dict[str, Planner] = {
     "dfs": Planner(dfs.plan, "DFS"),
     "greedy": Planner(greedy.plan, "greedy"),
     "aca": Planner(aca.plan, "ACA"),
+    "best": Planner(best.plan, "best"),
 }

@@ -57,3 +57,10 @@ def depth_first_walk(
                 raise disconnected(n, seen)
         walk.append(curr)
     return np.array(walk, dtype=np.int64)
+
+
+def walk_length(graph: ConnectivityGraph, walk: np.ndarray) -> float:
+    """True centre-to-centre length of a flown walk in metres."""
+    c = graph.grid.centres(graph.cells[np.asarray(walk, dtype=np.int64)])
+    return float(np.hypot(*np.diff(c, axis=0).T).sum())
+
