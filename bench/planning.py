@@ -3,13 +3,17 @@
     /work/venv/bin/python bench/planning.py
 
 Cases, each in its own process so that its peak RSS is its own:
-  paper  the paper's scenario (examples/paper_fig2.geojson) at 20 m cells;
-  large  a generated 4 km x 4 km area with 200 random convex obstacles at 10 m (~160,000 cells).
+  paper  the paper's scenario (examples/paper_fig2.geojson) at 20 m cells, and the best planner
+         at 50 / 25 / 20 m beside fast-tsp's own tour on the shortest-path closure;
+  large  a generated 4 km x 4 km area with 200 random convex obstacles at 10 m (~160,000 cells);
+  huge   a generated 10 km x 10 km area, the same density of obstacles, at 10 m (10^6 cells):
+         decompose, graph and the best planner only.
 Each case runs every registered planner (planning.routes.PLANNERS, at its default parameters) and
 every registered local pattern (planning.patterns.PATTERNS) at r = 5 m; a planner that refuses the
 graph (the ant colony above its vertex limit) is listed as skipped with its reason.
 Goals on this machine: large decompose + graph + greedy < 10 s total and < 1.5 GB peak; the ant
-colony on the paper scenario at 20 m < 5 s. Baseline, measured in the same run on the same graph:
+colony on the paper scenario at 20 m < 5 s; best < 3 s at each paper cell size; huge: decompose +
+graph + best < 60 s, < 2 GB peak, best within 5 % of (n - 1) l. Baseline, measured in the same run on the same graph:
 scipy's compiled depth-first order (a lower bound for any traversal of the graph).
 """
 
@@ -32,26 +36,91 @@ from geo.scene import load_scene  # noqa: E402
 from planning.cells import decompose  # noqa: E402
 from planning.graph import build_graph  # noqa: E402
 from planning.patterns import PATTERNS  # noqa: E402
-from planning.routes import PLANNERS  # noqa: E402
+from planning.routes import PLANNERS, best  # noqa: E402
+from planning.routes.walk import walk_length  # noqa: E402
 from planning.trajectory import complete_trajectory  # noqa: E402
 from planning.workspace import Workspace  # noqa: E402
 
-GOALS = {"large: decompose+graph+greedy": 10.0, "paper: aca": 5.0}
-MEMORY_GOAL_MB = 1536.0
+GOALS = {
+    "large: decompose+graph+greedy": 10.0,
+    "paper: aca": 5.0,
+    "paper: best (50 m)": 3.0,
+    "paper: best (25 m)": 3.0,
+    "paper: best (20 m)": 3.0,
+    "huge: decompose+graph+best": 60.0,
+}
+MEMORY_GOAL_MB = {"large": 1536.0, "huge": 2048.0}
+BEST_GOAL = 0.05  # huge: best's true length at most 5 % above (n - 1) l
+SIZES_KM = {"large": 4.0, "huge": 10.0}
 
 
-def large_workspace(seed: int = 0) -> Workspace:
-    """4 km x 4 km, 200 random convex obstacles 20-150 m across (deterministic in the seed)."""
+def large_workspace(seed: int = 0, km: float = 4.0) -> Workspace:
+    """km x km, 200 random convex obstacles 20-150 m across per 16 km^2 (deterministic in the
+    seed)."""
+    side, count = 1000.0 * km, round(200 * km * km / 16)
     rng = np.random.default_rng(seed)
-    centres = rng.uniform(0, 4000, size=(200, 2))
-    sizes = rng.uniform(20, 150, size=200)
+    centres = rng.uniform(0, side, size=(count, 2))
+    sizes = rng.uniform(20, 150, size=count)
     obstacles = [
         shapely.convex_hull(shapely.multipoints(c + s * (rng.random((6, 2)) - 0.5)))
         for c, s in zip(centres, sizes)
     ]
     return Workspace(
-        box(0, 0, 4000, 4000), np.array(obstacles, dtype=object), source=f"generated(seed={seed})"
+        box(0, 0, side, side),
+        np.array(obstacles, dtype=object),
+        source=f"generated({km:g} km, seed={seed})",
     )
+
+
+def best_rows(ws: Workspace, times: dict[str, float]) -> dict[str, dict[str, float]]:
+    """The best planner at the paper's cell sizes, and fast-tsp's own tour on the closure of the
+    same graph (the reference, same budget), as true length / (n - 1) l."""
+    rows = {}
+    for size in (50.0, 25.0, 20.0):
+        graph = build_graph(decompose(ws, size))
+        walk = timed(f"best ({size:g} m)", times, best.plan, graph)
+        tour = timed(f"fast-tsp closure tour ({size:g} m)", times, best.closure_walk, graph)
+        lower = (graph.n - 1) * size
+        rows[f"{size:g} m"] = {
+            "best": walk_length(graph, walk) / lower,
+            "fast-tsp": walk_length(graph, tour) / lower,
+            "backtracks": len(walk) - graph.n,
+        }
+    return rows
+
+
+def run_huge() -> dict:
+    """10^6 cells: decompose, graph and best, and how far best is above (n - 1) l."""
+    times: dict[str, float] = {}
+    seed = 0
+    while True:  # the paper's assumption 3, as for the large case
+        ws = large_workspace(seed, SIZES_KM["huge"])
+        grid = timed("decompose", times, decompose, ws, 10.0)
+        graph = timed("graph", times, build_graph, grid)
+        if graph.components()[0] == 1:
+            break
+        seed += 1
+    timed(
+        "baseline: scipy depth_first_order",
+        times,
+        csgraph.depth_first_order,
+        graph.matrix,
+        0,
+        directed=False,
+    )
+    walk = timed("best", times, best.plan, graph)
+    return {
+        "case": "huge",
+        "source": ws.source,
+        "cells": grid.size,
+        "vertices": graph.n,
+        "counts": grid.counts(),
+        "best_over_lower": walk_length(graph, walk) / ((graph.n - 1) * 10.0),
+        "backtracks": {"best": len(walk) - graph.n},
+        "skipped": {},
+        "times_s": times,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    }
 
 
 def timed(label: str, times: dict[str, float], fn, *args, **kwargs):
@@ -62,13 +131,15 @@ def timed(label: str, times: dict[str, float], fn, *args, **kwargs):
 
 
 def run_case(case: str) -> dict:
+    if case == "huge":
+        return run_huge()
     if case == "paper":
         scene = load_scene(ROOT / "examples" / "paper_fig2.geojson")
         ws, cell_size = Workspace.from_scene(scene, scene.frame()), 20.0
     else:
         seed = 0
         while True:  # the paper's assumption 3: retry seeds until the empty cells are connected
-            ws, cell_size = large_workspace(seed), 10.0
+            ws, cell_size = large_workspace(seed, SIZES_KM[case]), 10.0
             if build_graph(decompose(ws, cell_size)).components()[0] == 1:
                 break
             seed += 1
@@ -84,6 +155,7 @@ def run_case(case: str) -> dict:
         directed=False,
     )
     backtracks, skipped = {}, {}
+    rows = best_rows(ws, times) if case == "paper" else {}
     for name, planner in PLANNERS.items():
         try:
             walk = timed(name, times, planner, graph)
@@ -102,6 +174,7 @@ def run_case(case: str) -> dict:
         "counts": grid.counts(),
         "backtracks": backtracks,
         "skipped": skipped,
+        "best": rows,
         "times_s": times,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
@@ -110,14 +183,14 @@ def run_case(case: str) -> dict:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
-        "--case", choices=("paper", "large"), help="run one case here and print JSON"
+        "--case", choices=("paper", "large", "huge"), help="run one case here and print JSON"
     )
     args = parser.parse_args()
     if args.case:
         print(json.dumps(run_case(args.case)))
         return 0
     results = {}
-    for case in ("paper", "large"):
+    for case in ("paper", "large", "huge"):
         out = subprocess.run(
             [sys.executable, __file__, "--case", case], check=True, capture_output=True, text=True
         )
@@ -129,22 +202,35 @@ def main() -> int:
             f"{case}: {r['source']}, {r['cells']} cells, {r['vertices']} empty, {r['counts']}, "
             f"backtracks {r['backtracks']}, peak RSS {r['peak_rss_mb']:.0f} MB"
         )
+        for size, row in r.get("best", {}).items():
+            print(
+                f"  best at {size}: {row['best']:.4f} x (n-1) l, fast-tsp's closure tour "
+                f"{row['fast-tsp']:.4f}, ratio {row['best'] / row['fast-tsp']:.4f}, "
+                f"{row['backtracks']} backtracks"
+            )
+        if "best_over_lower" in r:
+            print(f"  best: {r['best_over_lower']:.4f} x (n-1) l  goal {1 + BEST_GOAL:g}")
         for name, why in r["skipped"].items():
             print(f"  {name:<36} skipped: {why}")
         for label, seconds in t.items():
             ratio = f"{seconds / base:8.1f} x baseline" if not label.startswith("baseline") else ""
             print(f"  {label:<36} {seconds:8.3f} s  {ratio}")
     large, paper = results["large"]["times_s"], results["paper"]["times_s"]
+    huge = results["huge"]["times_s"]
     measured = {
         "large: decompose+graph+greedy": large["decompose"] + large["graph"] + large["greedy"],
         "paper: aca": paper["aca"],
+        **{f"paper: best ({s:g} m)": paper[f"best ({s:g} m)"] for s in (50.0, 25.0, 20.0)},
+        "huge: decompose+graph+best": huge["decompose"] + huge["graph"] + huge["best"],
     }
     print("goals:")
     for label, goal in GOALS.items():
         value = measured[label]
         print(f"  {label:<36} {value:8.3f} s  goal {goal:g} s  ratio {value / goal:.2f}")
-    peak, goal = results["large"]["peak_rss_mb"], MEMORY_GOAL_MB
-    print(f"  {'large: peak RSS':<36} {peak:8.0f} MB goal {goal:g} MB  ratio {peak / goal:.2f}")
+    for case, goal in MEMORY_GOAL_MB.items():
+        peak = results[case]["peak_rss_mb"]
+        label = f"{case}: peak RSS"
+        print(f"  {label:<36} {peak:8.0f} MB goal {goal:g} MB  ratio {peak / goal:.2f}")
     return 0
 
 

@@ -223,3 +223,19 @@ def test_scene_anywhere_on_earth_decomposes_like_a_metric_rectangle(
     res = plan(ws, PlanOptions(cell_size=l, planner="dfs", resolution=l / 4))
     assert res.report["cells"] == {"empty": cols * rows, "mixed": 0, "full": 0}
     check_walk(res.grid, res.graph.cells[res.walk].tolist(), 8)
+
+
+@FAST
+@given(area=polygons(0.0, 400.0), obstacles=obstacles(), l=st.floats(8.0, 60.0))
+def test_best_on_random_scenes_is_valid_and_never_longer_than_greedy(area, obstacles, l):
+    ws = Workspace(area, np.array(obstacles, dtype=object), source="random")
+    x0, y0, x1, y1 = area.bounds
+    assume(l <= min(x1 - x0, y1 - y0))
+    graph = build_graph(decompose(ws, l))
+    assume(graph.n > 0 and graph.components()[0] == 1)
+    greedy, best = (plan(ws, PlanOptions(cell_size=l, planner=p)) for p in ("greedy", "best"))
+    check_walk(best.grid, best.report["global"]["walk"], 8)
+    assert best.report["global"]["length_m"] <= greedy.report["global"]["length_m"] + 1e-9
+    for r in (greedy, best):
+        g = r.report["global"]
+        assert g["certified_lower_bound_m"] <= g["length_m"] + 1e-9

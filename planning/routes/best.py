@@ -37,7 +37,7 @@ BAND = 48  # columns per band of the sweep: branches around an obstacle stay thi
 
 def plan(graph: ConnectivityGraph, start: int | None = None, *, seconds: float = 1.0) -> np.ndarray:
     """Shortest flown walk from `start` (default: free, the solver picks both ends). `seconds` is
-    fast-tsp's budget on the largest closures, less on smaller ones (0.05 s at the least)."""
+    fast-tsp's budget on the largest closures (see closure_walk)."""
     first = check_start(graph, start, 0)
     count, labels = graph.components()
     if count > 1:
@@ -48,16 +48,20 @@ def plan(graph: ConnectivityGraph, start: int | None = None, *, seconds: float =
     if seconds <= 0:
         raise ValueError(f"parameter seconds={seconds:g} (fast-tsp's budget) must be > 0")
     if graph.n <= CLOSURE_MAX:
-        ours = _closure_walk(graph, first, max(0.05, seconds * min(1.0, graph.n / CLOSURE_MAX)))
+        ours = closure_walk(graph, first, seconds)
     else:
         ours = join(graph, sweep_order(graph, first))
     candidates = [ours, dfs.plan(graph, first), greedy.plan(graph, first)]
     return min(candidates, key=lambda w: walk_length(graph, w))
 
 
-def _closure_walk(graph: ConnectivityGraph, start: int | None, seconds: float) -> np.ndarray:
-    """fast-tsp's open path on the closure of G, flown along the closure's shortest paths."""
+def closure_walk(
+    graph: ConnectivityGraph, start: int | None = None, seconds: float = 1.0
+) -> np.ndarray:
+    """fast-tsp's open path on the closure of G, flown along the closure's shortest paths; its
+    budget is `seconds` at CLOSURE_MAX vertices, in proportion below (0.05 s at the least)."""
     n, l = graph.n, graph.grid.cell_size
+    seconds = max(0.05, seconds * min(1.0, n / CLOSURE_MAX))
     dist, pred = csgraph.shortest_path(
         graph.matrix, method="D", directed=False, return_predecessors=True
     )
