@@ -72,6 +72,18 @@ def large_workspace(seed: int = 0, km: float = 4.0) -> Workspace:
     )
 
 
+def baseline(graph, times: dict[str, float]) -> None:
+    """The baseline every time is printed against: scipy's compiled depth-first order."""
+    timed(
+        "baseline: scipy depth_first_order",
+        times,
+        csgraph.depth_first_order,
+        graph.matrix,
+        0,
+        directed=False,
+    )
+
+
 def best_rows(ws: Workspace, times: dict[str, float]) -> dict[str, dict[str, float]]:
     """The best planner at the paper's cell sizes, and fast-tsp's own tour on the closure of the
     same graph (the reference, same budget), as true length / (n - 1) l."""
@@ -100,14 +112,7 @@ def run_huge() -> dict:
         if graph.components()[0] == 1:
             break
         seed += 1
-    timed(
-        "baseline: scipy depth_first_order",
-        times,
-        csgraph.depth_first_order,
-        graph.matrix,
-        0,
-        directed=False,
-    )
+    baseline(graph, times)
     walk = timed("best", times, best.plan, graph)
     return {
         "case": "huge",
@@ -146,14 +151,7 @@ def run_case(case: str) -> dict:
     times: dict[str, float] = {}
     grid = timed("decompose", times, decompose, ws, cell_size)
     graph = timed("graph", times, build_graph, grid)
-    timed(
-        "baseline: scipy depth_first_order",
-        times,
-        csgraph.depth_first_order,
-        graph.matrix,
-        0,
-        directed=False,
-    )
+    baseline(graph, times)
     backtracks, skipped = {}, {}
     rows = best_rows(ws, times) if case == "paper" else {}
     for name, planner in PLANNERS.items():

@@ -19,7 +19,7 @@ from planning.routes.shortest import join, shortest_backtracks
 from planning.routes.walk import walk_length
 from planning.workspace import Workspace
 from tests.planning_checks import check_walk
-from tests.test_planning_properties import grids
+from tests.test_planning_properties import grids, largest_component
 
 FAST = settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 WITHIN = {50.0: 0.04, 25.0: 0.01, 20.0: 0.01}  # the issue's goals for best over (n - 1) l
@@ -76,17 +76,12 @@ def brute_force_shortest(graph, start: int) -> tuple[float, int]:
 
 @st.composite
 def small_grids(draw):
+    """grids() cut to their first 12 empty cells (then the largest connected part of those)."""
     grid, adjacency = draw(grids())
-    cells = np.flatnonzero(grid.states == EMPTY)
-    keep = cells[:12]  # a connected prefix is not guaranteed: re-take the largest component
     states = np.full_like(grid.states, MIXED)
-    states[keep] = EMPTY
+    states[np.flatnonzero(grid.states == EMPTY)[:12]] = EMPTY
     small = Grid(grid.origin, grid.cell_size, grid.ncols, grid.nrows, states)
-    count, labels = build_graph(small, adjacency).components()
-    part = np.flatnonzero(states == EMPTY)[labels == np.bincount(labels).argmax()]
-    states = np.full_like(states, MIXED)
-    states[part] = EMPTY
-    return Grid(grid.origin, grid.cell_size, grid.ncols, grid.nrows, states), adjacency
+    return largest_component(small, adjacency), adjacency
 
 
 @FAST

@@ -41,15 +41,19 @@ def grids(draw, connected: bool = True) -> tuple[Grid, int]:
     assume(mask.any())
     states = np.where(mask, EMPTY, MIXED).astype(np.int8)
     grid = Grid((draw(st.floats(-1e4, 1e4)), draw(st.floats(-1e4, 1e4))), l, ncols, nrows, states)
-    count, labels = build_graph(grid, adjacency).components()
     if connected:
-        keep = np.flatnonzero(states == EMPTY)[labels == np.bincount(labels).argmax()]
-        states = np.full_like(states, MIXED)
-        states[keep] = EMPTY
-        grid = Grid(grid.origin, l, ncols, nrows, states)
-    else:
-        assume(count > 1)
+        return largest_component(grid, adjacency), adjacency
+    assume(build_graph(grid, adjacency).components()[0] > 1)
     return grid, adjacency
+
+
+def largest_component(grid: Grid, adjacency: int) -> Grid:
+    """The grid with only the largest connected part of its empty cells left empty."""
+    labels = build_graph(grid, adjacency).components()[1]
+    keep = np.flatnonzero(grid.states == EMPTY)[labels == np.bincount(labels).argmax()]
+    states = np.full_like(grid.states, MIXED)
+    states[keep] = EMPTY
+    return Grid(grid.origin, grid.cell_size, grid.ncols, grid.nrows, states)
 
 
 @FAST
@@ -141,12 +145,17 @@ def obstacles():
     )
 
 
+def random_workspace(area: Polygon, obstacles: list[Polygon], l: float) -> Workspace:
+    """The workspace of a drawn area and obstacles; rejects cells wider than the area."""
+    x0, y0, x1, y1 = area.bounds
+    assume(l <= min(x1 - x0, y1 - y0))
+    return Workspace(area, np.array(obstacles, dtype=object), source="random")
+
+
 @FAST
 @given(area=polygons(0.0, 400.0), obstacles=obstacles(), l=st.floats(8.0, 60.0))
 def test_random_areas_counts_add_up_and_walks_are_valid(area, obstacles, l):
-    ws = Workspace(area, np.array(obstacles, dtype=object), source="random")
-    x0, y0, x1, y1 = area.bounds
-    assume(l <= min(x1 - x0, y1 - y0))
+    ws = random_workspace(area, obstacles, l)
     grid = decompose(ws, l)
     counts = grid.counts()
     boxes = grid.boxes(np.arange(grid.size))
@@ -228,9 +237,7 @@ def test_scene_anywhere_on_earth_decomposes_like_a_metric_rectangle(
 @FAST
 @given(area=polygons(0.0, 400.0), obstacles=obstacles(), l=st.floats(8.0, 60.0))
 def test_best_on_random_scenes_is_valid_and_never_longer_than_greedy(area, obstacles, l):
-    ws = Workspace(area, np.array(obstacles, dtype=object), source="random")
-    x0, y0, x1, y1 = area.bounds
-    assume(l <= min(x1 - x0, y1 - y0))
+    ws = random_workspace(area, obstacles, l)
     graph = build_graph(decompose(ws, l))
     assume(graph.n > 0 and graph.components()[0] == 1)
     greedy, best = (plan(ws, PlanOptions(cell_size=l, planner=p)) for p in ("greedy", "best"))

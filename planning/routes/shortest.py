@@ -95,7 +95,7 @@ def join(
 ) -> np.ndarray:
     """The flown walk through `order`: each move between non-adjacent consecutive vertices becomes
     path(a, b), a shortest path in G (default: ShortestPaths(graph).path). Every vertex of G is an
-    empty cell, so a path may pass over any of them."""
+    empty cell, so a path may pass over any of them; the walk ends where every vertex is seen."""
     order = np.asarray(order, dtype=np.int64)
     jumps = np.flatnonzero(~adjacent(graph, order[:-1], order[1:]))
     if jumps.size == 0:
@@ -107,7 +107,9 @@ def join(
         pieces.append(path(int(order[j]), int(order[j + 1]))[:-1])
         last = j + 1
     pieces.append(order[last:])
-    return np.concatenate(pieces)
+    walk = np.concatenate(pieces)
+    # a path may pass over cells the order reaches later, the last ones too: stop at the last new
+    return walk[: int(first_visits(walk).max()) + 1]
 
 
 def first_visits(walk: np.ndarray) -> np.ndarray:
