@@ -17,9 +17,12 @@ from planning.freepaths import free_paths
 from planning.graph import ConnectivityGraph, build_graph
 from planning.patterns import PATTERNS
 from planning.routes import PLANNERS, Number
+from planning.routes.shortest import shortest_backtracks
 from planning.trajectory import Trajectory, complete_trajectory
 from planning.transits import default_home, entry
 from planning.workspace import Workspace
+
+BACKTRACKS = ("parent", "shortest")  # the paper's chain of parents; shortest paths in G
 
 
 @dataclass(frozen=True)
@@ -36,6 +39,7 @@ class PlanOptions:
     tolerance: float = 0.01
     planner_params: tuple[tuple[str, float], ...] = ()
     min_pocket: float = 0.0  # m^2: smaller components of empty cells are left out
+    backtrack: str = "parent"  # or "shortest": backtracks fly shortest paths in G
 
 
 @dataclass(frozen=True)
@@ -67,6 +71,10 @@ def _check(options: PlanOptions, source: str) -> dict[str, Number]:
     if options.local not in PATTERNS:
         raise InputError(
             f"{source}: unknown local pattern {options.local!r} (one of {', '.join(PATTERNS)})"
+        )
+    if options.backtrack not in BACKTRACKS:
+        raise InputError(
+            f"{source}: unknown backtrack {options.backtrack!r} (one of {', '.join(BACKTRACKS)})"
         )
     if not options.resolution > 0:
         raise InputError(f"{source}: resolution {options.resolution} m must be > 0")
@@ -129,6 +137,7 @@ def plan(
         "adjacency": graph.adjacency,
         "planner": options.planner,
         "planner_params": params,
+        "backtrack": options.backtrack,
         "start": {"cell": int(graph.cells[walk[0]]), "rule": start_rule},
         "local": options.local,
         "resolution_m": options.resolution,
@@ -179,6 +188,8 @@ def _plan_components(
         t0 = time.perf_counter()
         try:
             w = PLANNERS[options.planner](sub, start, **params)
+            if options.backtrack == "shortest":
+                w = shortest_backtracks(sub, w)
         except ValueError as exc:
             raise InputError(f"{source}: {options.planner} planner: {exc}") from None
         t1 = time.perf_counter()
