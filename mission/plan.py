@@ -64,7 +64,8 @@ DEFAULT_CLEARANCE_M = 3.0
 class MissionOptions:
     """Everything a user chooses; each field's defaults are those of `mission-gen plan`."""
 
-    planning: PlanOptions = field(default_factory=PlanOptions)
+    # backtracks fly shortest paths (the paper's planners as written: PlanOptions' "parent")
+    planning: PlanOptions = field(default_factory=lambda: PlanOptions(backtrack="shortest"))
     flight: FlightSettings = field(default_factory=FlightSettings)
     beacon: BeaconSettings = field(default_factory=BeaconSettings)  # every: None = resolution
     limits: Limits = field(default_factory=Limits)  # max_items: None = the firmware's store

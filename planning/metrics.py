@@ -55,10 +55,14 @@ def certified_lower_bound(graph: ConnectivityGraph, start: int | None = None) ->
     k + 1 positions of a k-move walk alternate colours, at most ceil((k + 1) / 2) of one. To visit
     N_a cells of colour a takes k + 1 >= 2 N_a - 1 positions, and 2 N_a if the walk starts on the
     other colour: k >= 2 max(N_a, N_b) - 2 moves of l, and k >= 2 N_a - 1 from a start of colour b.
+    A G of several components is flown with joins through C_free (planning.components), which
+    may enter any cell from any colour: then only (n - 1) l holds (distinct centres are l apart).
     """
     n, l = graph.n, graph.grid.cell_size
     if n <= 1:
         return 0.0
+    if graph.components()[0] > 1:
+        return (n - 1) * l
     shortest = np.minimum.reduceat(graph.weights, graph.indptr[:-1])
     entry = float(shortest.sum()) - (float(shortest.max()) if start is None else float(shortest[start]))
     if graph.adjacency != 4:

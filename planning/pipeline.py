@@ -32,14 +32,14 @@ class PlanOptions:
     one; every parameter not named keeps the planner's default (routes.PLANNERS[...].params)."""
 
     cell_size: float = 25.0
-    planner: str = "greedy"
+    planner: str = "best"  # the shortest walk we know; the paper's are dfs, greedy, aca
     local: str = "scan"
     resolution: float = 5.0
     adjacency: int = 8
     tolerance: float = 0.01
     planner_params: tuple[tuple[str, float], ...] = ()
     min_pocket: float = 0.0  # m^2: smaller components of empty cells are left out
-    backtrack: str = "parent"  # or "shortest": backtracks fly shortest paths in G
+    backtrack: str = "parent"  # the paper's chain of parents; "shortest": shortest paths in G
 
 
 @dataclass(frozen=True)

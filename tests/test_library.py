@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import re
 import shutil
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +29,7 @@ from planning.transits import default_home
 from planning.workspace import Workspace
 from tests.paths import EXAMPLE, ROOT
 
-FAST = PlanOptions(cell_size=50.0, resolution=25.0)
+FAST = replace(MissionOptions().planning, cell_size=50.0, resolution=25.0)  # plan's defaults
 
 
 def readme_example() -> str:
@@ -125,7 +126,9 @@ def test_the_cli_prints_the_library_report(tmp_path: Path, capsys) -> None:
     """`plan --json` is plan_mission + write: the same report, the same files."""
     base = tmp_path / "lib" / "m"
     base.parent.mkdir()
-    options = MissionOptions(planning=FAST, flight=FlightSettings(altitude=42.0), fence=False)
+    # greedy: deterministic (best's fast-tsp search is time-budgeted, so its tour may vary)
+    planning = replace(FAST, planner="greedy")
+    options = MissionOptions(planning=planning, flight=FlightSettings(altitude=42.0), fence=False)
     library = plan_mission(EXAMPLE, options).write(base, ("plan", "waypoints")).to_json()
     out = tmp_path / "cli" / "m.plan"
     out.parent.mkdir()
@@ -142,6 +145,8 @@ def test_the_cli_prints_the_library_report(tmp_path: Path, capsys) -> None:
                 "--altitude",
                 "42",
                 "--no-fence",
+                "--planner",
+                "greedy",
                 "--format",
                 "plan",
                 "waypoints",

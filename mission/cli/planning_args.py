@@ -10,13 +10,14 @@ from geo.errors import InputError
 from geo.frame import LocalFrame
 from geo.scene import Scene, load_scene
 from mission.cli.common import non_negative, positive
-from mission.plan import DEFAULT_CLEARANCE_M
+from mission.plan import DEFAULT_CLEARANCE_M, MissionOptions
 from planning.patterns import PATTERNS, Pattern
 from planning.pipeline import BACKTRACKS, PlanOptions
 from planning.routes import PLANNERS, Planner
 from planning.workspace import Workspace
 
 DEFAULTS = PlanOptions()
+MISSION_DEFAULTS = MissionOptions()  # plan's defaults, where they differ from compare's
 
 
 def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = False) -> None:
@@ -58,9 +59,11 @@ def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = F
     parser.add_argument(
         "--backtrack",
         choices=BACKTRACKS,
-        default=DEFAULTS.backtrack,
-        help="how a backtrack flies to the next new cell: parent (the paper's chain of parents, "
-        f"default {DEFAULTS.backtrack}) or shortest (a shortest path in the connectivity graph)",
+        default="parent" if several else MISSION_DEFAULTS.planning.backtrack,
+        help="how a backtrack flies to the next new cell: parent (the paper's chain of parents"
+        + (", default)" if several else ")")
+        + " or shortest (a shortest path in the connectivity graph"
+        + (")" if several else ", default)"),
     )
     parser.add_argument(
         "--local",
