@@ -12,9 +12,10 @@ import pytest
 
 from mission.commands import FENCE, MISSION
 from mission.firmware import FIRMWARES
-from mission.fly.autopilot import MockAutopilot, check_item
+from mission.fly.acceptance import check_item
+from mission.fly.autopilot import MockAutopilot
 from mission.fly.link import Link
-from mission.fly.protocol import GIVE_UP_S, REREQUEST_MAX_S, MissionServer, WireItem
+from mission.fly.protocol import MissionServer, WireItem
 from mission.mavlink_env import mavutil
 
 mavlink = mavutil().mavlink
@@ -102,12 +103,15 @@ def server():
     sent: list = []
     commits: list = []
     encoder = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    px4 = FIRMWARES["px4"]
     srv = MissionServer(
         encoder,
-        sent.append,
-        lambda kind, item: check_item(FIRMWARES["px4"], kind, item),
+        lambda msg, to: sent.append(msg),
+        lambda kind, item, count: check_item(px4, kind, item, count),
         {MISSION: 5, FENCE: 3, 2: 2},
+        px4.protocol,
         commits.append,
+        lambda severity, text: None,
         clock,
     )
     return srv, sent, commits, clock, Ground()
@@ -127,10 +131,10 @@ def test_upload_rerequests_a_lost_item_and_commits_only_at_the_end(server):
     srv.handle(gcs.item(0))
     assert _requests(sent) == [0, 1]
     # item 1 is lost: nothing happens before the re-request timeout, then seq 1 again
-    clock.t += srv.rerequest_s / 2
+    clock.t += srv.rules.rerequest_s / 2
     srv.poll()
     assert _requests(sent) == [0, 1]
-    clock.t += srv.rerequest_s
+    clock.t += srv.rules.rerequest_s
     srv.poll()
     assert _requests(sent) == [0, 1, 1]
     srv.handle(gcs.item(0))  # a stray duplicate is ignored
@@ -153,30 +157,15 @@ def test_an_abandoned_upload_keeps_the_previous_mission(server):
     srv.handle(gcs(gcs.mav.mission_count_encode(1, 1, 4, MISSION)))
     srv.handle(gcs.item(0, lat=35.0))
     srv.handle(gcs.item(1, lat=35.0))
-    for _ in range(int(GIVE_UP_S / srv.rerequest_s) + 5):
-        clock.t += srv.rerequest_s * 1.01
+    for _ in range(int(srv.rules.give_up_s / srv.rules.rerequest_s) + 5):
+        clock.t += srv.rules.rerequest_s * 1.01
         srv.poll()
     assert _acks(sent)[-1] == mavlink.MAV_MISSION_OPERATION_CANCELLED
     assert srv.stored[MISSION] == old  # never half of the new one
     n = len(_requests(sent))
-    clock.t += 10 * srv.rerequest_s
+    clock.t += 10 * srv.rules.rerequest_s
     srv.poll()
     assert len(_requests(sent)) == n  # given up: no more requests
-
-
-def test_the_rerequest_timeout_follows_the_round_trip(server):
-    srv, sent, commits, clock, gcs = server
-    srv._capacity[MISSION] = 20
-    first = srv.rerequest_s
-    srv.handle(gcs(gcs.mav.mission_count_encode(1, 1, 20, MISSION)))
-    for seq in range(12):  # a slow ground station: every item comes 0.2 s after its request
-        clock.t += 0.2
-        srv.handle(gcs.item(seq))
-    assert first < 0.2 < 0.4 < srv.rerequest_s <= REREQUEST_MAX_S
-    requests = len(_requests(sent))
-    clock.t += 0.3
-    srv.poll()
-    assert len(_requests(sent)) == requests  # an item 0.3 s late is not asked for again
 
 
 def test_the_ground_station_can_cancel_an_upload(server):
@@ -186,7 +175,7 @@ def test_the_ground_station_can_cancel_an_upload(server):
         gcs(gcs.mav.mission_ack_encode(1, 1, mavlink.MAV_MISSION_OPERATION_CANCELLED, MISSION))
     )
     n = len(_requests(sent))
-    clock.t += 3 * srv.rerequest_s
+    clock.t += 3 * srv.rules.rerequest_s
     srv.poll()
     assert len(_requests(sent)) == n and commits == []
 
@@ -226,11 +215,11 @@ def _wire(command: int, frame: int, params=(0.0, 0.0, 0.0, 0.0), lat: float = 36
             mavlink.MAV_MISSION_ACCEPTED,
         ),
         ("px4", _wire(mavlink.MAV_CMD_DO_SET_RELAY, 2), MISSION, mavlink.MAV_MISSION_UNSUPPORTED),
-        (
+        (  # mavlink_mission.cpp: a global frame takes only commands with a position
             "px4",
             _wire(mavlink.MAV_CMD_DO_DIGICAM_CONTROL, 3),
             MISSION,
-            mavlink.MAV_MISSION_UNSUPPORTED_FRAME,
+            mavlink.MAV_MISSION_UNSUPPORTED,
         ),
         (
             "ardupilot",
@@ -258,7 +247,7 @@ def _wire(command: int, frame: int, params=(0.0, 0.0, 0.0, 0.0), lat: float = 36
     ],
 )
 def test_item_checks_follow_the_firmware(autopilot, item, kind, expected):
-    assert check_item(FIRMWARES[autopilot], kind, item) == expected
+    assert check_item(FIRMWARES[autopilot], kind, item, 5) == expected
 
 
 def test_download_answers_int_and_legacy_requests(server):
@@ -289,7 +278,9 @@ def test_clear_all_empties_every_list(server):
         (FENCE, mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION),
     ):
         srv.handle(gcs(gcs.mav.mission_count_encode(1, 1, 1, kind)))
-        srv.handle(gcs.item(0, command=command, frame=3 if kind == MISSION else 0, kind=kind))
+        vertices = (3, 0, 0, 0)  # PX4 refuses a polygon vertex of fewer than 3
+        srv.handle(gcs.item(0, command=command, frame=3 if kind == MISSION else 0, kind=kind,
+                            params=vertices))
     assert len(srv.stored[MISSION]) == len(srv.stored[FENCE]) == 1
     srv.handle(gcs(gcs.mav.mission_clear_all_encode(1, 1, mavlink.MAV_MISSION_TYPE_ALL)))
     assert srv.stored[MISSION] == srv.stored[FENCE] == ()
@@ -320,10 +311,10 @@ def test_a_vehicle_without_a_position_cannot_arm_and_reports_no_fix():
         _command(ap, conn, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
         == mavlink.MAV_RESULT_TEMPORARILY_REJECTED
     )
-    gps = ap._message("GPS_RAW_INT")
-    pos = ap._message("GLOBAL_POSITION_INT")
+    gps = ap.stream("GPS_RAW_INT")
+    pos = ap.stream("GLOBAL_POSITION_INT")
     assert gps.fix_type < 2 and (pos.lat, pos.lon) == (0, 0)
-    assert ap._message("HOME_POSITION") is None
+    assert ap.stream("HOME_POSITION") is None
 
 
 def test_arm_mode_and_start_follow_ardupilot():
@@ -332,14 +323,14 @@ def test_arm_mode_and_start_follow_ardupilot():
         _command(ap, conn, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mavlink.MAV_RESULT_ACCEPTED
     )
     assert ap.vehicle.armed
-    beat = ap._heartbeat()
+    beat = ap.stream("HEARTBEAT")
     assert beat.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED
     assert (
         beat.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA and beat.custom_mode == 0
     )  # STABILIZE
     # DO_SET_MODE with ArduPilot's custom mode 6 is RTL; an unknown number is refused
     assert _command(ap, conn, mavlink.MAV_CMD_DO_SET_MODE, 1, 6) == mavlink.MAV_RESULT_ACCEPTED
-    assert ap.vehicle.mode == "RTL" and ap._heartbeat().custom_mode == 6
+    assert ap.vehicle.mode == "RTL" and ap.stream("HEARTBEAT").custom_mode == 6
     assert _command(ap, conn, mavlink.MAV_CMD_DO_SET_MODE, 1, 77) == mavlink.MAV_RESULT_DENIED
     # no mission: AUTO and MISSION_START are refused
     assert _command(ap, conn, mavlink.MAV_CMD_DO_SET_MODE, 1, 3) == mavlink.MAV_RESULT_DENIED
@@ -353,8 +344,8 @@ def test_px4_modes_are_main_and_sub_modes():
         _command(ap, conn, mavlink.MAV_CMD_DO_SET_MODE, 1, 4, 5) == mavlink.MAV_RESULT_ACCEPTED
     )  # AUTO.RTL
     assert ap.vehicle.mode == "RTL"
-    assert ap._heartbeat().custom_mode == (4 << 16) | (5 << 24)
-    assert ap._heartbeat().autopilot == mavlink.MAV_AUTOPILOT_PX4
+    assert ap.stream("HEARTBEAT").custom_mode == (4 << 16) | (5 << 24)
+    assert ap.stream("HEARTBEAT").autopilot == mavlink.MAV_AUTOPILOT_PX4
 
 
 def test_autopilot_version_and_requested_messages():
@@ -413,7 +404,7 @@ def test_a_mission_upload_places_a_vehicle_without_position_at_its_home():
     ap._dispatch(gcs.item(1, command=22))
     assert ap.vehicle is not None
     assert ap.vehicle.home[:2] == pytest.approx((35.5, 119.5))
-    assert ap._message("GPS_RAW_INT").fix_type == 3
+    assert ap.stream("GPS_RAW_INT").fix_type == 3
 
 
 def test_link_loss_is_seeded_and_both_ways():

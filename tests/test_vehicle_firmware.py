@@ -17,7 +17,7 @@ from mission.mavlink_env import mavutil
 from tests.vehicle_util import TAKEOFF, WAYPOINT, mission, nav
 
 _PREFIXES = {"FRAME_": "MAV_FRAME_", "MODE_FLAG_": "MAV_MODE_FLAG_", "AUTOPILOT_": "MAV_AUTOPILOT_",
-             "TYPE_": "MAV_TYPE_"}
+             "TYPE_": "MAV_TYPE_", "MISSION_RESULT_": "MAV_MISSION_", "PARAM_TYPE_": "MAV_PARAM_TYPE_"}
 
 
 def test_every_mavlink_number_is_pymavlinks() -> None:
@@ -69,18 +69,22 @@ def test_nan_only_where_ardupilot_sanity_check_params_allows_it() -> None:
     assert ap.bad_nan_param(cmd.NAV_VTOL_LAND, (0, 0, nan, nan)) is None
     assert ap.bad_nan_param(cmd.NAV_WAYPOINT, (nan, 0, 0, 0)) == 1
     assert ap.bad_nan_param(cmd.DO_CHANGE_SPEED, (1, math.inf, 0, 0)) == 2
+    # mavlink_mission.cpp parse_mavlink_mission_item() checks no NaN
     assert px4.bad_nan_param(cmd.NAV_LOITER_TIME, (0, 0, 0, nan)) is None
-    assert px4.bad_nan_param(cmd.DO_DIGICAM_CONTROL, (0, 0, 0, nan)) == 4
+    assert px4.bad_nan_param(cmd.DO_DIGICAM_CONTROL, (nan, 0, 0, nan)) is None
 
 
 def test_px4_refuses_ardupilot_only_commands_and_positionless_items_outside_frame_2() -> None:
     ap, px4 = FIRMWARES["ardupilot"], FIRMWARES["px4"]
     assert cmd.DO_SET_RELAY in px4.refused and cmd.DO_SET_RELAY not in ap.refused
     assert cmd.USER_1 in px4.refused and cmd.USER_1 in ap.refused
-    assert not px4.accepts_frame(cmd.DO_DIGICAM_CONTROL, cmd.FRAME_GLOBAL_RELATIVE_ALT)
-    assert px4.accepts_frame(cmd.DO_DIGICAM_CONTROL, cmd.FRAME_MISSION)
-    assert ap.accepts_frame(cmd.DO_DIGICAM_CONTROL, cmd.FRAME_GLOBAL_RELATIVE_ALT)
-    assert not ap.accepts_frame(cmd.NAV_WAYPOINT, cmd.FRAME_LOCAL_NED)
+    assert cmd.DO_DIGICAM_CONTROL not in px4.position_commands
+    assert cmd.DO_DIGICAM_CONTROL in px4.positionless_commands
+    assert cmd.FRAME_GLOBAL_RELATIVE_ALT in px4.position_frames
+    assert px4.positionless_frames == {cmd.FRAME_MISSION}
+    assert ap.positionless_frames is None  # ArduPilot checks the frame of positions only
+    assert cmd.NAV_WAYPOINT in ap.position_commands
+    assert cmd.FRAME_LOCAL_NED not in ap.position_frames
     assert BEACON_MESSAGES == {"CAMERA_FEEDBACK", "CAMERA_TRIGGER", "RELAY_STATUS", "SERVO_OUTPUT_RAW"}
 
 

@@ -7,6 +7,7 @@ on it. The default URL sends to 127.0.0.1:14550, where ground stations listen.
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 import threading
@@ -145,12 +146,16 @@ def run(args: argparse.Namespace) -> int:
 
     if args.tlog:
         check_writable(args.tlog)
-    if args.gps_noise < 0:
-        raise InputError(f"--gps-noise {args.gps_noise:g}: must be >= 0")
+    if not 0 <= args.gps_noise < math.inf:
+        raise InputError(f"--gps-noise {args.gps_noise:g}: must be a finite number >= 0")
+    if not all(math.isfinite(w) for w in args.wind):
+        raise InputError(f"--wind {','.join(f'{w:g}' for w in args.wind)}: must be finite numbers")
+    if not args.speed <= VehicleParams.max_speed:
+        raise InputError(f"--speed {args.speed:g}: above the airframe's {VehicleParams.max_speed:g} m/s")
     home = None
     if args.home is not None:
         lat, lon, *alt = args.home
-        if not (-90 <= lat <= 90 and -180 <= lon <= 180):
+        if not (-90 <= lat <= 90 and -180 <= lon <= 180 and all(math.isfinite(a) for a in alt)):
             raise InputError(f"--home {lat},{lon}: latitude / longitude out of range")
         home = (lat, lon, alt[0] if alt else 0.0)
     conn = open_link(args.connect, args.sysid)
@@ -171,7 +176,7 @@ def run(args: argparse.Namespace) -> int:
     if args.tlog:
         from mission.logs.tlog import TlogWriter
 
-        writer = TlogWriter(args.tlog)
+        writer = TlogWriter(args.tlog, stream=True)  # a killed vehicle leaves a readable log
         link.record = lambda frame: writer.write_frame(frame, vehicle.epoch + vehicle.sim_time)
     print(
         f"mission-gen sim-vehicle: {args.autopilot} system {args.sysid} on {args.connect}"

@@ -3,15 +3,17 @@
 Why: a user checks the whole chain -- upload, arm, start, progress, logs -- against something that
 behaves like ArduPilot Copter or PX4 without building SITL. The autopilot speaks MAVLink 2
 through pymavlink's mavutil (mission.fly.link: udpout:, udpin:, tcp:, tcpin:), heartbeats from
-component 1 at 1 Hz of wall time, serves the mission protocol for missions, fences and rally
-points (mission.fly.protocol), answers COMMAND_LONG / COMMAND_INT (arm, DO_SET_MODE,
-MISSION_START, takeoff, RTL, land, REQUEST_MESSAGE, SET_MESSAGE_INTERVAL, ...) and streams the
-telemetry MAVSDK's plugins read.
+component 1, serves the mission protocol for missions, fences and rally points
+(mission.fly.protocol, with the firmware's checks in mission.fly.acceptance), the parameter
+protocol (mission.fly.params), the commands ground stations send (mission.fly.command_handlers)
+and streams the telemetry MAVSDK's plugins read (mission.fly.telemetry). No input crashes it:
+a handler that fails answers MAV_RESULT_FAILED and the failure is kept in the report's warnings.
 
-Time: the vehicle integrates simulated time, `speedup` times faster than wall time. Telemetry
-intervals are in simulated time (as SITL's scheduler with a speedup), while everything about the
-link itself -- heartbeats, mission-protocol retries -- runs on wall time. A .tlog stamps records
-with simulated time from the start epoch, so a replay sees the real flight's speeds and duration.
+Time: the vehicle integrates simulated time, `speedup` times faster than wall time. Heartbeats
+and telemetry run on simulated time (as SITL's scheduler with a speedup: a log holds 1 Hz
+heartbeats of simulated time), with a heartbeat at least every wall second for the link's sake;
+mission-protocol retries run on wall time. A .tlog stamps records with simulated time from the
+start epoch, so a replay sees the real flight's speeds and duration.
 
 Where it starts: at --home, or else (like a vehicle that gets a GPS fix later) at the home of the
 first mission uploaded (the home the firmware stores in front of the items, or else the first
@@ -23,18 +25,27 @@ from __future__ import annotations
 import math
 import threading
 import time
+import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from mission import commands as cmd
 from mission.commands import FENCE, GLOBAL_FRAMES, MISSION, RALLY
 from mission.firmware import Firmware
-from mission.fly import telemetry
+from mission.fly import command_handlers, telemetry
+from mission.fly.acceptance import check_item
+from mission.fly.battery import Battery
 from mission.fly.dynamics import VehicleParams
 from mission.fly.link import Link
+from mission.fly.params import ParamServer
 from mission.fly.protocol import MissionServer, WireItem
-from mission.fly.vehicle import MISSION_STATE_ACTIVE, MISSION_STATE_COMPLETE, Event, Vehicle
+from mission.fly.vehicle import (
+    MISSION_STATE_ACTIVE,
+    MISSION_STATE_COMPLETE,
+    MISSION_STATE_PAUSED,
+    Event,
+    Vehicle,
+)
 from mission.mavlink_env import mavutil
 from mission.model import MissionItem
 
@@ -48,56 +59,19 @@ STEP_S = 0.1  # simulated seconds per vehicle step (the model's own tick)
 _MAX_STEPS = 200  # per loop turn, so the link is served even when the CPU cannot keep up
 _MAX_WAIT_S = 0.02  # longest select() wait: bounds the lag of simulated time behind wall time
 
-_KNOWN_COMMANDS = frozenset(mavlink.enums["MAV_CMD"]) | {cmd.DO_SEND_SCRIPT_MESSAGE}
 _CAPABILITIES = (
     mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
     | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
     | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
     | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+    | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
     | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
 )
-
-
-def check_item(fw: Firmware, mission_type: int, item: WireItem) -> int:
-    """MAV_MISSION_RESULT for one uploaded item, with the checks the real firmware makes."""
-    c = item.command
-    if mission_type == FENCE:
-        ok = c in cmd.FENCE_COMMANDS
-        return mavlink.MAV_MISSION_ACCEPTED if ok else mavlink.MAV_MISSION_UNSUPPORTED
-    if mission_type == RALLY:
-        ok = c == cmd.NAV_RALLY_POINT
-        return mavlink.MAV_MISSION_ACCEPTED if ok else mavlink.MAV_MISSION_UNSUPPORTED
-    if c not in _KNOWN_COMMANDS or c in fw.refused:
-        return mavlink.MAV_MISSION_UNSUPPORTED
-    if not fw.accepts_frame(c, item.frame):
-        return mavlink.MAV_MISSION_UNSUPPORTED_FRAME
-    bad = fw.bad_nan_param(c, (item.param1, item.param2, item.param3, item.param4))
-    if bad is not None:
-        return mavlink.MAV_MISSION_INVALID_PARAM1 + bad - 1
-    if item.frame in GLOBAL_FRAMES:
-        lat, lon = item.x / 1e7, item.y / 1e7
-        if not -90.0 <= lat <= 90.0:
-            return mavlink.MAV_MISSION_INVALID_PARAM5_X
-        if not -180.0 <= lon <= 180.0:
-            return mavlink.MAV_MISSION_INVALID_PARAM6_Y
-    return mavlink.MAV_MISSION_ACCEPTED
 
 
 def to_mission_items(items: tuple[WireItem, ...]) -> list[MissionItem]:
     """Stored wire items as the vehicle model's MissionItems (plain degrees and metres)."""
     return [MissionItem(w.command, w.frame, w.params(), bool(w.autocontinue)) for w in items]
-
-
-# Default telemetry intervals in simulated seconds; SET_MESSAGE_INTERVAL changes them.
-DEFAULT_STREAMS = {
-    "GLOBAL_POSITION_INT": 0.5,
-    "ATTITUDE": 1.0,
-    "MISSION_CURRENT": 1.0,
-    "GPS_RAW_INT": 2.0,
-    "SYS_STATUS": 2.0,
-    "EXTENDED_SYS_STATE": 2.0,
-    "HOME_POSITION": 10.0,
-}
 
 
 @dataclass
@@ -137,37 +111,49 @@ class MockAutopilot:
         self.link = link
         self.autopilot = autopilot
         self.speedup = speedup
-        self.params = params or VehicleParams()
         self.seed = seed
         self.wind = wind
         self.gps_noise_m = gps_noise_m
         self.exit_after_mission = exit_after_mission
         self._clock = clock
-        self._mav = link.encoder
+        self.mav = link.encoder
         self.system_id = link.encoder.srcSystem
         self.vehicle: Vehicle | None = None
         self.epoch = time.time() if epoch is None else epoch  # Unix time of simulated time 0
         self._vehicle_t0 = 0.0
         self._relays = 0  # RELAY_STATUS 'on' bits
         self._later: list[tuple[float, Any]] = []  # (simulated time due, message)
+        self._text_id = 0  # STATUSTEXT chunk id of the last long text
         self.sim_time = 0.0
+        self.parameters = ParamServer(self.mav, link.send, autopilot, params or VehicleParams(),
+                                      self._on_params)
+        self.battery = Battery(self.params.battery_mah, self.params.cells)
         if home is not None:
             self._place(home)
         self.missions = MissionServer(
-            self._mav,
+            self.mav,
             link.send,
-            lambda kind, item: check_item(autopilot, kind, item),
+            lambda kind, item, count: check_item(autopilot, kind, item, count),
             autopilot.capacity,
+            autopilot.protocol,
             self._on_commit,
+            self.say,
             clock,
         )
-        self.streams = {name: _Stream(interval) for name, interval in DEFAULT_STREAMS.items()}
+        self.missions.current = self._executing
+        self.streams = {name: _Stream(interval) for name, interval in telemetry.STREAMS.items()}
+        self.message_names = {getattr(mavlink, f"MAVLINK_MSG_ID_{n}"): n
+                              for n in (*telemetry.STREAMS, "AUTOPILOT_VERSION")}
         self.log = Tally()
         self._stop = threading.Event()
         self._wall0 = clock()
         self._pace = (self._wall0, 0.0, speedup)  # wall time, simulated time, rate since then
-        self._next_heartbeat = self._wall0
-        self._armed_time = 0.0
+        self._last_beat = -math.inf  # wall time of the last HEARTBEAT
+
+    @property
+    def params(self) -> VehicleParams:
+        """The vehicle model's limits, as the parameters set them."""
+        return self.parameters.model
 
     # --- life cycle -------------------------------------------------------------------------
 
@@ -182,16 +168,26 @@ class MockAutopilot:
         while not self._stop.is_set():
             now = self._clock()
             self._advance(now)
-            if now >= self._next_heartbeat:
-                self._next_heartbeat = now + HEARTBEAT_S
-                self.link.send(self._heartbeat())
-            self.missions.poll()
+            if now - self._last_beat >= HEARTBEAT_S:  # the link's floor under simulated time
+                self._send_stream("HEARTBEAT")
+            self.guarded(self.missions.poll)
             done = self.log.finished_at_wall
             if self.exit_after_mission and done is not None and now - done >= LINGER_S:
                 return
-            self.link.wait(min(_MAX_WAIT_S, max(self._next_heartbeat - now, 0.0)))
+            self.link.wait(_MAX_WAIT_S)
             for msg in self.link.receive():
-                self._dispatch(msg)
+                self.guarded(self._dispatch, msg)
+
+    def guarded(self, handler: Callable[..., Any], *args: Any) -> Any:
+        """Run a handler of received input; an exception answers MAV_RESULT_FAILED (for a
+        command) and is kept as a warning instead of ending the vehicle."""
+        try:
+            return handler(*args)
+        except Exception as exc:  # noqa: BLE001 -- the vehicle must outlive any input
+            where = traceback.extract_tb(exc.__traceback__)[-1]
+            self.log.warnings.append(f"internal error {type(exc).__name__}: {exc} "
+                                     f"({where.filename}:{where.lineno})")
+            return mavlink.MAV_RESULT_FAILED
 
     def _advance(self, now: float) -> None:
         """Step the vehicle up to the simulated time that wall time has reached."""
@@ -201,10 +197,10 @@ class MockAutopilot:
             if self.sim_time + STEP_S > target:
                 break
             self.sim_time += STEP_S
-            if self.vehicle is not None:
-                if self.vehicle.armed:
-                    self._armed_time += STEP_S
-                for event in self.vehicle.step(STEP_S):
+            v = self.vehicle
+            if v is not None:
+                self.battery.drain(STEP_S, not v.landed, math.sqrt(v.body.ground_speed2()))
+                for event in v.step(STEP_S):
                     self._on_event(event, now)
             self._send_streams()
             self._send_due()
@@ -219,12 +215,24 @@ class MockAutopilot:
 
     def _send_streams(self) -> None:
         t = self.sim_time
+        snap = None  # one snapshot for every stream due at this step
         for name, stream in self.streams.items():
             if stream.interval > 0 and t + 1e-9 >= stream.due:
-                stream.due = max(stream.due + stream.interval, t)
-                msg = self._message(name)
-                if msg is not None:
-                    self.link.send(msg)
+                snap = snap or self.snapshot()
+                self._send_stream(name, snap)
+
+    def _send_stream(self, name: str, snap: telemetry.Snapshot | None = None) -> None:
+        stream = self.streams[name]
+        stream.due = max(stream.due + stream.interval, self.sim_time)
+        if name == "HEARTBEAT":
+            self._last_beat = self._clock()
+        msg = self.stream(name, snap)
+        if msg is not None:
+            self.link.send(msg)
+
+    def set_stream(self, name: str, interval: float) -> None:
+        """SET_MESSAGE_INTERVAL: seconds of simulated time between messages (< 0: off)."""
+        self.streams[name] = _Stream(interval, self.sim_time)
 
     def _place(self, home: tuple[float, float, float]) -> None:
         self.vehicle = Vehicle(
@@ -237,15 +245,26 @@ class MockAutopilot:
         )
         self._vehicle_t0 = self.sim_time  # the model's clock starts at 0 when it is placed
 
+    def _on_params(self, params: VehicleParams) -> None:
+        if self.vehicle is not None:
+            self.vehicle.set_params(params)
+        self.battery.capacity_mah, self.battery.cells = params.battery_mah, params.cells
+
+    def say(self, severity: int, text: str) -> None:
+        """STATUSTEXT, chunked when over 50 characters."""
+        self._text_id = self._text_id % 0xFFFF + 1
+        for msg in telemetry.statustext(self.mav, severity, text, self._text_id):
+            self.link.send(msg)
+
     # --- vehicle events ---------------------------------------------------------------------
 
     def _on_event(self, event: Event, now: float) -> None:
         kind = event.kind
         if kind == "current_changed":
-            self.link.send(self._mission_current())
+            self.link.send(self.stream("MISSION_CURRENT"))
         elif kind == "item_reached":
             self.log.items_reached += 1
-            self.link.send(self._mav.mission_item_reached_encode(event.seq))
+            self.link.send(self.mav.mission_item_reached_encode(event.seq))
         elif kind == "beacon":
             self.log.broadcasts += 1
             self._send_beacon(event)
@@ -253,15 +272,13 @@ class MockAutopilot:
             self.log.landings += 1
         elif kind == "mission_finished":
             self.log.finished_at_wall = now
-            self.link.send(self._mission_current())
+            self.link.send(self.stream("MISSION_CURRENT"))
             if self.exit_after_mission:  # linger at real time: no idle telemetry at K x in the log
                 self._pace = (now, self.sim_time, 1.0)
         elif kind == "warning":
             text = str(event.detail.get("text", ""))
             self.log.warnings.append(text)
-            self.link.send(
-                self._mav.statustext_encode(mavlink.MAV_SEVERITY_WARNING, text[:50].encode())
-            )
+            self.say(mavlink.MAV_SEVERITY_WARNING, text)
 
     def _on_commit(self, kind: int) -> None:
         if kind != MISSION:
@@ -286,6 +303,14 @@ class MockAutopilot:
                 return it.lat, it.lon, 0.0
         return None
 
+    def _executing(self) -> int:
+        """The seq of the item an AUTO mission is flying (-1: none), for a download's `current`."""
+        v = self.vehicle
+        if v is None or v.mode != "AUTO" or v.mission_state not in (MISSION_STATE_ACTIVE,
+                                                                      MISSION_STATE_PAUSED):
+            return -1
+        return v.current_seq
+
     # --- received messages ------------------------------------------------------------------
 
     def _dispatch(self, msg: Any) -> None:
@@ -294,266 +319,45 @@ class MockAutopilot:
         if getattr(msg, "target_component", 0) not in (0, 1):  # for a camera, gimbal, ...
             return
         kind = msg.get_type()
-        if self.missions.handle(msg):
+        if self.missions.handle(msg) or self.parameters.handle(msg):
             return
         if kind in ("COMMAND_LONG", "COMMAND_INT"):
-            self._on_command(msg)
+            command_handlers.on_command(self, msg)
+        elif kind == "SET_MODE":
+            command_handlers.on_set_mode(self, msg)
         elif kind == "MISSION_SET_CURRENT":
-            if self.vehicle is not None:
-                self.vehicle.set_current(msg.seq)
-            self.link.send(self._mission_current())
-
-    def _on_command(self, msg: Any) -> None:
-        if msg.get_type() == "COMMAND_INT":
-            scale = 1e7 if msg.frame in GLOBAL_FRAMES else 1.0
-            params = (
-                msg.param1,
-                msg.param2,
-                msg.param3,
-                msg.param4,
-                msg.x / scale,
-                msg.y / scale,
-                msg.z,
-            )
-        else:
-            params = (
-                msg.param1,
-                msg.param2,
-                msg.param3,
-                msg.param4,
-                msg.param5,
-                msg.param6,
-                msg.param7,
-            )
-        handler = self._COMMANDS.get(msg.command)
-        result = mavlink.MAV_RESULT_UNSUPPORTED if handler is None else handler(self, params)
-        self.link.send(
-            self._mav.command_ack_encode(
-                msg.command,
-                result,
-                target_system=msg.get_srcSystem(),
-                target_component=msg.get_srcComponent(),
-            )
-        )
-
-    def _with_vehicle(self, action: Callable[[Vehicle], bool]) -> int:
-        if self.vehicle is None:
-            return mavlink.MAV_RESULT_TEMPORARILY_REJECTED  # no position yet
-        return mavlink.MAV_RESULT_ACCEPTED if action(self.vehicle) else mavlink.MAV_RESULT_DENIED
-
-    def _cmd_arm(self, p: tuple[float, ...]) -> int:
-        if p[0] >= 0.5:
-            return self._with_vehicle(lambda v: v.arm())
-        return self._with_vehicle(lambda v: v.disarm(force=int(p[1]) == 21196))
-
-    def _cmd_set_mode(self, p: tuple[float, ...]) -> int:
-        mode = self.autopilot.decode_mode(p)
-        if mode is None:
-            return mavlink.MAV_RESULT_DENIED
-        return self._with_vehicle(lambda v: v.set_mode(mode))
-
-    def _cmd_mission_start(self, p: tuple[float, ...]) -> int:
-        """As ArduPilot: a mission already running goes on (a repeated command must not restart it)."""
-        first = int(p[0]) if p[0] >= 1 else None
-
-        def start(v: Vehicle) -> bool:
-            running = v.mode == "AUTO" and v.armed and v.mission_state == MISSION_STATE_ACTIVE
-            return True if running and first is None else v.start_mission(first)
-
-        return self._with_vehicle(start)
-
-    def _cmd_takeoff(self, p: tuple[float, ...]) -> int:
-        alt = p[6]
-        if self.vehicle is not None and self.autopilot.takeoff_amsl and not math.isnan(alt):
-            alt -= self.vehicle.home[2]
-        return self._with_vehicle(lambda v: v.takeoff(2.5 if math.isnan(alt) else alt))
-
-    def _cmd_reposition(self, p: tuple[float, ...]) -> int:
-        def go(v: Vehicle) -> bool:
-            s = v.state
-            lat = s.lat if math.isnan(p[4]) else p[4]
-            lon = s.lon if math.isnan(p[5]) else p[5]
-            alt = s.alt_rel if math.isnan(p[6]) else p[6] - v.home[2]
-            return v.goto(lat, lon, alt)
-
-        return self._with_vehicle(go)
-
-    def _cmd_set_current(self, p: tuple[float, ...]) -> int:
-        return self._with_vehicle(lambda v: v.set_current(int(p[0])))
-
-    def _cmd_request_message(self, p: tuple[float, ...]) -> int:
-        name = _MESSAGE_NAMES.get(int(p[0]))
-        msg = self._message(name) if name else None
-        if msg is None:
-            return mavlink.MAV_RESULT_UNSUPPORTED
-        self.link.send(msg)
-        return mavlink.MAV_RESULT_ACCEPTED
-
-    def _cmd_message_interval(self, p: tuple[float, ...]) -> int:
-        name = _MESSAGE_NAMES.get(int(p[0]))
-        if name is None or name == "HEARTBEAT":
-            return mavlink.MAV_RESULT_UNSUPPORTED
-        interval_us = p[1]
-        if interval_us == 0:
-            interval = DEFAULT_STREAMS.get(name, 0.0)
-        else:
-            interval = -1.0 if interval_us < 0 else interval_us / 1e6
-        self.streams[name] = _Stream(interval, self.sim_time)
-        return mavlink.MAV_RESULT_ACCEPTED
-
-    def _cmd_autopilot_version(self, p: tuple[float, ...]) -> int:
-        self.link.send(self._autopilot_version())
-        return mavlink.MAV_RESULT_ACCEPTED
-
-    def _cmd_home(self, p: tuple[float, ...]) -> int:
-        msg = self._home_position()
-        if msg is None:
-            return mavlink.MAV_RESULT_TEMPORARILY_REJECTED
-        self.link.send(msg)
-        return mavlink.MAV_RESULT_ACCEPTED
-
-    _COMMANDS: dict[int, Callable[[MockAutopilot, tuple[float, ...]], int]] = {
-        mavlink.MAV_CMD_COMPONENT_ARM_DISARM: _cmd_arm,
-        mavlink.MAV_CMD_DO_SET_MODE: _cmd_set_mode,
-        mavlink.MAV_CMD_MISSION_START: _cmd_mission_start,
-        mavlink.MAV_CMD_NAV_TAKEOFF: _cmd_takeoff,
-        mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH: lambda self, p: self._with_vehicle(
-            lambda v: v.return_to_launch()
-        ),
-        mavlink.MAV_CMD_NAV_LAND: lambda self, p: self._with_vehicle(lambda v: v.land()),
-        mavlink.MAV_CMD_DO_REPOSITION: _cmd_reposition,
-        mavlink.MAV_CMD_DO_SET_MISSION_CURRENT: _cmd_set_current,
-        mavlink.MAV_CMD_REQUEST_MESSAGE: _cmd_request_message,
-        mavlink.MAV_CMD_SET_MESSAGE_INTERVAL: _cmd_message_interval,
-        mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: _cmd_autopilot_version,
-        mavlink.MAV_CMD_GET_HOME_POSITION: _cmd_home,
-    }
+            command_handlers.set_current(self, msg.seq)
 
     # --- sent messages ----------------------------------------------------------------------
 
-    def _message(self, name: str) -> Any | None:
-        producer = _PRODUCERS.get(name)
-        return None if producer is None else producer(self)
-
-    def _boot_ms(self) -> int:
-        return int(self.sim_time * 1000) & 0xFFFFFFFF
-
-    def _heartbeat(self) -> Any:
+    def snapshot(self) -> telemetry.Snapshot:
+        """The vehicle as telemetry reports it now."""
         v = self.vehicle
-        if v is None:
-            return telemetry.heartbeat(self._mav, self.autopilot, "STABILIZE", False)
-        return telemetry.heartbeat(self._mav, self.autopilot, v.mode, v.armed)
-
-    def _global_position_int(self) -> Any:
-        if self.vehicle is None:
-            return telemetry.global_position_int(self._mav, self.sim_time, None)
-        s = self.vehicle.state
+        stored = len(self.missions.stored[MISSION])
+        fence = bool(self.missions.stored[FENCE])
+        if v is None:  # no position yet: no mission to fly
+            return telemetry.Snapshot(self.sim_time, None, "STABILIZE", False, True, None,
+                                      (0.0, 0.0, 0.0), None, (0, 0, 0), self.battery, fence)
+        s = v.state
         where = telemetry.Position(s.lat, s.lon, s.alt_amsl, s.alt_rel, s.vn, s.ve, s.vd,
                                    s.heading_deg)
-        return telemetry.global_position_int(self._mav, self.sim_time, where)
+        return telemetry.Snapshot(
+            self.sim_time, where, s.mode, s.armed, s.landed, v.current_command, v.body.accel,
+            v.home, (s.current_seq, stored, s.mission_state), self.battery, fence,
+        )  # fmt: skip
 
-    def _attitude(self) -> Any:
-        yaw = 0.0 if self.vehicle is None else math.radians(self.vehicle.state.heading_deg)
-        yaw = math.atan2(math.sin(yaw), math.cos(yaw))
-        return self._mav.attitude_encode(self._boot_ms(), 0.0, 0.0, yaw, 0.0, 0.0, 0.0)
-
-    def _gps_raw_int(self) -> Any:
-        v = self.vehicle
-        if v is None:
-            return self._mav.gps_raw_int_encode(
-                int(self.sim_time * 1e6), 1, 0, 0, 0, 0xFFFF, 0xFFFF, 0, 0xFFFF, 0
-            )
-        s = v.state
-        cog = round(s.heading_deg * 100) % 36000
-        return self._mav.gps_raw_int_encode(
-            int(self.sim_time * 1e6),
-            3,
-            round(s.lat * 1e7),
-            round(s.lon * 1e7),
-            round(s.alt_amsl * 1000),
-            80,
-            120,
-            round(s.ground_speed * 100),
-            cog,
-            12,
-        )
-
-    def _sys_status(self) -> Any:
-        sensors = (
-            mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO
-            | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-            | mavlink.MAV_SYS_STATUS_SENSOR_3D_MAG
-            | mavlink.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
-            | mavlink.MAV_SYS_STATUS_SENSOR_GPS
-        )
-        fence = mavlink.MAV_SYS_STATUS_GEOFENCE  # present with a stored fence; never breached
-        present = sensors | (fence if self.missions.stored[FENCE] else 0)
-        remaining = max(0.0, 100.0 - self._armed_time / 12.0)  # a 20-minute battery
-        volts = 10.5 + 2.1 * remaining / 100.0
-        return self._mav.sys_status_encode(
-            present,
-            sensors,
-            sensors | fence,
-            200,
-            round(volts * 1000),
-            1500 if self._armed_time else 50,
-            round(remaining),
-            0,
-            0,
-            0,
-            0,
-            0,
-            0,
-        )
-
-    def _extended_sys_state(self) -> Any:
-        landed = self.vehicle is None or self.vehicle.landed
-        state = mavlink.MAV_LANDED_STATE_ON_GROUND if landed else mavlink.MAV_LANDED_STATE_IN_AIR
-        return self._mav.extended_sys_state_encode(mavlink.MAV_VTOL_STATE_UNDEFINED, state)
-
-    def _home_position(self) -> Any | None:
-        v = self.vehicle
-        if v is None:
-            return None
-        lat, lon, alt = v.home
-        return self._mav.home_position_encode(
-            round(lat * 1e7),
-            round(lon * 1e7),
-            round(alt * 1000),
-            0.0,
-            0.0,
-            0.0,
-            [1.0, 0.0, 0.0, 0.0],
-            0.0,
-            0.0,
-            0.0,
-        )
-
-    def _mission_current(self) -> Any:
-        v = self.vehicle
-        if v is None:  # no position yet: no mission to fly
-            return telemetry.mission_current(self._mav, self.autopilot, 0, 0, 0, "STABILIZE")
-        s = v.state
-        stored = len(self.missions.stored[MISSION])
-        return telemetry.mission_current(
-            self._mav, self.autopilot, s.current_seq, stored, s.mission_state, s.mode
-        )
+    def stream(self, name: str, snap: telemetry.Snapshot | None = None) -> Any | None:
+        """The message of a telemetry stream (or AUTOPILOT_VERSION) for the vehicle now."""
+        if name == "AUTOPILOT_VERSION":
+            return self._autopilot_version()
+        return telemetry.stream_message(self.mav, self.autopilot, name, snap or self.snapshot())
 
     def _autopilot_version(self) -> Any:
         zeros = [0] * 8
-        return self._mav.autopilot_version_encode(
-            _CAPABILITIES,
-            self.autopilot.version,
-            0,
-            0,
-            0,
-            zeros,
-            zeros,
-            zeros,
-            0,
-            0,
+        return self.mav.autopilot_version_encode(
+            _CAPABILITIES, self.autopilot.version, 0, 0, 0, zeros, zeros, zeros, 0, 0,
             0x4D47_0000 + self.system_id,
-        )
+        )  # fmt: skip
 
     def _send_beacon(self, event: Event) -> None:
         """Send what the firmware emits for a broadcast now; queue what comes later."""
@@ -564,7 +368,7 @@ class MockAutopilot:
             self.autopilot, self.system_id, self.epoch + t, t, v.home[2],
             v.state.heading_deg,
         )  # fmt: skip
-        msgs, self._relays = telemetry.beacon_messages(self._mav, event, ctx, self._relays)
+        msgs, self._relays = telemetry.beacon_messages(self.mav, event, ctx, self._relays)
         for delay, msg in msgs:
             if delay > 0:
                 self._later.append((self.sim_time + delay, msg))
@@ -595,6 +399,7 @@ class MockAutopilot:
             "items_reached": self.log.items_reached,
             "broadcasts": self.log.broadcasts,
             "distance_m": round(s.distance_m, 1) if s else 0.0,
+            "battery_remaining": self.battery.remaining,
             "warnings": self.log.warnings,
             "link": {
                 "sent": self.link.sent,
@@ -604,17 +409,3 @@ class MockAutopilot:
                 "loss": self.link.loss,
             },
         }
-
-
-_PRODUCERS: dict[str, Callable[[MockAutopilot], Any]] = {
-    "HEARTBEAT": MockAutopilot._heartbeat,
-    "GLOBAL_POSITION_INT": MockAutopilot._global_position_int,
-    "ATTITUDE": MockAutopilot._attitude,
-    "GPS_RAW_INT": MockAutopilot._gps_raw_int,
-    "SYS_STATUS": MockAutopilot._sys_status,
-    "EXTENDED_SYS_STATE": MockAutopilot._extended_sys_state,
-    "HOME_POSITION": MockAutopilot._home_position,
-    "MISSION_CURRENT": MockAutopilot._mission_current,
-    "AUTOPILOT_VERSION": MockAutopilot._autopilot_version,
-}
-_MESSAGE_NAMES = {getattr(mavlink, f"MAVLINK_MSG_ID_{name}"): name for name in _PRODUCERS}

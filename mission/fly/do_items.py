@@ -76,15 +76,7 @@ class DoItems:
         if c in _REQUIRED_PARAMS and not self._has_params(seq, item):
             return
         if c == cmd.DO_CHANGE_SPEED:
-            speed = param(p[1], -1.0)  # NaN or <= 0 (MAVLink's -1): no change
-            if speed > 0.0:
-                kind = whole(p[0])
-                if kind == 2:
-                    self.body.climb = speed
-                elif kind == 3:
-                    self.body.descent = speed
-                else:  # 0 airspeed, 1 ground speed, NaN: ground speed (no airspeed sensor modelled)
-                    self.body.speed = min(speed, self.body.params.max_speed)
+            self.body.change_speed(whole(p[0]), param(p[1], -1.0))  # NaN, <= 0: no change
         elif c == cmd.DO_SET_CAM_TRIGG_DIST:
             self.trigger.set(max(param(p[0], self.trigger.distance), 0.0), seq, self.body.estimate())
             if p[2] == 1.0:

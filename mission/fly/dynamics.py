@@ -40,6 +40,9 @@ class VehicleParams:
     takeoff_tolerance: float = 0.3  # takeoff is complete this close to its altitude, m
     min_alt: float = 1.0  # lowest target altitude above home the model accepts, m
     max_airspeed: float = 20.0  # lean-angle limit on air-relative speed (sets the wind it can fight)
+    takeoff_alt: float = 2.5  # takeoff command without an altitude, m (MIS_TAKEOFF_ALT)
+    battery_mah: float = 5200.0  # capacity (BATT_CAPACITY); about 20 minutes at hover
+    cells: int = 4  # in series (BAT1_N_CELLS)
     tick: float = 0.1  # longest integration step, s
 
 
@@ -150,9 +153,31 @@ class Body:
         self.heading = 0.0
         self.landed = True
         self.distance_m = 0.0
+        self.accel = (0.0, 0.0, 0.0)  # east, north, up, m/s^2 over the last tick (for attitude)
         self.speed = min(params.speed, params.max_speed)  # DO_CHANGE_SPEED changes these three
         self.climb = params.climb_rate
         self.descent = params.descent_rate
+
+    def set_params(self, params: VehicleParams) -> None:
+        """New limits (a parameter set): the cruise, climb and descent speeds start from them."""
+        self.params = params
+        self.speed = min(params.speed, params.max_speed)
+        self.climb = params.climb_rate
+        self.descent = params.descent_rate
+
+    def change_speed(self, kind: int | None, speed: float) -> bool:
+        """DO_CHANGE_SPEED (item or command): p1 2 climb, 3 descent, else (0 air, 1 ground, NaN)
+        the horizontal speed, capped at max_speed; False (no change) unless speed > 0 (and, for
+        a vertical rate, finite)."""
+        if not speed > 0.0 or (kind in (2, 3) and math.isinf(speed)):
+            return False
+        if kind == 2:
+            self.climb = speed
+        elif kind == 3:
+            self.descent = speed
+        else:  # no airspeed sensor modelled: air and ground speed alike
+            self.speed = min(speed, self.params.max_speed)
+        return True
 
     def estimate(self) -> list[float]:
         """The position estimate (east, north, up): truth plus the GPS error."""
@@ -166,6 +191,7 @@ class Body:
     def stop(self) -> None:
         """Touchdown: still, and the wind estimate starts again at the next takeoff."""
         self.vel = [0.0, 0.0, 0.0]
+        self.accel = (0.0, 0.0, 0.0)
         self.wind_est = [0.0, 0.0]
         self.landed = True
 
@@ -305,6 +331,7 @@ class Body:
         self.pos[0] += dx
         self.pos[1] += dy
         self.pos[2] += (v[2] + nz) * 0.5 * h
+        self.accel = ((nx - v[0]) / h, (ny - v[1]) / h, (nz - v[2]) / h)
         v[0], v[1], v[2] = nx, ny, nz
         self.distance_m += math.hypot(dx, dy)
         if self.landed:

@@ -66,6 +66,9 @@ class Link:
 
     Loss is applied to whole frames after they are recorded on the way out and before they
     are recorded on the way in, so a .tlog holds what this vehicle really sent and received.
+    On a listening UDP socket every received message carries `source`, the address it came
+    from, and send(msg, to=address) answers that ground station alone (mavutil would send to
+    every one it has heard); elsewhere both are None.
     """
 
     def __init__(
@@ -82,6 +85,22 @@ class Link:
         self.record = record  # set later by whoever knows the clock to stamp records with
         self.encoder = _mavutil.mavlink.MAVLink(self, srcSystem=system_id, srcComponent=1)
         self.sent = self.received = self.dropped_out = self.dropped_in = 0
+        self._to: Any = None  # the address of the frame being sent (None: the link's own)
+        self._source: Any = None  # the address the frames being parsed came from
+        if getattr(conn, "udp_server", False):
+            conn.recv = self._recv_from
+
+    def _recv_from(self, n: int | None = None) -> bytes:
+        """mavudp.recv, keeping the sender's address of the datagram being parsed."""
+        conn = self.conn
+        try:
+            data, self._source = conn.port.recvfrom(65535)
+        except OSError as exc:
+            if exc.errno in (errno.EAGAIN, errno.EWOULDBLOCK, errno.ECONNREFUSED):
+                return b""
+            raise
+        conn.clients.add(self._source)
+        return data
 
     def write(self, frame: bytes) -> None:
         """Called by the encoder with every packed frame."""
@@ -91,10 +110,21 @@ class Link:
         if self.loss and self._rng.random() < self.loss:
             self.dropped_out += 1
             return
-        self.conn.write(frame)
+        if self._to is not None:
+            try:
+                self.conn.port.sendto(frame, self._to)
+            except OSError:
+                pass  # as mavutil: a vanished ground station is no error of the vehicle's
+        else:
+            self.conn.write(frame)
 
-    def send(self, msg: Any) -> None:
-        self.encoder.send(msg)
+    def send(self, msg: Any, to: Any = None) -> None:
+        """Send one message to everyone the link reaches, or to one address (see the class)."""
+        self._to = to
+        try:
+            self.encoder.send(msg)
+        finally:
+            self._to = None
 
     def receive(self) -> list[Any]:
         """Every complete message waiting on the socket (after simulated loss)."""
@@ -111,6 +141,7 @@ class Link:
             self.received += 1
             if self.record is not None:
                 self.record(bytes(msg.get_msgbuf()))
+            msg.source = self._source
             out.append(msg)
 
     def wait(self, timeout: float) -> None:

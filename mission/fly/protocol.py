@@ -1,15 +1,15 @@
 """The vehicle side of the MAVLink mission protocol: mission, geofence and rally transfers.
 
-A ground station uploads with MISSION_COUNT, the vehicle asks for every item with
-MISSION_REQUEST_INT and answers MISSION_ACK; it downloads with MISSION_REQUEST_LIST ->
-MISSION_COUNT -> (MISSION_REQUEST_INT -> MISSION_ITEM_INT)*. Over a lossy link the vehicle
-drives the upload, so it re-requests a missing item after a wall-clock timeout and gives up
-after 5 s without progress (as PX4). The timeout follows the measured round trip (four times
-its smoothed value, as TCP's, 50 ms .. 1 s): short on a LAN, where each lost packet then costs
-little, and long enough on a slow link that an item still on its way is not asked for again
-(MAVSDK counts every repeated request against its five retries). A transfer replaces the stored
-list only once every item has arrived and passed the autopilot's checks, so a ground station
-that stops half way leaves the previous mission in place, never half of a new one.
+A ground station uploads with MISSION_COUNT, the vehicle asks for every item with the firmware's
+request message (ArduPilot MISSION_REQUEST, PX4 MISSION_REQUEST_INT) and answers MISSION_ACK; it
+downloads with MISSION_REQUEST_LIST -> MISSION_COUNT -> (MISSION_REQUEST_INT -> MISSION_ITEM_INT)*.
+The firmware's rules (mission.firmware.MissionProtocol) decide the timing -- re-request after
+its retry time, cancel after its upload timeout, both on wall time -- and the answers to an item
+out of sequence, to an item or MISSION_COUNT from another uploader and to a download during an
+upload. One upload at a time: the uploader is its system, component and network address, so two
+ground stations with MAVSDK's default ids still never feed one upload, and every reply goes to
+the uploader alone. A transfer replaces the stored list only once every item has arrived and
+passed the autopilot's checks: the vehicle holds the old list or the new one, never a mix.
 """
 
 from __future__ import annotations
@@ -22,10 +22,7 @@ from typing import Any, NamedTuple
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from mission.commands import FENCE, GLOBAL_FRAMES, LOCAL_FRAMES, MISSION, RALLY
-
-REREQUEST_MIN_S, REREQUEST_MAX_S = 0.05, 1.0
-FIRST_RTT_S = 0.025  # round-trip guess before the first measurement: a first timeout of 100 ms
-GIVE_UP_S = 5.0
+from mission.firmware import MissionProtocol
 
 # MISSION_ITEM_INT carries x / y as degrees * 1e7 in global frames, metres * 1e4 in local ones
 # and the plain value of param 5 / 6 otherwise (MAV_FRAME_MISSION).
@@ -90,10 +87,25 @@ class WireItem(NamedTuple):
         )
 
 
-# Checks an item against what the autopilot accepts; returns a MAV_MISSION_RESULT.
-Validator = Callable[[int, WireItem], int]
-# Sends one message built by the encoder (already addressed to the ground station).
-Sender = Callable[[Any], None]
+# Checks an item (of an upload of `count` items) against what the autopilot accepts; returns a
+# MAV_MISSION_RESULT.
+Validator = Callable[[int, WireItem, int], int]
+# Sends one message built by the encoder to a network address (None: wherever the link sends).
+Sender = Callable[[Any, Any], None]
+# Sends a STATUSTEXT (severity, text).
+Say = Callable[[int, str], None]
+
+
+class Peer(NamedTuple):
+    """Who a message comes from: MAVLink system and component, and its network address."""
+
+    system: int
+    component: int
+    address: Any
+
+    @classmethod
+    def of(cls, msg: Any) -> Peer:
+        return cls(msg.get_srcSystem(), msg.get_srcComponent(), getattr(msg, "source", None))
 
 
 @dataclass
@@ -102,11 +114,10 @@ class _Upload:
 
     mission_type: int
     count: int
-    peer: tuple[int, int]
+    peer: Peer
     items: list[WireItem]
     requested_at: float
     progress_at: float
-    repeated: bool = False  # the awaited item was asked for more than once: no RTT sample
 
 
 class MissionServer:
@@ -118,23 +129,26 @@ class MissionServer:
         send: Sender,
         validate: Validator,
         capacity: dict[int, int],
+        rules: MissionProtocol,
         on_commit: Callable[[int], None],
+        say: Say,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self._mav = encoder
         self._send = send
         self._validate = validate
         self._capacity = capacity
+        self.rules = rules
         self._on_commit = on_commit
+        self._say = say
         self._clock = clock
         self._upload: _Upload | None = None
-        self._rtt = FIRST_RTT_S
+        self.current = lambda: -1  # seq of the item being flown: the `current` flag of a download
         self.stored: dict[int, tuple[WireItem, ...]] = {MISSION: (), FENCE: (), RALLY: ()}
 
     @property
-    def rerequest_s(self) -> float:
-        """How long the vehicle waits for a requested item before asking again."""
-        return min(max(4.0 * self._rtt, REREQUEST_MIN_S), REREQUEST_MAX_S)
+    def uploading(self) -> bool:
+        return self._upload is not None
 
     def handle(self, msg: Any) -> bool:
         """Serve one received message; False if it is not part of the mission protocol."""
@@ -150,26 +164,30 @@ class MissionServer:
         if up is None:
             return
         now = self._clock()
-        if now - up.progress_at > GIVE_UP_S:
+        if now - up.progress_at > self.rules.give_up_s:
             self._upload = None
             self._ack(up.peer, up.mission_type, mavlink.MAV_MISSION_OPERATION_CANCELLED)
-        elif now - up.requested_at > self.rerequest_s:
-            self._request(up, repeat=True)
+        elif now - up.requested_at > self.rules.rerequest_s:
+            self._request(up)
 
     # --- upload (ground station -> vehicle) -------------------------------------------------
 
     def _on_count(self, msg: Any) -> None:
-        peer = (msg.get_srcSystem(), msg.get_srcComponent())
+        peer = Peer.of(msg)
         kind = msg.mission_type
+        up = self._upload
+        if up is not None and up.peer != peer:  # one uploader at a time
+            self._ack(peer, kind, self.rules.busy_count)
+            return
         if kind not in self.stored:
             self._ack(peer, kind, mavlink.MAV_MISSION_UNSUPPORTED)
             return
+        self._upload = None  # the uploader may start again (its MISSION_COUNT came twice)
         if msg.count > self._capacity[kind]:
-            self._upload = None
             self._ack(peer, kind, mavlink.MAV_MISSION_NO_SPACE)
+            self._say(mavlink.MAV_SEVERITY_WARNING, f"Only {self._capacity[kind]} items are supported")
             return
         if msg.count == 0:
-            self._upload = None
             self._commit(peer, kind, ())
             return
         now = self._clock()
@@ -178,18 +196,27 @@ class MissionServer:
 
     def _on_item(self, msg: Any) -> None:
         up = self._upload
-        if up is None or msg.mission_type != up.mission_type or msg.seq != len(up.items):
-            return  # a duplicate or a stray item: the awaited one is re-requested on timeout
+        peer = Peer.of(msg)
+        if up is None or msg.mission_type != up.mission_type:
+            return  # a late duplicate after the upload, or a stray item: nothing to do with it
+        if peer != up.peer:  # another ground station: never part of this upload
+            if self.rules.foreign_item is None:
+                self._say(mavlink.MAV_SEVERITY_CRITICAL, "REJ. MIS ITEM: partner id mismatch")
+            else:
+                self._ack(peer, up.mission_type, self.rules.foreign_item)
+            return
+        if msg.seq != len(up.items):
+            if self.rules.out_of_sequence is not None:
+                self._ack(peer, up.mission_type, self.rules.out_of_sequence)
+            return  # the awaited item is asked for again after the retry time
         item = WireItem.from_message(msg)
-        verdict = self._validate(up.mission_type, item)
+        verdict = self._validate(up.mission_type, item, up.count)
         if verdict != mavlink.MAV_MISSION_ACCEPTED:
             self._upload = None
             self._ack(up.peer, up.mission_type, verdict)
             return
         up.items.append(item)
         up.progress_at = self._clock()
-        if not up.repeated:  # Karn: only an item asked for once times the round trip
-            self._rtt += 0.125 * (up.progress_at - up.requested_at - self._rtt)
         if len(up.items) == up.count:
             self._upload = None
             self._commit(up.peer, up.mission_type, tuple(up.items))
@@ -200,42 +227,68 @@ class MissionServer:
         up = self._upload
         if (
             up is not None
+            and Peer.of(msg) == up.peer
             and msg.mission_type == up.mission_type
             and msg.type != mavlink.MAV_MISSION_ACCEPTED
         ):
             self._upload = None  # the ground station cancelled its upload
 
-    def _request(self, up: _Upload, repeat: bool = False) -> None:
+    def _request(self, up: _Upload) -> None:
         up.requested_at = self._clock()
-        up.repeated = repeat
-        self._send(self._mav.mission_request_int_encode(*up.peer, len(up.items), up.mission_type))
+        peer = up.peer
+        if self.rules.request == "MISSION_REQUEST":
+            encode = self._mav.mission_request_encode
+        else:
+            encode = self._mav.mission_request_int_encode
+        self._send(encode(peer.system, peer.component, len(up.items), up.mission_type), peer.address)
 
-    def _commit(self, peer: tuple[int, int], kind: int, items: tuple[WireItem, ...]) -> None:
+    def _commit(self, peer: Peer, kind: int, items: tuple[WireItem, ...]) -> None:
         self.stored[kind] = items
         self._ack(peer, kind, mavlink.MAV_MISSION_ACCEPTED)
+        if self.rules.done_text and kind == MISSION:
+            self._say(mavlink.MAV_SEVERITY_INFO, self.rules.done_text)
         self._on_commit(kind)
 
-    def _ack(self, peer: tuple[int, int], kind: int, result: int) -> None:
-        self._send(self._mav.mission_ack_encode(*peer, result, kind))
+    def _ack(self, peer: Peer, kind: int, result: int) -> None:
+        self._send(self._mav.mission_ack_encode(peer.system, peer.component, result, kind),
+                   peer.address)
+
+    def _busy(self, peer: Peer, kind: int) -> bool:
+        """A download or clear during an upload: refused (ArduPilot) or ignored (PX4)."""
+        if self._upload is None:
+            return False
+        if self.rules.busy_download is None:
+            self._say(mavlink.MAV_SEVERITY_INFO, "Mission download request ignored, already active")
+        else:
+            self._ack(peer, kind, self.rules.busy_download)
+        return True
 
     # --- download (vehicle -> ground station) and clear ------------------------------------
 
     def _on_request_list(self, msg: Any) -> None:
-        peer = (msg.get_srcSystem(), msg.get_srcComponent())
+        peer = Peer.of(msg)
         items = self.stored.get(msg.mission_type)
         if items is None:
             self._ack(peer, msg.mission_type, mavlink.MAV_MISSION_UNSUPPORTED)
             return
-        self._send(self._mav.mission_count_encode(*peer, len(items), msg.mission_type))
+        if self._busy(peer, msg.mission_type):
+            return
+        count = self._mav.mission_count_encode(peer.system, peer.component, len(items),
+                                               msg.mission_type)
+        self._send(count, peer.address)
 
     def _on_request(self, msg: Any) -> None:
-        """MISSION_REQUEST_INT gets MISSION_ITEM_INT; legacy MISSION_REQUEST gets MISSION_ITEM."""
-        peer = (msg.get_srcSystem(), msg.get_srcComponent())
+        """MISSION_REQUEST_INT gets MISSION_ITEM_INT; legacy MISSION_REQUEST gets MISSION_ITEM;
+        `current` marks the item being flown (ArduPilot's get_item, PX4's send_mission_item)."""
+        peer = Peer.of(msg)
         items = self.stored.get(msg.mission_type, ())
+        if self._busy(peer, msg.mission_type):
+            return
         if msg.seq >= len(items):
             self._ack(peer, msg.mission_type, mavlink.MAV_MISSION_INVALID_SEQUENCE)
             return
         it = items[msg.seq]
+        current = int(msg.mission_type == MISSION and it.seq == self.current())
         if msg.get_type() == "MISSION_REQUEST_INT":
             x, y, encode = it.x, it.y, self._mav.mission_item_int_encode
         else:
@@ -243,11 +296,12 @@ class MissionServer:
             x, y, encode = it.x / scale, it.y / scale, self._mav.mission_item_encode
         self._send(
             encode(
-                *peer,
+                peer.system,
+                peer.component,
                 it.seq,
                 it.frame,
                 it.command,
-                it.current,
+                current,
                 it.autocontinue,
                 it.param1,
                 it.param2,
@@ -257,11 +311,12 @@ class MissionServer:
                 y,
                 it.z,
                 msg.mission_type,
-            )
+            ),
+            peer.address,
         )
 
     def _on_clear(self, msg: Any) -> None:
-        peer = (msg.get_srcSystem(), msg.get_srcComponent())
+        peer = Peer.of(msg)
         kinds = (
             list(self.stored)
             if msg.mission_type == mavlink.MAV_MISSION_TYPE_ALL
@@ -269,6 +324,12 @@ class MissionServer:
         )
         if any(k not in self.stored for k in kinds):
             self._ack(peer, msg.mission_type, mavlink.MAV_MISSION_UNSUPPORTED)
+            return
+        if self._upload is not None:  # ArduPilot: MAV_MISSION_ERROR while receiving; PX4: ignored
+            if self.rules.busy_download is None:
+                self._say(mavlink.MAV_SEVERITY_CRITICAL, "WPM: IGN CLEAR CMD: Busy")
+            else:
+                self._ack(peer, msg.mission_type, mavlink.MAV_MISSION_ERROR)
             return
         for kind in kinds:
             self.stored[kind] = ()

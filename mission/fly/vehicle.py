@@ -95,7 +95,7 @@ from mission.fly.dynamics import (
 )
 from mission.model import Mission, MissionItem
 
-MODES = ("STABILIZE", "GUIDED", "AUTO", "LOITER", "RTL", "LAND")
+MODES = ("STABILIZE", "GUIDED", "AUTO", "LOITER", "RTL", "LAND", "BRAKE")  # BRAKE: stop, hold
 
 # The NAV commands the model flies (any other NAV command is skipped with a warning).
 _FLOWN = frozenset({
@@ -329,6 +329,32 @@ class Vehicle:
         else:
             self._emit("current_changed", seq)
         return True
+
+    def pause(self) -> bool:
+        """DO_PAUSE_CONTINUE 0: an active AUTO mission stops where it is and waits."""
+        if self.mode != "AUTO" or not self.armed or self._mission_state != MISSION_STATE_ACTIVE:
+            return False
+        self._mission_state = MISSION_STATE_PAUSED
+        self._nav_seq = None
+        self._set_plan_hold()
+        return True
+
+    def resume(self) -> bool:
+        """DO_PAUSE_CONTINUE 1: a paused AUTO mission flies on to its current item."""
+        if self.mode != "AUTO" or not self.armed or self._mission_state != MISSION_STATE_PAUSED:
+            return False
+        self._enter_auto(restart=False)
+        return True
+
+    def set_params(self, params: VehicleParams) -> None:
+        """New flight limits (a parameter set); the flight goes on under them."""
+        self.params = params
+        self.body.set_params(params)
+
+    @property
+    def current_command(self) -> int | None:
+        """The command of the item being flown, if any."""
+        return self.items[self.current_seq].command if self.current_seq < len(self.items) else None
 
     def takeoff(self, alt_rel: float) -> bool:
         """GUIDED takeoff to alt_rel metres above home (armed, on the ground)."""

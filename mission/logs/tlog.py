@@ -11,8 +11,8 @@ reader picks the vehicle by its heartbeat and counts no-fix samples and leaves t
 from __future__ import annotations
 
 import io
-import math
 import struct
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,6 +25,8 @@ from geo.errors import InputError
 from mission.atomic import atomic_write
 from mission.firmware import BEACON_MESSAGES, FIRMWARES
 from mission.fly import telemetry
+from mission.fly.battery import Battery
+from mission.fly.dynamics import VehicleParams
 from mission.fly.sim import Flight
 from mission.fly.vehicle import MISSION_STATE_COMPLETE
 
@@ -34,39 +36,55 @@ _NOT_VEHICLES = {6, 18, 26, 27, 30, 31}  # MAV_TYPE: GCS, onboard controller, gi
 _AUTOPILOT_INVALID = 8
 _WANTED = {"HEARTBEAT", "GLOBAL_POSITION_INT", "MISSION_ITEM_REACHED", "MISSION_CURRENT", *BEACON_MESSAGES}
 SERVO_PORT_WIDTH = 8  # SERVO_OUTPUT_RAW.port: a set of 8 outputs (0 = MAIN 1-8, 1 = AUX 9-16)
+FLUSH_S = 0.25  # wall seconds between flushes of a streamed log
 
 
 class TlogWriter:
-    """Collects timestamped MAVLink frames; the file appears whole on close(), never half-written.
+    """Collects timestamped MAVLink frames; by default the file appears whole on close(), never
+    half-written. With stream=True (a live vehicle) every record goes to the file as it comes and
+    is flushed within FLUSH_S, so a killed process leaves a log replay reads up to its last
+    whole record.
 
     write(msg, t) takes raw frame bytes, a received message (its own bytes are kept) or a message
-    built with `writer.mav.<name>_encode(...)` (packed here as system/component of the writer);
+    built with `writer.mav.<name>_encode(...)` (packed here as system/component of the writer,
+    with increasing MAVLink sequence numbers, as a link's encoder sends them);
     write_frame(frame, t) takes raw bytes only.
-    Used as a context manager, an exception discards the log.
+    Used as a context manager, an exception discards the log (an unstreamed one).
     """
 
-    def __init__(self, path: str | Path, system: int = 1, component: int = 1) -> None:
+    def __init__(self, path: str | Path, system: int = 1, component: int = 1,
+                 stream: bool = False) -> None:
         self.path = Path(path)
         self.mav = mavlink.MAVLink(None, srcSystem=system, srcComponent=component)
-        self._buf = io.BytesIO()
+        self._buf: Any = open(self.path, "wb") if stream else io.BytesIO()
+        self._stream = stream
+        self._flushed = time.monotonic()
         self.records = 0
 
     def write(self, msg: mavlink.MAVLink_message | bytes, t: float) -> None:
         """Append one message or raw frame, stamped t (seconds since the Unix epoch)."""
         if isinstance(msg, (bytes, bytearray, memoryview)):
             self.write_frame(bytes(msg), t)
+        elif getattr(msg, "_msgbuf", None):
+            self.write_frame(msg.get_msgbuf(), t)
         else:
-            self.write_frame(msg.get_msgbuf() if getattr(msg, "_msgbuf", None) else msg.pack(self.mav), t)
+            self.write_frame(msg.pack(self.mav), t)
+            self.mav.seq = (self.mav.seq + 1) % 256  # as MAVLink.send counts
 
     def write_frame(self, frame: bytes, t: float) -> None:
         """Append one raw MAVLink frame (as sent or received on a link), stamped t."""
-        self._buf.write(_TIMESTAMP.pack(int(round(t * 1e6))))
-        self._buf.write(frame)
+        self._buf.write(_TIMESTAMP.pack(int(round(t * 1e6))) + frame)
         self.records += 1
+        if self._stream and time.monotonic() - self._flushed >= FLUSH_S:
+            self._buf.flush()
+            self._flushed = time.monotonic()
 
     def close(self) -> None:
-        """Write the file (atomically)."""
-        atomic_write(self.path, self._buf.getvalue())
+        """Write the file (atomically), or finish the streamed one."""
+        if self._stream:
+            self._buf.close()
+        else:
+            atomic_write(self.path, self._buf.getvalue())
 
     def __enter__(self) -> "TlogWriter":
         return self
@@ -79,24 +97,46 @@ class TlogWriter:
 def flight_messages(flight: Flight, mav: mavlink.MAVLink, epoch: float = SIM_EPOCH) -> Iterator[tuple[float, Any]]:
     """(epoch time, message) pairs in time order: what the vehicle would have sent.
 
-    HEARTBEAT and MISSION_CURRENT at 1 Hz, GLOBAL_POSITION_INT at the sample rate; and at each
-    event MISSION_CURRENT, MISSION_ITEM_REACHED and the firmware's message for each beacon
-    broadcast (mission.fly.telemetry, as sim-vehicle sends them).
+    The live vehicle's telemetry streams at their rates (mission.fly.telemetry.STREAMS: HEARTBEAT
+    and MISSION_CURRENT at 1 Hz, SYS_STATUS, GPS_RAW_INT, ATTITUDE, VFR_HUD, BATTERY_STATUS, ...)
+    with the battery drained by the same model, but GLOBAL_POSITION_INT at the sample rate (the
+    track replay audits); and at each event MISSION_CURRENT, MISSION_ITEM_REACHED and the
+    firmware's message for each beacon broadcast (as sim-vehicle sends them).
     """
     fw = FIRMWARES[flight.mission.firmware]
-    home_alt = flight.home[2]
+    stored = fw.stored_items(flight.mission)
+    params = VehicleParams()
+    battery = Battery(params.battery_mah, params.cells)
+    fence = bool(flight.mission.fence)
+    due = dict.fromkeys(telemetry.STREAMS, 0.0)
     out: list[tuple[float, int, Any]] = []  # (time, order, message); order keeps ties stable
-    last_beat = -math.inf
-    for i, t in enumerate(flight.times):
-        if t - last_beat >= 1.0 - 1e-9:
-            last_beat = t
-            out.append((t, len(out), telemetry.heartbeat(mav, fw, flight.modes[i], bool(flight.armed[i]))))
-            out.append((t, len(out), _mission_current(mav, flight, i)))
-        vn, ve, vd = flight.vel_ned[i]
+    times, vel = flight.times, flight.vel_ned
+    for i, t in enumerate(times):
+        t = float(t)
+        vn, ve, vd = (float(v) for v in vel[i])
         alt_rel = float(flight.alt_rel[i])
-        where = telemetry.Position(float(flight.lat[i]), float(flight.lon[i]), alt_rel + home_alt, alt_rel,
-                                   float(vn), float(ve), float(vd), float(flight.heading[i]))
-        out.append((t, len(out), telemetry.global_position_int(mav, float(t), where)))
+        on_ground = not flight.armed[i] or (alt_rel < 0.05 and abs(vd) < 0.05)
+        if i:
+            dt = t - float(times[i - 1])
+            battery.drain(dt, not on_ground, float(np.hypot(vn, ve)))
+            accel = tuple(float(a) for a in (vel[i] - vel[i - 1]) / max(dt, 1e-9))
+        else:
+            accel = (0.0, 0.0, 0.0)
+        seq = int(flight.current_seq[i])
+        snap = telemetry.Snapshot(
+            t, telemetry.Position(float(flight.lat[i]), float(flight.lon[i]), alt_rel + flight.home[2],
+                                  alt_rel, vn, ve, vd, float(flight.heading[i])),
+            flight.modes[i], bool(flight.armed[i]), on_ground,
+            stored[seq].command if seq < len(stored) else None, (accel[1], accel[0], -accel[2]),
+            flight.home, (seq, flight.mission_count, int(flight.mission_state[i])), battery, fence,
+        )  # fmt: skip
+        for name, interval in telemetry.STREAMS.items():
+            if name != "GLOBAL_POSITION_INT" and t + 1e-9 >= due[name]:
+                due[name] = max(due[name] + interval, t)
+                msg = telemetry.stream_message(mav, fw, name, snap)
+                if msg is not None:
+                    out.append((t, len(out), msg))
+        out.append((t, len(out), telemetry.stream_message(mav, fw, "GLOBAL_POSITION_INT", snap)))
     relays = 0
     for e in flight.events:
         msgs, relays = _event_messages(mav, flight, e, relays, epoch)
