@@ -17,6 +17,11 @@ from pathlib import Path
 from mission.mavlink_env import mavutil
 from tests.paths import EXAMPLE, ROOT  # noqa: F401  (EXAMPLE is re-exported for the link tests)
 
+mavlink = mavutil().mavlink
+GCS = (245, 190)  # MAVSDK's ground-station system and component
+HOME = (36.0, 120.12, 10.0)
+MISSION = 0
+
 # What a MISSION_ITEM_INT carries; 'current' differs between upload and download by design.
 FIELDS = (
     "seq",
@@ -92,16 +97,18 @@ def expected_items(
         return as_tuples(getattr(import_plan(mission_raw, plan), kind))
 
 
-def download(port: int, timeout: float, mission_type: int = 0) -> list:
-    """The list the vehicle holds, asked for on udpin 127.0.0.1:port (the vehicle sends there)."""
+def download(port: int, timeout: float, mission_type: int = 0, scheme: str = "udpin") -> list:
+    """The list the vehicle holds, asked for on udpin 127.0.0.1:port (the vehicle sends there),
+    or with scheme udpout sent to a vehicle listening there."""
     mav = mavutil()
     conn = mav.mavlink_connection(
-        f"udpin:127.0.0.1:{port}", source_system=250, source_component=190
+        f"{scheme}:127.0.0.1:{port}", source_system=250, source_component=190
     )
     deadline = time.monotonic() + timeout
     try:
-        # any message will do: it tells the socket where the vehicle is
-        assert conn.recv_match(blocking=True, timeout=timeout) is not None, "nothing from the vehicle"
+        if scheme == "udpin":  # any message will do: it tells the socket where the vehicle is
+            message = conn.recv_match(blocking=True, timeout=timeout)
+            assert message is not None, "nothing from the vehicle"
         count = None
         while count is None:
             assert time.monotonic() < deadline, "no MISSION_COUNT from the vehicle"
@@ -121,5 +128,122 @@ def download(port: int, timeout: float, mission_type: int = 0) -> list:
             if m is not None:
                 items.append(m)
         return items
+    finally:
+        conn.close()
+
+
+# --- in-process: the autopilot on a loopback, the test as ground station -----------------------
+
+
+class FakeClock:
+    def __init__(self) -> None:
+        self.t = 100.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+class Loopback:
+    """A mavutil-like connection: frames written are parsed back for the test to read."""
+
+    def __init__(self) -> None:
+        self.parser = mavlink.MAVLink(None)
+        self.parser.robust_parsing = True
+        self.out: list = []
+        self.inbox: list = []
+
+    def write(self, frame: bytes) -> None:
+        self.out.extend(self.parser.parse_buffer(frame) or [])
+
+    def recv_msg(self):
+        return self.inbox.pop(0) if self.inbox else None
+
+    def select(self, timeout: float) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+    def take(self, kind: str) -> list:
+        """Remove and return every sent message of one type."""
+        got = [m for m in self.out if m.get_type() == kind]
+        self.out = [m for m in self.out if m.get_type() != kind]
+        return got
+
+
+class Ground:
+    """A ground station: encodes messages as system / component (MAVSDK's 245 / 190 by default)
+    would send them from network address `source` (what Link gives a message on a UDP socket)."""
+
+    def __init__(self, system: int = GCS[0], component: int = GCS[1], source=None) -> None:
+        self.mav = mavlink.MAVLink(None, srcSystem=system, srcComponent=component)
+        self.parser = mavlink.MAVLink(None)
+        self.source = source
+
+    def __call__(self, msg):
+        out = self.parser.parse_buffer(msg.pack(self.mav))[0]
+        out.source = self.source
+        return out
+
+    def item(self, seq: int, command: int = 16, frame: int = 3, lat: float = 36.001,
+             lon: float = 120.121, params: tuple = (0, 0, 0, 0), kind: int = MISSION,
+             alt: float = 20.0):
+        return self(self.mav.mission_item_int_encode(
+            1, 1, seq, frame, command, 0, 1, *params, round(lat * 1e7), round(lon * 1e7), alt, kind,
+        ))
+
+
+def autopilot(name: str = "ardupilot", home=None, loss: float = 0.0):
+    """A MockAutopilot of one flavour on a Loopback, its clock a FakeClock (speedup 1)."""
+    from mission.firmware import FIRMWARES
+    from mission.fly.autopilot import MockAutopilot
+    from mission.fly.link import Link
+
+    conn = Loopback()
+    link = Link(conn, 1, loss=loss, seed=3)
+    return MockAutopilot(link, FIRMWARES[name], speedup=1.0, home=home, clock=FakeClock()), conn
+
+
+def command(ap, conn: Loopback, number: int, *params: float, gcs: Ground | None = None) -> int:
+    """COMMAND_LONG to the autopilot; the result of its one COMMAND_ACK, sent back to the sender."""
+    gcs = gcs or Ground()
+    p = list(params) + [0.0] * (7 - len(params))
+    ap._dispatch(gcs(gcs.mav.command_long_encode(1, 1, number, 0, *p)))
+    (ack,) = conn.take("COMMAND_ACK")
+    assert ack.command == number and (ack.target_system, ack.target_component) == GCS
+    return ack.result
+
+
+def fly_for(ap, seconds: float) -> None:
+    """Advance the autopilot's fake clock and simulated time by `seconds` (speedup 1)."""
+    for _ in range(int(seconds / 0.5)):
+        ap._clock.t += 0.5
+        ap._advance(ap._clock.t)
+        ap.missions.poll()
+
+
+def raw_upload(port: int, lats: list[float], timeout: float, ids: tuple[int, int] = GCS) -> int | None:
+    """Upload waypoints at these latitudes to the vehicle listening on udpin 127.0.0.1:port with
+    pymavlink, answering whatever item the vehicle asks for; the MISSION_ACK result (None: none
+    within the timeout). Two of these at once are two ground stations on their own sockets."""
+    conn = mavutil().mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=ids[0],
+                                        source_component=ids[1])
+    deadline = time.monotonic() + timeout
+    try:
+        while conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.2) is None:
+            assert time.monotonic() < deadline, "no vehicle"
+            conn.mav.heartbeat_send(6, 8, 0, 0, 4)  # a ground station: the vehicle learns of us
+        conn.mav.mission_count_send(1, 1, len(lats), MISSION)
+        while time.monotonic() < deadline:
+            m = conn.recv_match(type=["MISSION_REQUEST", "MISSION_REQUEST_INT", "MISSION_ACK"],
+                                blocking=True, timeout=0.1)
+            if m is None or (m.target_system, m.target_component) != ids:
+                continue
+            if m.get_type() == "MISSION_ACK":
+                return m.type
+            if m.seq < len(lats):
+                conn.mav.mission_item_int_send(1, 1, m.seq, 3, 16, 0, 1, 0, 0, 0, 0,
+                                               round(lats[m.seq] * 1e7), 1201200000, 20.0, MISSION)
+        return None
     finally:
         conn.close()

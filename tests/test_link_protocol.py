@@ -13,88 +13,12 @@ import pytest
 from mission.commands import FENCE, MISSION
 from mission.firmware import FIRMWARES
 from mission.fly.acceptance import check_item
-from mission.fly.autopilot import MockAutopilot
 from mission.fly.link import Link
 from mission.fly.protocol import MissionServer, WireItem
 from mission.mavlink_env import mavutil
+from tests.link_util import GCS, HOME, FakeClock, Ground, Loopback, autopilot, command
 
 mavlink = mavutil().mavlink
-GCS = (245, 190)
-HOME = (36.0, 120.12, 10.0)
-
-
-class FakeClock:
-    def __init__(self) -> None:
-        self.t = 100.0
-
-    def __call__(self) -> float:
-        return self.t
-
-
-class Loopback:
-    """A mavutil-like connection: frames written are parsed back for the test to read."""
-
-    def __init__(self) -> None:
-        self.parser = mavlink.MAVLink(None)
-        self.parser.robust_parsing = True
-        self.out: list = []
-        self.inbox: list = []
-
-    def write(self, frame: bytes) -> None:
-        self.out.extend(self.parser.parse_buffer(frame) or [])
-
-    def recv_msg(self):
-        return self.inbox.pop(0) if self.inbox else None
-
-    def select(self, timeout: float) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
-
-    def take(self, kind: str) -> list:
-        """Remove and return every sent message of one type."""
-        got = [m for m in self.out if m.get_type() == kind]
-        self.out = [m for m in self.out if m.get_type() != kind]
-        return got
-
-
-class Ground:
-    """The ground station: encodes messages as system 245 / component 190 would send them."""
-
-    def __init__(self) -> None:
-        self.mav = mavlink.MAVLink(None, srcSystem=GCS[0], srcComponent=GCS[1])
-        self.parser = mavlink.MAVLink(None)
-
-    def __call__(self, msg):
-        return self.parser.parse_buffer(msg.pack(self.mav))[0]
-
-    def item(
-        self,
-        seq: int,
-        command: int = 16,
-        frame: int = 3,
-        lat: float = 36.001,
-        lon: float = 120.121,
-        params: tuple = (0, 0, 0, 0),
-        kind: int = MISSION,
-    ):
-        return self(
-            self.mav.mission_item_int_encode(
-                1,
-                1,
-                seq,
-                frame,
-                command,
-                0,
-                1,
-                *params,
-                round(lat * 1e7),
-                round(lon * 1e7),
-                20.0,
-                kind,
-            )
-        )
 
 
 @pytest.fixture
@@ -273,13 +197,13 @@ def test_download_answers_int_and_legacy_requests(server):
 
 def test_clear_all_empties_every_list(server):
     srv, sent, commits, clock, gcs = server
-    for kind, command in (
+    for kind, number in (
         (MISSION, 16),
         (FENCE, mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION),
     ):
         srv.handle(gcs(gcs.mav.mission_count_encode(1, 1, 1, kind)))
         vertices = (3, 0, 0, 0)  # PX4 refuses a polygon vertex of fewer than 3
-        srv.handle(gcs.item(0, command=command, frame=3 if kind == MISSION else 0, kind=kind,
+        srv.handle(gcs.item(0, command=number, frame=3 if kind == MISSION else 0, kind=kind,
                             params=vertices))
     assert len(srv.stored[MISSION]) == len(srv.stored[FENCE]) == 1
     srv.handle(gcs(gcs.mav.mission_clear_all_encode(1, 1, mavlink.MAV_MISSION_TYPE_ALL)))
@@ -290,25 +214,10 @@ def test_clear_all_empties_every_list(server):
 # --- the autopilot: commands, identity, telemetry ------------------------------------------
 
 
-def _autopilot(name: str = "ardupilot", home=None, loss: float = 0.0):
-    conn = Loopback()
-    link = Link(conn, 1, loss=loss, seed=3)
-    return MockAutopilot(link, FIRMWARES[name], speedup=1.0, home=home, clock=FakeClock()), conn
-
-
-def _command(ap: MockAutopilot, conn: Loopback, command: int, *params: float) -> int:
-    gcs = Ground()
-    p = list(params) + [0.0] * (7 - len(params))
-    ap._dispatch(gcs(gcs.mav.command_long_encode(1, 1, command, 0, *p)))
-    (ack,) = conn.take("COMMAND_ACK")
-    assert ack.command == command and (ack.target_system, ack.target_component) == GCS
-    return ack.result
-
-
 def test_a_vehicle_without_a_position_cannot_arm_and_reports_no_fix():
-    ap, conn = _autopilot()
+    ap, conn = autopilot()
     assert (
-        _command(ap, conn, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        command(ap, conn, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
         == mavlink.MAV_RESULT_TEMPORARILY_REJECTED
     )
     gps = ap.stream("GPS_RAW_INT")
@@ -318,9 +227,9 @@ def test_a_vehicle_without_a_position_cannot_arm_and_reports_no_fix():
 
 
 def test_arm_mode_and_start_follow_ardupilot():
-    ap, conn = _autopilot("ardupilot", home=HOME)
+    ap, conn = autopilot("ardupilot", home=HOME)
     assert (
-        _command(ap, conn, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mavlink.MAV_RESULT_ACCEPTED
+        command(ap, conn, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mavlink.MAV_RESULT_ACCEPTED
     )
     assert ap.vehicle.armed
     beat = ap.stream("HEARTBEAT")
@@ -329,19 +238,19 @@ def test_arm_mode_and_start_follow_ardupilot():
         beat.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA and beat.custom_mode == 0
     )  # STABILIZE
     # DO_SET_MODE with ArduPilot's custom mode 6 is RTL; an unknown number is refused
-    assert _command(ap, conn, mavlink.MAV_CMD_DO_SET_MODE, 1, 6) == mavlink.MAV_RESULT_ACCEPTED
+    assert command(ap, conn, mavlink.MAV_CMD_DO_SET_MODE, 1, 6) == mavlink.MAV_RESULT_ACCEPTED
     assert ap.vehicle.mode == "RTL" and ap.stream("HEARTBEAT").custom_mode == 6
-    assert _command(ap, conn, mavlink.MAV_CMD_DO_SET_MODE, 1, 77) == mavlink.MAV_RESULT_DENIED
+    assert command(ap, conn, mavlink.MAV_CMD_DO_SET_MODE, 1, 77) == mavlink.MAV_RESULT_DENIED
     # no mission: AUTO and MISSION_START are refused
-    assert _command(ap, conn, mavlink.MAV_CMD_DO_SET_MODE, 1, 3) == mavlink.MAV_RESULT_DENIED
-    assert _command(ap, conn, mavlink.MAV_CMD_MISSION_START) == mavlink.MAV_RESULT_DENIED
-    assert _command(ap, conn, 31337) == mavlink.MAV_RESULT_UNSUPPORTED
+    assert command(ap, conn, mavlink.MAV_CMD_DO_SET_MODE, 1, 3) == mavlink.MAV_RESULT_DENIED
+    assert command(ap, conn, mavlink.MAV_CMD_MISSION_START) == mavlink.MAV_RESULT_DENIED
+    assert command(ap, conn, 31337) == mavlink.MAV_RESULT_UNSUPPORTED
 
 
 def test_px4_modes_are_main_and_sub_modes():
-    ap, conn = _autopilot("px4", home=HOME)
+    ap, conn = autopilot("px4", home=HOME)
     assert (
-        _command(ap, conn, mavlink.MAV_CMD_DO_SET_MODE, 1, 4, 5) == mavlink.MAV_RESULT_ACCEPTED
+        command(ap, conn, mavlink.MAV_CMD_DO_SET_MODE, 1, 4, 5) == mavlink.MAV_RESULT_ACCEPTED
     )  # AUTO.RTL
     assert ap.vehicle.mode == "RTL"
     assert ap.stream("HEARTBEAT").custom_mode == (4 << 16) | (5 << 24)
@@ -349,9 +258,9 @@ def test_px4_modes_are_main_and_sub_modes():
 
 
 def test_autopilot_version_and_requested_messages():
-    ap, conn = _autopilot(home=HOME)
+    ap, conn = autopilot(home=HOME)
     assert (
-        _command(
+        command(
             ap, conn, mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION
         )
         == 0
@@ -360,20 +269,20 @@ def test_autopilot_version_and_requested_messages():
     assert version.capabilities & mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
     assert version.capabilities & mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
     assert (
-        _command(ap, conn, mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_HOME_POSITION)
+        command(ap, conn, mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_HOME_POSITION)
         == 0
     )
     (home,) = conn.take("HOME_POSITION")
     assert (home.latitude, home.longitude, home.altitude) == (360000000, 1201200000, 10000)
     assert (
-        _command(ap, conn, mavlink.MAV_CMD_REQUEST_MESSAGE, 397) == mavlink.MAV_RESULT_UNSUPPORTED
+        command(ap, conn, mavlink.MAV_CMD_REQUEST_MESSAGE, 397) == mavlink.MAV_RESULT_UNSUPPORTED
     )
 
 
 def test_message_intervals_are_in_simulated_time():
-    ap, conn = _autopilot(home=HOME)
+    ap, conn = autopilot(home=HOME)
     assert (
-        _command(
+        command(
             ap,
             conn,
             mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
@@ -383,7 +292,7 @@ def test_message_intervals_are_in_simulated_time():
         == mavlink.MAV_RESULT_ACCEPTED
     )
     assert (
-        _command(
+        command(
             ap, conn, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAVLINK_MSG_ID_ATTITUDE, -1
         )
         == 0
@@ -397,7 +306,7 @@ def test_message_intervals_are_in_simulated_time():
 
 
 def test_a_mission_upload_places_a_vehicle_without_position_at_its_home():
-    ap, conn = _autopilot("ardupilot")
+    ap, conn = autopilot("ardupilot")
     gcs = Ground()
     ap._dispatch(gcs(gcs.mav.mission_count_encode(1, 1, 2, MISSION)))
     ap._dispatch(gcs.item(0, frame=0, lat=35.5, lon=119.5))  # ArduPilot: item 0 is home

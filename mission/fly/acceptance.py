@@ -58,7 +58,7 @@ def _ardupilot(fw: Firmware, item: WireItem) -> int:
         return cmd.MISSION_RESULT_UNSUPPORTED
     if item.command not in fw.position_commands:
         return cmd.MISSION_RESULT_ACCEPTED
-    verdict = _position(item)
+    verdict = _position(item, degrees=True)
     if verdict == cmd.MISSION_RESULT_ACCEPTED and item.frame not in fw.position_frames:
         return cmd.MISSION_RESULT_UNSUPPORTED_FRAME
     return verdict
@@ -77,10 +77,11 @@ def _px4(fw: Firmware, item: WireItem) -> int:
     return cmd.MISSION_RESULT_UNSUPPORTED_FRAME
 
 
-def _position(item: WireItem) -> int:
+def _position(item: WireItem, degrees: bool = False) -> int:
     """Latitude, longitude and altitude of an item with a position (AP_Mission's check_lat /
-    check_lng, and its altitude limit, which the model applies on either firmware)."""
-    if item.frame in cmd.GLOBAL_FRAMES:
+    check_lng on x / y as degrees * 1e7 whatever the frame -- `degrees` -- and its altitude
+    limit, which the model applies on either firmware)."""
+    if degrees or item.frame in cmd.GLOBAL_FRAMES:
         if not -90.0 <= item.x / 1e7 <= 90.0:
             return cmd.MISSION_RESULT_INVALID_PARAM5_X
         if not -180.0 <= item.y / 1e7 <= 180.0:

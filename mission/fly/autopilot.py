@@ -30,7 +30,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from mission.commands import FENCE, GLOBAL_FRAMES, MISSION, RALLY
+from mission.commands import FENCE, FRAME_MISSION, GLOBAL_FRAMES, MISSION, RALLY
 from mission.firmware import Firmware
 from mission.fly import command_handlers, telemetry
 from mission.fly.acceptance import check_item
@@ -69,9 +69,17 @@ _CAPABILITIES = (
 )
 
 
-def to_mission_items(items: tuple[WireItem, ...]) -> list[MissionItem]:
-    """Stored wire items as the vehicle model's MissionItems (plain degrees and metres)."""
-    return [MissionItem(w.command, w.frame, w.params(), bool(w.autocontinue)) for w in items]
+def to_mission_items(fw: Firmware, items: tuple[WireItem, ...]) -> list[MissionItem]:
+    """Stored wire items as the vehicle model's MissionItems (plain degrees and metres); a
+    command with a position in frame 2 carries degrees * 1e7 (ArduPilot stores x / y as they
+    come), flown as a relative altitude."""
+    out = []
+    for w in items:
+        params = w.params()
+        if w.frame == FRAME_MISSION and w.command in fw.position_commands:
+            params = (*params[:4], w.x / 1e7, w.y / 1e7, params[6])
+        out.append(MissionItem(w.command, w.frame, params, bool(w.autocontinue)))
+    return out
 
 
 @dataclass
@@ -283,7 +291,7 @@ class MockAutopilot:
     def _on_commit(self, kind: int) -> None:
         if kind != MISSION:
             return
-        items = to_mission_items(self.missions.stored[MISSION])
+        items = to_mission_items(self.autopilot, self.missions.stored[MISSION])
         if self.vehicle is None and items:
             home = self._home_of(items)
             if home is not None:

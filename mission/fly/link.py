@@ -87,7 +87,8 @@ class Link:
         self.sent = self.received = self.dropped_out = self.dropped_in = 0
         self._to: Any = None  # the address of the frame being sent (None: the link's own)
         self._source: Any = None  # the address the frames being parsed came from
-        if getattr(conn, "udp_server", False):
+        self._targeted = bool(getattr(conn, "udp_server", False))
+        if self._targeted:
             conn.recv = self._recv_from
 
     def _recv_from(self, n: int | None = None) -> bytes:
@@ -120,7 +121,7 @@ class Link:
 
     def send(self, msg: Any, to: Any = None) -> None:
         """Send one message to everyone the link reaches, or to one address (see the class)."""
-        self._to = to
+        self._to = to if self._targeted else None
         try:
             self.encoder.send(msg)
         finally:

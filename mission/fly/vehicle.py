@@ -225,6 +225,9 @@ class Vehicle:
         for seq, it in enumerate(self.items):
             here = (it.lat == 0.0 and it.lon == 0.0) or math.isnan(it.lat) or math.isnan(it.lon)
             x, y = (math.nan, math.nan) if here else (float(xs[seq]), float(ys[seq]))
+            if not (here or math.isfinite(x) and math.isfinite(y)):
+                self._warn(f"item {seq}: position {it.lat:g}, {it.lon:g} cannot be flown to; held here")
+                x = y = math.nan
             alt = self._alt_of(seq, it) if it.command in _FLOWN and seq >= self.first_seq else math.nan
             self._targets.append((x, y, alt))
         self._reset_mission()
