@@ -202,6 +202,8 @@ _AP_PARAMS = (
     Param("WPNAV_ACCEL_Z", "cm/s/s", 50, 500, "accel_z", _CM),
     Param("WPNAV_RADIUS", "cm", 5, 1000, "acceptance_radius", _CM),
     Param("RTL_ALT", "cm", 30, 300000, "rtl_alt", _CM),
+    # ArduPilot 4.7's name for it, in metres: MAVSDK 4.1's Action reads and sets this one.
+    Param("RTL_ALT_M", "m", 0.3, 3000, "rtl_alt"),
     Param("LAND_SPEED", "cm/s", 30, 200, "land_speed", _CM),
     Param("LAND_ALT_LOW", "cm", 100, 10000, "land_alt_low", _CM),
     Param("PILOT_TKOFF_ALT", "cm", 0, 1000, "takeoff_alt", _CM),
