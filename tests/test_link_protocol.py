@@ -12,88 +12,13 @@ import pytest
 
 from mission.commands import FENCE, MISSION
 from mission.firmware import FIRMWARES
-from mission.fly.autopilot import MockAutopilot, check_item
+from mission.fly.acceptance import check_item
 from mission.fly.link import Link
-from mission.fly.protocol import GIVE_UP_S, REREQUEST_MAX_S, MissionServer, WireItem
+from mission.fly.protocol import MissionServer, WireItem
 from mission.mavlink_env import mavutil
+from tests.link_util import GCS, HOME, FakeClock, Ground, Loopback, autopilot, command
 
 mavlink = mavutil().mavlink
-GCS = (245, 190)
-HOME = (36.0, 120.12, 10.0)
-
-
-class FakeClock:
-    def __init__(self) -> None:
-        self.t = 100.0
-
-    def __call__(self) -> float:
-        return self.t
-
-
-class Loopback:
-    """A mavutil-like connection: frames written are parsed back for the test to read."""
-
-    def __init__(self) -> None:
-        self.parser = mavlink.MAVLink(None)
-        self.parser.robust_parsing = True
-        self.out: list = []
-        self.inbox: list = []
-
-    def write(self, frame: bytes) -> None:
-        self.out.extend(self.parser.parse_buffer(frame) or [])
-
-    def recv_msg(self):
-        return self.inbox.pop(0) if self.inbox else None
-
-    def select(self, timeout: float) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
-
-    def take(self, kind: str) -> list:
-        """Remove and return every sent message of one type."""
-        got = [m for m in self.out if m.get_type() == kind]
-        self.out = [m for m in self.out if m.get_type() != kind]
-        return got
-
-
-class Ground:
-    """The ground station: encodes messages as system 245 / component 190 would send them."""
-
-    def __init__(self) -> None:
-        self.mav = mavlink.MAVLink(None, srcSystem=GCS[0], srcComponent=GCS[1])
-        self.parser = mavlink.MAVLink(None)
-
-    def __call__(self, msg):
-        return self.parser.parse_buffer(msg.pack(self.mav))[0]
-
-    def item(
-        self,
-        seq: int,
-        command: int = 16,
-        frame: int = 3,
-        lat: float = 36.001,
-        lon: float = 120.121,
-        params: tuple = (0, 0, 0, 0),
-        kind: int = MISSION,
-    ):
-        return self(
-            self.mav.mission_item_int_encode(
-                1,
-                1,
-                seq,
-                frame,
-                command,
-                0,
-                1,
-                *params,
-                round(lat * 1e7),
-                round(lon * 1e7),
-                20.0,
-                kind,
-            )
-        )
 
 
 @pytest.fixture
@@ -102,12 +27,15 @@ def server():
     sent: list = []
     commits: list = []
     encoder = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    px4 = FIRMWARES["px4"]
     srv = MissionServer(
         encoder,
-        sent.append,
-        lambda kind, item: check_item(FIRMWARES["px4"], kind, item),
+        lambda msg, to: sent.append(msg),
+        lambda kind, item, count: check_item(px4, kind, item, count),
         {MISSION: 5, FENCE: 3, 2: 2},
+        px4.protocol,
         commits.append,
+        lambda severity, text: None,
         clock,
     )
     return srv, sent, commits, clock, Ground()
@@ -127,10 +55,10 @@ def test_upload_rerequests_a_lost_item_and_commits_only_at_the_end(server):
     srv.handle(gcs.item(0))
     assert _requests(sent) == [0, 1]
     # item 1 is lost: nothing happens before the re-request timeout, then seq 1 again
-    clock.t += srv.rerequest_s / 2
+    clock.t += srv.rules.rerequest_s / 2
     srv.poll()
     assert _requests(sent) == [0, 1]
-    clock.t += srv.rerequest_s
+    clock.t += srv.rules.rerequest_s
     srv.poll()
     assert _requests(sent) == [0, 1, 1]
     srv.handle(gcs.item(0))  # a stray duplicate is ignored
@@ -153,30 +81,15 @@ def test_an_abandoned_upload_keeps_the_previous_mission(server):
     srv.handle(gcs(gcs.mav.mission_count_encode(1, 1, 4, MISSION)))
     srv.handle(gcs.item(0, lat=35.0))
     srv.handle(gcs.item(1, lat=35.0))
-    for _ in range(int(GIVE_UP_S / srv.rerequest_s) + 5):
-        clock.t += srv.rerequest_s * 1.01
+    for _ in range(int(srv.rules.give_up_s / srv.rules.rerequest_s) + 5):
+        clock.t += srv.rules.rerequest_s * 1.01
         srv.poll()
     assert _acks(sent)[-1] == mavlink.MAV_MISSION_OPERATION_CANCELLED
     assert srv.stored[MISSION] == old  # never half of the new one
     n = len(_requests(sent))
-    clock.t += 10 * srv.rerequest_s
+    clock.t += 10 * srv.rules.rerequest_s
     srv.poll()
     assert len(_requests(sent)) == n  # given up: no more requests
-
-
-def test_the_rerequest_timeout_follows_the_round_trip(server):
-    srv, sent, commits, clock, gcs = server
-    srv._capacity[MISSION] = 20
-    first = srv.rerequest_s
-    srv.handle(gcs(gcs.mav.mission_count_encode(1, 1, 20, MISSION)))
-    for seq in range(12):  # a slow ground station: every item comes 0.2 s after its request
-        clock.t += 0.2
-        srv.handle(gcs.item(seq))
-    assert first < 0.2 < 0.4 < srv.rerequest_s <= REREQUEST_MAX_S
-    requests = len(_requests(sent))
-    clock.t += 0.3
-    srv.poll()
-    assert len(_requests(sent)) == requests  # an item 0.3 s late is not asked for again
 
 
 def test_the_ground_station_can_cancel_an_upload(server):
@@ -186,7 +99,7 @@ def test_the_ground_station_can_cancel_an_upload(server):
         gcs(gcs.mav.mission_ack_encode(1, 1, mavlink.MAV_MISSION_OPERATION_CANCELLED, MISSION))
     )
     n = len(_requests(sent))
-    clock.t += 3 * srv.rerequest_s
+    clock.t += 3 * srv.rules.rerequest_s
     srv.poll()
     assert len(_requests(sent)) == n and commits == []
 
@@ -226,11 +139,11 @@ def _wire(command: int, frame: int, params=(0.0, 0.0, 0.0, 0.0), lat: float = 36
             mavlink.MAV_MISSION_ACCEPTED,
         ),
         ("px4", _wire(mavlink.MAV_CMD_DO_SET_RELAY, 2), MISSION, mavlink.MAV_MISSION_UNSUPPORTED),
-        (
+        (  # mavlink_mission.cpp: a global frame takes only commands with a position
             "px4",
             _wire(mavlink.MAV_CMD_DO_DIGICAM_CONTROL, 3),
             MISSION,
-            mavlink.MAV_MISSION_UNSUPPORTED_FRAME,
+            mavlink.MAV_MISSION_UNSUPPORTED,
         ),
         (
             "ardupilot",
@@ -258,7 +171,7 @@ def _wire(command: int, frame: int, params=(0.0, 0.0, 0.0, 0.0), lat: float = 36
     ],
 )
 def test_item_checks_follow_the_firmware(autopilot, item, kind, expected):
-    assert check_item(FIRMWARES[autopilot], kind, item) == expected
+    assert check_item(FIRMWARES[autopilot], kind, item, 5) == expected
 
 
 def test_download_answers_int_and_legacy_requests(server):
@@ -284,12 +197,14 @@ def test_download_answers_int_and_legacy_requests(server):
 
 def test_clear_all_empties_every_list(server):
     srv, sent, commits, clock, gcs = server
-    for kind, command in (
+    for kind, number in (
         (MISSION, 16),
         (FENCE, mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION),
     ):
         srv.handle(gcs(gcs.mav.mission_count_encode(1, 1, 1, kind)))
-        srv.handle(gcs.item(0, command=command, frame=3 if kind == MISSION else 0, kind=kind))
+        vertices = (3, 0, 0, 0)  # PX4 refuses a polygon vertex of fewer than 3
+        srv.handle(gcs.item(0, command=number, frame=3 if kind == MISSION else 0, kind=kind,
+                            params=vertices))
     assert len(srv.stored[MISSION]) == len(srv.stored[FENCE]) == 1
     srv.handle(gcs(gcs.mav.mission_clear_all_encode(1, 1, mavlink.MAV_MISSION_TYPE_ALL)))
     assert srv.stored[MISSION] == srv.stored[FENCE] == ()
@@ -299,68 +214,53 @@ def test_clear_all_empties_every_list(server):
 # --- the autopilot: commands, identity, telemetry ------------------------------------------
 
 
-def _autopilot(name: str = "ardupilot", home=None, loss: float = 0.0):
-    conn = Loopback()
-    link = Link(conn, 1, loss=loss, seed=3)
-    return MockAutopilot(link, FIRMWARES[name], speedup=1.0, home=home, clock=FakeClock()), conn
-
-
-def _command(ap: MockAutopilot, conn: Loopback, command: int, *params: float) -> int:
-    gcs = Ground()
-    p = list(params) + [0.0] * (7 - len(params))
-    ap._dispatch(gcs(gcs.mav.command_long_encode(1, 1, command, 0, *p)))
-    (ack,) = conn.take("COMMAND_ACK")
-    assert ack.command == command and (ack.target_system, ack.target_component) == GCS
-    return ack.result
-
-
 def test_a_vehicle_without_a_position_cannot_arm_and_reports_no_fix():
-    ap, conn = _autopilot()
+    ap, conn = autopilot()
     assert (
-        _command(ap, conn, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        command(ap, conn, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
         == mavlink.MAV_RESULT_TEMPORARILY_REJECTED
     )
-    gps = ap._message("GPS_RAW_INT")
-    pos = ap._message("GLOBAL_POSITION_INT")
+    gps = ap.stream("GPS_RAW_INT")
+    pos = ap.stream("GLOBAL_POSITION_INT")
     assert gps.fix_type < 2 and (pos.lat, pos.lon) == (0, 0)
-    assert ap._message("HOME_POSITION") is None
+    assert ap.stream("HOME_POSITION") is None
 
 
 def test_arm_mode_and_start_follow_ardupilot():
-    ap, conn = _autopilot("ardupilot", home=HOME)
+    ap, conn = autopilot("ardupilot", home=HOME)
     assert (
-        _command(ap, conn, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mavlink.MAV_RESULT_ACCEPTED
+        command(ap, conn, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mavlink.MAV_RESULT_ACCEPTED
     )
     assert ap.vehicle.armed
-    beat = ap._heartbeat()
+    beat = ap.stream("HEARTBEAT")
     assert beat.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED
     assert (
         beat.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA and beat.custom_mode == 0
     )  # STABILIZE
     # DO_SET_MODE with ArduPilot's custom mode 6 is RTL; an unknown number is refused
-    assert _command(ap, conn, mavlink.MAV_CMD_DO_SET_MODE, 1, 6) == mavlink.MAV_RESULT_ACCEPTED
-    assert ap.vehicle.mode == "RTL" and ap._heartbeat().custom_mode == 6
-    assert _command(ap, conn, mavlink.MAV_CMD_DO_SET_MODE, 1, 77) == mavlink.MAV_RESULT_DENIED
+    assert command(ap, conn, mavlink.MAV_CMD_DO_SET_MODE, 1, 6) == mavlink.MAV_RESULT_ACCEPTED
+    assert ap.vehicle.mode == "RTL" and ap.stream("HEARTBEAT").custom_mode == 6
+    assert command(ap, conn, mavlink.MAV_CMD_DO_SET_MODE, 1, 77) == mavlink.MAV_RESULT_DENIED
     # no mission: AUTO and MISSION_START are refused
-    assert _command(ap, conn, mavlink.MAV_CMD_DO_SET_MODE, 1, 3) == mavlink.MAV_RESULT_DENIED
-    assert _command(ap, conn, mavlink.MAV_CMD_MISSION_START) == mavlink.MAV_RESULT_DENIED
-    assert _command(ap, conn, 31337) == mavlink.MAV_RESULT_UNSUPPORTED
+    assert command(ap, conn, mavlink.MAV_CMD_DO_SET_MODE, 1, 3) == mavlink.MAV_RESULT_DENIED
+    assert command(ap, conn, mavlink.MAV_CMD_MISSION_START) == mavlink.MAV_RESULT_DENIED
+    assert command(ap, conn, 31337) == mavlink.MAV_RESULT_UNSUPPORTED
 
 
 def test_px4_modes_are_main_and_sub_modes():
-    ap, conn = _autopilot("px4", home=HOME)
+    ap, conn = autopilot("px4", home=HOME)
     assert (
-        _command(ap, conn, mavlink.MAV_CMD_DO_SET_MODE, 1, 4, 5) == mavlink.MAV_RESULT_ACCEPTED
+        command(ap, conn, mavlink.MAV_CMD_DO_SET_MODE, 1, 4, 5) == mavlink.MAV_RESULT_ACCEPTED
     )  # AUTO.RTL
     assert ap.vehicle.mode == "RTL"
-    assert ap._heartbeat().custom_mode == (4 << 16) | (5 << 24)
-    assert ap._heartbeat().autopilot == mavlink.MAV_AUTOPILOT_PX4
+    assert ap.stream("HEARTBEAT").custom_mode == (4 << 16) | (5 << 24)
+    assert ap.stream("HEARTBEAT").autopilot == mavlink.MAV_AUTOPILOT_PX4
 
 
 def test_autopilot_version_and_requested_messages():
-    ap, conn = _autopilot(home=HOME)
+    ap, conn = autopilot(home=HOME)
     assert (
-        _command(
+        command(
             ap, conn, mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION
         )
         == 0
@@ -369,20 +269,20 @@ def test_autopilot_version_and_requested_messages():
     assert version.capabilities & mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
     assert version.capabilities & mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
     assert (
-        _command(ap, conn, mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_HOME_POSITION)
+        command(ap, conn, mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_HOME_POSITION)
         == 0
     )
     (home,) = conn.take("HOME_POSITION")
     assert (home.latitude, home.longitude, home.altitude) == (360000000, 1201200000, 10000)
     assert (
-        _command(ap, conn, mavlink.MAV_CMD_REQUEST_MESSAGE, 397) == mavlink.MAV_RESULT_UNSUPPORTED
+        command(ap, conn, mavlink.MAV_CMD_REQUEST_MESSAGE, 397) == mavlink.MAV_RESULT_UNSUPPORTED
     )
 
 
 def test_message_intervals_are_in_simulated_time():
-    ap, conn = _autopilot(home=HOME)
+    ap, conn = autopilot(home=HOME)
     assert (
-        _command(
+        command(
             ap,
             conn,
             mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
@@ -392,7 +292,7 @@ def test_message_intervals_are_in_simulated_time():
         == mavlink.MAV_RESULT_ACCEPTED
     )
     assert (
-        _command(
+        command(
             ap, conn, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAVLINK_MSG_ID_ATTITUDE, -1
         )
         == 0
@@ -406,14 +306,14 @@ def test_message_intervals_are_in_simulated_time():
 
 
 def test_a_mission_upload_places_a_vehicle_without_position_at_its_home():
-    ap, conn = _autopilot("ardupilot")
+    ap, conn = autopilot("ardupilot")
     gcs = Ground()
     ap._dispatch(gcs(gcs.mav.mission_count_encode(1, 1, 2, MISSION)))
     ap._dispatch(gcs.item(0, frame=0, lat=35.5, lon=119.5))  # ArduPilot: item 0 is home
     ap._dispatch(gcs.item(1, command=22))
     assert ap.vehicle is not None
     assert ap.vehicle.home[:2] == pytest.approx((35.5, 119.5))
-    assert ap._message("GPS_RAW_INT").fix_type == 3
+    assert ap.stream("GPS_RAW_INT").fix_type == 3
 
 
 def test_link_loss_is_seeded_and_both_ways():

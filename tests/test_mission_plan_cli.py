@@ -159,11 +159,15 @@ def _locate(points: np.ndarray, path: np.ndarray) -> list[tuple[int, float]]:
     return out
 
 
-def test_distance_beacons_are_where_the_report_says(paper_runs, paper_scene_path: Path) -> None:
+def test_distance_beacons_are_where_the_report_says(tmp_path: Path, paper_scene_path: Path) -> None:
     """The autopilot fires at the start of each run, then whenever it is `every` metres (straight
-    line) from the last trigger: check the report's positions against that rule on the flown path."""
+    line) from the last trigger: check the report's positions against that rule on the flown path.
+    Greedy: its backtracks make several runs per sortie (best's walk has none to switch off on)."""
     scene = Scene(paper_scene_path)
-    _out, report = paper_runs[25.0]
+    code = main([str(paper_scene_path), "-o", str(tmp_path / "paper.plan"), "--cell-size", "25",
+                 "--planner", "greedy", "--report", str(tmp_path / "report.json")])  # fmt: skip
+    assert code == 0
+    report = json.loads((tmp_path / "report.json").read_text())
     for sortie, path in zip(report["mission"]["sorties"], _files(report, ".plan")):
         runs, every = _broadcast_runs(scene, json.loads(path.read_text()))
         assert every == report["resolution_m"] and len(runs) > 1  # off between local trajectories

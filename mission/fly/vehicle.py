@@ -95,7 +95,7 @@ from mission.fly.dynamics import (
 )
 from mission.model import Mission, MissionItem
 
-MODES = ("STABILIZE", "GUIDED", "AUTO", "LOITER", "RTL", "LAND")
+MODES = ("STABILIZE", "GUIDED", "AUTO", "LOITER", "RTL", "LAND", "BRAKE")  # BRAKE: stop, hold
 
 # The NAV commands the model flies (any other NAV command is skipped with a warning).
 _FLOWN = frozenset({
@@ -225,6 +225,9 @@ class Vehicle:
         for seq, it in enumerate(self.items):
             here = (it.lat == 0.0 and it.lon == 0.0) or math.isnan(it.lat) or math.isnan(it.lon)
             x, y = (math.nan, math.nan) if here else (float(xs[seq]), float(ys[seq]))
+            if not (here or math.isfinite(x) and math.isfinite(y)):
+                self._warn(f"item {seq}: position {it.lat:g}, {it.lon:g} cannot be flown to; held here")
+                x = y = math.nan
             alt = self._alt_of(seq, it) if it.command in _FLOWN and seq >= self.first_seq else math.nan
             self._targets.append((x, y, alt))
         self._reset_mission()
@@ -329,6 +332,32 @@ class Vehicle:
         else:
             self._emit("current_changed", seq)
         return True
+
+    def pause(self) -> bool:
+        """DO_PAUSE_CONTINUE 0: an active AUTO mission stops where it is and waits."""
+        if self.mode != "AUTO" or not self.armed or self._mission_state != MISSION_STATE_ACTIVE:
+            return False
+        self._mission_state = MISSION_STATE_PAUSED
+        self._nav_seq = None
+        self._set_plan_hold()
+        return True
+
+    def resume(self) -> bool:
+        """DO_PAUSE_CONTINUE 1: a paused AUTO mission flies on to its current item."""
+        if self.mode != "AUTO" or not self.armed or self._mission_state != MISSION_STATE_PAUSED:
+            return False
+        self._enter_auto(restart=False)
+        return True
+
+    def set_params(self, params: VehicleParams) -> None:
+        """New flight limits (a parameter set); the flight goes on under them."""
+        self.params = params
+        self.body.set_params(params)
+
+    @property
+    def current_command(self) -> int | None:
+        """The command of the item being flown, if any."""
+        return self.items[self.current_seq].command if self.current_seq < len(self.items) else None
 
     def takeoff(self, alt_rel: float) -> bool:
         """GUIDED takeoff to alt_rel metres above home (armed, on the ground)."""
