@@ -1,10 +1,14 @@
-"""`mission-gen simulate MISSION`: fly a .plan or .waypoints offline against the kinematic vehicle.
+"""`mission-gen simulate MISSION...`: fly .plan / .waypoints files offline, one after the other.
+
+Several files, or the base name of a split plan (OUT: OUT_1.plan .. OUT_N.plan), are flown in
+order, each sortie from home with a fresh battery, and reported each, then in total; --tlog
+PATH then writes one log per sortie, PATH_1.tlog .. PATH_N.tlog (the sortie files' naming).
 
 Prints flight time, distance, beacon broadcasts and items reached; --tlog records the flight as
 the vehicle's telemetry. The flight ends on landing, at the end of the mission (hovering) or once
 a NAV_LOITER_UNLIM item is reached and held (ended: loiter; a real vehicle would stay there).
-Exit 0 when every item was reached, 1 when not (time limit, a loop, an item the vehicle could not
-reach), 2 for bad input.
+Exit 0 when every item of every sortie was reached, 1 when not (time limit, a loop, an item the
+vehicle could not reach), 2 for bad input.
 """
 
 from __future__ import annotations
@@ -12,10 +16,13 @@ from __future__ import annotations
 import argparse
 import sys
 from dataclasses import replace
+from pathlib import Path
+from typing import Any
 
 from mission.atomic import check_writable
 from mission.cli.common import emit_report, non_negative, positive, progress
 from mission.fly.sim import DEFAULT_MAX_TIME_S
+from mission.model import Mission
 
 
 def wind_vector(text: str) -> tuple[float, float]:
@@ -28,8 +35,12 @@ def wind_vector(text: str) -> tuple[float, float]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("mission", metavar="MISSION", help="a .plan (QGroundControl) or .waypoints (QGC WPL 110) file")
-    parser.add_argument("--tlog", metavar="PATH", help="record the flight as a telemetry log (.tlog)")
+    parser.add_argument("mission", metavar="MISSION", nargs="+",
+                        help=".plan (QGroundControl) or .waypoints (QGC WPL 110) files, or the "
+                             "base name of a split plan (OUT: OUT_1.plan .. OUT_N.plan), flown "
+                             "in order")
+    parser.add_argument("--tlog", metavar="PATH",
+                        help="record the flight as a telemetry log (.tlog; PATH_k.tlog per sortie)")
     parser.add_argument("--json", action="store_true", help="the report as JSON on stdout")
     parser.add_argument("--seed", type=int, default=0, help="random seed for GPS noise (default 0)")
     parser.add_argument("--wind", type=wind_vector, default=(0.0, 0.0), metavar="E,N",
@@ -43,30 +54,77 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from mission.formats import read_mission
+    from mission.formats.sortie_set import mission_files, sortie_paths
+
+    missions = [read_mission(path) for path in mission_files(args.mission)]
+    tlogs: list[str | None] = [None] * len(missions)
+    if args.tlog:
+        tlog = Path(args.tlog)
+        tlogs = [str(p) for p in sortie_paths(tlog.with_suffix(""), tlog.suffix, len(missions))]
+        for path in tlogs:
+            check_writable(path)
+    results = [_fly_one(args, mission, path) for mission, path in zip(missions, tlogs)]
+    result = results[0] if len(results) == 1 else _total(results)
+    if args.json:
+        emit_report(result, True)
+    else:
+        for k, r in enumerate(results, start=1):
+            if len(results) > 1:
+                print(f"sortie {k} of {len(results)}:")
+            _print(r)
+        if len(results) > 1:
+            _print_total(result)
+    for r in results:
+        for text in r["warnings"]:
+            print(f"mission-gen simulate: {r['mission']}: warning: {text}", file=sys.stderr)
+    return 0 if all(_flown(r) for r in results) else 1
+
+
+def _fly_one(args: argparse.Namespace, mission: Mission, tlog: str | None) -> dict[str, Any]:
+    """Fly one sortie and report it (and write its log)."""
     from mission.fly.dynamics import VehicleParams
     from mission.fly.sim import fly, report
-    from mission.formats import read_mission
 
-    if args.tlog:
-        check_writable(args.tlog)
-    mission = read_mission(args.mission)
     params = VehicleParams(speed=mission.cruise_speed)
     if args.speed:
         params = replace(params, speed=args.speed, max_speed=max(params.max_speed, args.speed))
     flight = fly(mission, params, seed=args.seed, wind=args.wind, gps_noise_m=args.gps_noise,
                  max_time_s=args.max_time, progress=progress)
     result = report(flight)
-    if args.tlog:
+    if tlog:
         from mission.logs.tlog import write_flight_tlog
 
-        result["tlog"] = {"path": args.tlog, "records": write_flight_tlog(flight, args.tlog)}
-    if args.json:
-        emit_report(result, True)
-    else:
-        _print(result)
-    for text in result["warnings"]:
-        print(f"mission-gen simulate: warning: {text}", file=sys.stderr)
-    return 0 if not result["items_not_reached"] and result["ended"] != "time limit" else 1
+        result["tlog"] = {"path": tlog, "records": write_flight_tlog(flight, tlog)}
+    return result
+
+
+def _flown(r: dict[str, Any]) -> bool:
+    return not r["items_not_reached"] and r["ended"] != "time limit"
+
+
+def _total(results: list[dict[str, Any]]) -> dict[str, Any]:
+    """Several sorties: each one's report and the sums over them."""
+    def total(key: str) -> float:
+        return round(sum(r[key] for r in results), 2)
+
+    return {
+        "sorties": results,
+        "battery_swaps": len(results) - 1,
+        "flight_time_s": total("flight_time_s"),
+        "distance_m": total("distance_m"),
+        "items": int(total("items")),
+        "items_reached": int(total("items_reached")),
+        "beacon_broadcasts": int(total("beacon_broadcasts")),
+        "all_flown": all(_flown(r) for r in results),
+    }
+
+
+def _print_total(t: dict[str, Any]) -> None:
+    print(f"all {len(t['sorties'])} sorties ({t['battery_swaps']} battery swaps):"
+          f" {t['flight_time_s'] / 60.0:.1f} min flying, {t['distance_m']:.1f} m,"
+          f" {t['items_reached']}/{t['items']} items reached,"
+          f" {t['beacon_broadcasts']} beacon broadcasts")
 
 
 def _print(r: dict) -> None:

@@ -1,24 +1,34 @@
-"""Upload a mission to an autopilot through MAVSDK 4, start it and follow it, within a deadline.
+"""Upload a mission to an autopilot through MAVSDK 4, start it and follow it, within deadlines.
 
-Order matters: fence first, then rally points, then the mission (a later fence upload would
-reset MAVSDK's mission progress). Every MAVSDK call is made asynchronously and waited for with
-the time left, so a dead link can never hang the caller; an upload that stops half way is
-cancelled, never reported as done. Success is MAVSDK's SUCCESS only, i.e. the vehicle's
-MISSION_ACK(ACCEPTED) after the last item. On a lossy link MAVSDK gives up after five retries of
-one item, or when that final ack is lost; the whole upload is then tried again while time is
-left (the vehicle replaces a list only when a transfer completes, so a retry is harmless).
-Checking by download instead would cost more: MAVSDK re-requests a lost item only after its own
-timeout, while during an upload the vehicle re-requests at once.
+All or nothing: the vehicle replaces a list (mission, fence, rally points) only when a transfer
+completes, but a plan is three lists. So the fence and rally points the vehicle holds are
+downloaded first (a list it already holds is not sent again), the new ones go up before the
+mission, and if the mission (or rally points) then fail, the lists already changed are put
+back as they were. The mission goes last because any MAVSDK transfer resets its mission
+progress to that list's length (MAVSDK `mission_raw_impl.cpp`, `upload_mission_items_async` and
+`convert_items`). What the vehicle holds after a failure is stated, per list: 'old', 'new' or
+'unknown' (a restore that failed too).
+
+Every MAVSDK call is made asynchronously and waited for with the time left, so a dead link can
+never hang the caller and Ctrl-C is honoured within a poll. Success is MAVSDK's SUCCESS only,
+i.e. the vehicle's MISSION_ACK(ACCEPTED) after the last item. On a lossy link MAVSDK gives up
+after five retries of one item, or when that final ack is lost; the upload is then tried again
+while time is left. When the final ack may have been lost (the vehicle had asked for the last
+item), the list is downloaded to learn whether the vehicle took it. Phases have their own
+budgets: `timeout_s` for finding the vehicle, each upload and each command; a flight gets its
+estimated time (mission.fly.flight_time) times FOLLOW_FACTOR plus FOLLOW_MARGIN_S.
 
     with Session("udpin://0.0.0.0:14550", timeout_s=30) as s:
         s.connect()
-        s.upload(plan_text("area.plan"))
+        text, mission = load_plan("area.plan")
+        s.upload(text)
         s.start()
-        for done, total in s.follow(): ...
+        for done, total in s.follow(flight_time.estimate_s(mission)): ...
 """
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -27,25 +37,39 @@ from pathlib import Path
 from typing import Any
 
 from geo.errors import InputError
+from mission.model import Mission
 
 _POLL_S = 0.1  # how often follow() looks at the mission progress
 _RETRY_PAUSE_S = 0.05  # before trying a transfer again: MAVSDK may still be closing the last one
 _LOST_S = 5.0  # a vehicle silent this long is lost (MAVSDK itself says so after 3 s)
+RESTORE_S = 20.0  # checking and putting back the old lists after a failure, on top of timeout_s
+FOLLOW_FACTOR = 1.5  # a flight may take this much longer than estimated (wind, slow turns) ...
+FOLLOW_MARGIN_S = 60.0  # ... plus this
+DISARM_S = 30.0  # after the mission's end, until a vehicle that landed reports disarmed
+_WAKE_S = 1.0  # extra wait for a MAVSDK callback that has its own timeout
 
 
 class LinkError(Exception):
     """The vehicle could not be reached or refused: one line for the user, exit status 1."""
 
 
-def plan_text(path: str | Path) -> str:
-    """The QGroundControl .plan text MAVSDK imports: the file itself when it is a .plan,
-    else (QGC WPL 110 from Mission Planner, MAVProxy, ...) the mission rewritten as one."""
+class _TransferFailed(LinkError):
+    """One list did not go up; `maybe_taken`: the vehicle may hold it all the same."""
+
+    def __init__(self, message: str, maybe_taken: bool) -> None:
+        super().__init__(message)
+        self.maybe_taken = maybe_taken
+
+
+def load_plan(path: str | Path) -> tuple[str, Mission]:
+    """The mission and the QGroundControl .plan text MAVSDK imports: the file itself when it
+    is a .plan, else (QGC WPL 110 from Mission Planner, MAVProxy, ...) the mission as one."""
     from mission.formats import read_mission
     from mission.formats.plan import dumps_plan
 
     mission = read_mission(path)  # InputError on anything unreadable
     text = Path(path).read_text(encoding="utf-8-sig")
-    return text if text.lstrip().startswith("{") else dumps_plan(mission)
+    return (text if text.lstrip().startswith("{") else dumps_plan(mission)), mission
 
 
 def mavsdk_url(url: str) -> str:
@@ -58,7 +82,7 @@ def mavsdk_url(url: str) -> str:
 
 @dataclass
 class Deadline:
-    """Wall-clock budget shared by every step."""
+    """Wall-clock budget of one phase."""
 
     seconds: float
     start: float = field(default_factory=time.monotonic)
@@ -76,7 +100,8 @@ def _await(
     """Start an async MAVSDK call and wait for its final callback; None if time ran out.
 
     Callbacks come on MAVSDK's thread, where exceptions are swallowed, so this one only stores
-    its arguments. Progress callbacks (result NEXT) are passed to `begin`'s caller separately.
+    its arguments. The wait is in short slices so that Ctrl-C (KeyboardInterrupt, raised in
+    the main thread between slices) ends it at once.
     """
     done = threading.Event()
     box: list[tuple[Any, ...]] = []
@@ -86,43 +111,63 @@ def _await(
         done.set()
 
     begin(callback)
-    return box[0] if done.wait(deadline.left()) else None
+    while not done.wait(min(_POLL_S, deadline.left())):
+        if deadline.expired():
+            return None
+    return box[0]
 
 
 _NOT_RETRIED_REASONS = {
     "TOO_MANY_MISSION_ITEMS": "too many items for its storage",
     "UNSUPPORTED": "an unsupported command or frame",
-    "DENIED": "upload denied",
+    "DENIED": "upload denied (another ground station is uploading)",
     "INVALID_ARGUMENT": "an invalid parameter",
     "NO_MISSION_AVAILABLE": "no items",
     "INT_MESSAGES_NOT_SUPPORTED": "it does not speak MISSION_ITEM_INT",
     "CURRENT_INVALID": "no current item",
     "MISSION_TYPE_NOT_CONSISTENT": "mixed mission types",
+    "INVALID_SEQUENCE": "items out of sequence",
 }
+
+
+def _key(item: Any) -> tuple[Any, ...]:
+    """What a list item is, for comparing an upload with a download (NaN equal to NaN)."""
+    fields = ("frame", "command", "autocontinue", "param1", "param2", "param3", "param4")
+    values = [getattr(item, f) for f in fields] + [item.x, item.y, item.z]
+    return tuple(None if isinstance(v, float) and math.isnan(v) else v for v in values)
+
+
+def _same(a: list[Any], b: list[Any]) -> bool:
+    return [_key(i) for i in a] == [_key(i) for i in b]
 
 
 @dataclass
 class _Kind:
-    """One of the three lists MAVSDK transfers, with its upload call."""
+    """One of the three lists MAVSDK transfers, with its calls."""
 
     name: str
     items: list[Any]
     upload: Callable[[list[Any], Callable[..., None]], None]
+    download: Callable[[Callable[..., None]], None]
 
 
 class Session:
-    """A ground station session: one MAVSDK instance, one vehicle, one deadline."""
+    """A ground station session: one MAVSDK instance, one vehicle, a budget per phase."""
 
     def __init__(self, url: str, timeout_s: float, verbose: bool = False) -> None:
         from mavsdk import ComponentType, Configuration, Mavsdk, log_subscribe
 
         log_subscribe(lambda level, message, file, line: not verbose)  # MAVSDK's chatter, off
         self.url = mavsdk_url(url)
+        self.timeout_s = timeout_s
         self.deadline = Deadline(timeout_s)
         self.sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
         self.system: Any = None
         self.mission_raw: Any = None
+        self.telemetry: Any = None
         self.report: dict[str, Any] = {"connect": url}
+        self.sorties: list[dict[str, Any]] = []  # one report per mission uploaded
+        self._last_progress = 0.0
 
     def __enter__(self) -> Session:
         return self
@@ -130,27 +175,52 @@ class Session:
     def __exit__(self, *exc: object) -> None:
         self.sdk.destroy()
 
+    @property
+    def sortie(self) -> dict[str, Any]:
+        """The report of the mission uploaded last."""
+        return self.sorties[-1]
+
+    def _phase(self, seconds: float | None = None) -> Deadline:
+        self.deadline = Deadline(self.timeout_s if seconds is None else seconds)
+        return self.deadline
+
     # --- steps ------------------------------------------------------------------------------
 
     def connect(self) -> None:
         """Open the link and wait for an autopilot on it."""
         from mavsdk import ConnectionResult
         from mavsdk.plugins.mission_raw import MissionRaw
+        from mavsdk.plugins.telemetry import Telemetry
 
+        began = time.monotonic()
+        deadline = self._phase()
         result = self.sdk.add_any_connection(self.url)
         if result != ConnectionResult.SUCCESS:
             raise InputError(f"--connect {self.url}: MAVSDK cannot open it: {result.name}")
-        self.system = self.sdk.first_autopilot(self.deadline.left())
+        handles: list[Any] = []
+
+        def begin(callback: Callable[..., None]) -> None:
+            handles.append(self.sdk.first_autopilot_async(deadline.left(), callback))
+
+        try:
+            got = _await(begin, Deadline(deadline.left() + _WAKE_S))
+        finally:
+            for handle in handles:
+                self.sdk.cancel_first_autopilot(handle)
+        self.system = got[0] if got else None
         if self.system is None:
-            raise LinkError(f"no vehicle found on {self.url} within {self.deadline.seconds:g} s")
+            raise LinkError(f"no vehicle found on {self.url} within {deadline.seconds:g} s")
         self.mission_raw = MissionRaw(self.system)
+        self.telemetry = Telemetry(self.system)
         self.report["vehicle"] = {
             "system_id": self.system.get_system_id(),
             "autopilot": self.system.autopilot_type().name.lower(),
         }
+        self.report["connect_s"] = round(time.monotonic() - began, 3)
 
     def upload(self, plan: str, source: str = "mission") -> dict[str, int]:
-        """Import .plan text with MAVSDK (for this vehicle's firmware) and upload all of it."""
+        """Import .plan text with MAVSDK (for this vehicle's firmware) and upload all of it, or
+        leave the vehicle as it was; LinkError saying what it holds when that fails."""
         from mission.formats.mavsdk_import import import_plan_text
 
         mr = self.mission_raw
@@ -158,19 +228,59 @@ class Session:
         if not data.mission_items:
             raise InputError(f"{source}: the mission has no items")
         kinds = [
-            _Kind("fence", data.geofence_items, mr.upload_geofence_async),
-            _Kind("rally points", data.rally_items, mr.upload_rally_points_async),
-            _Kind("mission", data.mission_items, self._upload_mission_async),
+            _Kind(
+                "fence", data.geofence_items, mr.upload_geofence_async, mr.download_geofence_async
+            ),
+            _Kind(
+                "rally points",
+                data.rally_items,
+                mr.upload_rally_points_async,
+                mr.download_rallypoints_async,
+            ),
+            _Kind(
+                "mission", data.mission_items, self._upload_mission_async, mr.download_mission_async
+            ),
         ]
+        kinds = [k for k in kinds if k.items]
+        self.sorties.append({"source": source, "uploaded": {k.name: len(k.items) for k in kinds}})
         began = time.monotonic()
-        counts = {}
-        for kind in kinds:
-            if kind.items:
-                counts[kind.name] = len(kind.items)
-                self._transfer(kind)
-        self.report["uploaded"] = counts
-        self.report["upload_s"] = round(time.monotonic() - began, 3)
-        return counts
+        self._phase()
+        holds = {k.name: "old" for k in kinds}
+        old: dict[str, list[Any]] = {}
+        changed: list[_Kind] = []
+        try:
+            for kind in kinds:
+                if kind.name != "mission":
+                    old[kind.name] = self._download(kind, self.deadline, "read the vehicle's")
+                    if _same(old[kind.name], kind.items):
+                        holds[kind.name] = "new"  # already there: nothing to send
+                        self.sortie.setdefault("unchanged", []).append(kind.name)
+                        continue
+                try:
+                    self._transfer(kind)
+                except _TransferFailed as exc:
+                    if not (exc.maybe_taken and self._holds_new(kind)):
+                        raise
+                    self.sortie.setdefault("checked_by_download", []).append(kind.name)
+                changed.append(kind)
+                holds[kind.name] = "new"
+        except LinkError as exc:
+            self._restore(changed, old, holds)
+            self._finish_upload(began, holds)
+            raise LinkError(f"not uploaded: {exc}; {holding(holds)}") from None
+        except KeyboardInterrupt:
+            self._cancel()
+            current = next((k for k in kinds if k not in changed and holds[k.name] == "old"), None)
+            if current is not None:
+                holds[current.name] = "unknown"  # the interrupted transfer may have completed
+            self._finish_upload(began, holds)
+            raise
+        self._finish_upload(began, holds)
+        return self.sortie["uploaded"]
+
+    def _finish_upload(self, began: float, holds: dict[str, str]) -> None:
+        self.sortie["upload_s"] = round(time.monotonic() - began, 3)
+        self.sortie["vehicle_holds"] = holds
 
     def start(self) -> None:
         """Arm, then start the mission (MAVSDK switches to the mission mode).
@@ -182,16 +292,24 @@ class Session:
         from mavsdk.plugins.mission_raw import MissionRawResult
 
         action = Action(self.system)
-        self._command(
-            "arm the vehicle", action.arm_async, ActionResult.SUCCESS, ActionResult.TIMEOUT
-        )
+        self._phase()
+        try:
+            self._command(
+                "arm the vehicle", action.arm_async, ActionResult.SUCCESS, ActionResult.TIMEOUT
+            )
+        except LinkError as exc:
+            time.sleep(_WAKE_S)  # MAVSDK sends the arm even when its switch to Hold was refused
+            if self.telemetry.armed():
+                raise LinkError(f"{exc}, yet the vehicle is armed now") from None
+            raise
+        self._phase()
         self._command(
             "start the mission",
             self.mission_raw.start_mission_async,
             MissionRawResult.SUCCESS,
             MissionRawResult.TIMEOUT,
         )
-        self.report["started"] = True
+        self.sortie["started"] = True
 
     def _command(
         self, what: str, begin: Callable[[Callable[..., None]], None], ok: Any, timeout: Any
@@ -205,32 +323,50 @@ class Session:
             if got[0] != timeout:
                 raise LinkError(f"vehicle refused to {what}: {got[0].name}")
 
-    def follow(self) -> Iterator[tuple[int, int]]:
-        """Yield (items done, total) once per item of progress, until the mission is finished."""
+    def follow(self, estimate_s: float) -> Iterator[tuple[int, int]]:
+        """Yield (items done, total) every poll until the mission is finished; give up after
+        the estimated flight time times FOLLOW_FACTOR plus FOLLOW_MARGIN_S."""
         mr = self.mission_raw
-        done = 0
+        deadline = self._phase(estimate_s * FOLLOW_FACTOR + FOLLOW_MARGIN_S)
+        self.sortie["estimate_s"] = round(estimate_s, 1)
+        total = self.sortie["uploaded"]["mission"]
         silent_since: float | None = None
-        began = time.monotonic()
+        done = 0
         while True:
             progress = mr.mission_progress()
-            while progress.total > 0 and done < min(progress.current, progress.total):
-                done += 1
-                yield done, progress.total
+            if progress.total > 0:
+                total = progress.total
+                done = max(done, min(progress.current, total))
             if mr.is_mission_finished():
-                self.report["finished"] = True
-                self.report["flight_wall_s"] = round(time.monotonic() - began, 3)
+                self.sortie["finished"] = True
+                self.sortie["flight_wall_s"] = round(time.monotonic() - deadline.start, 3)
+                yield total, total
                 return
+            yield done, total
             if self.system.is_connected():
                 silent_since = None
             else:
                 silent_since = silent_since or time.monotonic()
                 if time.monotonic() - silent_since > _LOST_S:
-                    raise LinkError(f"lost the vehicle at item {done} of {progress.total}")
-            if self.deadline.expired():
+                    raise LinkError(f"lost the vehicle at item {done} of {total}")
+            if deadline.expired():
                 raise LinkError(
-                    f"timed out after {self.deadline.seconds:g} s: mission at item {done} of {progress.total}"
+                    f"timed out after {deadline.seconds:.0f} s (estimated flight"
+                    f" {estimate_s:.0f} s): mission at item {done} of {total}"
                 )
-            time.sleep(min(_POLL_S, self.deadline.left()))
+            time.sleep(min(_POLL_S, deadline.left()))
+
+    def wait_disarmed(self) -> None:
+        """After a mission that ends on the ground: wait until the vehicle reports disarmed."""
+        deadline = self._phase(DISARM_S)
+        while self.telemetry.armed():
+            if deadline.expired():
+                raise LinkError(
+                    f"the vehicle is still armed {DISARM_S:g} s after its mission ended: "
+                    "a sortie must end landed (RTL or LAND) before the next one"
+                )
+            time.sleep(_POLL_S)
+        self.sortie["disarmed"] = True
 
     # --- transfers --------------------------------------------------------------------------
 
@@ -247,37 +383,114 @@ class Session:
         self._last_progress = 0.0
         self.mission_raw.upload_mission_with_progress_async(MissionPlan(items), on_result)
 
-    def _transfer(self, kind: _Kind) -> None:
+    def _transfer(self, kind: _Kind, deadline: Deadline | None = None) -> None:
         """Upload one list, again after a timeout while time is left; raise on a refusal."""
         from mavsdk.plugins.mission_raw import MissionRawResult
 
+        deadline = deadline or self.deadline
         attempts = 0
         while True:
             attempts += 1
-            got = _await(lambda cb: kind.upload(kind.items, cb), self.deadline)
+            got = _await(lambda cb: kind.upload(kind.items, cb), deadline)
             if got is None:
                 self._cancel()
                 break
             result = got[0]
             if result == MissionRawResult.SUCCESS:
-                self.report.setdefault("attempts", {})[kind.name] = attempts
+                self.sortie.setdefault("attempts", {})[kind.name] = attempts
                 return
             if result.name in _NOT_RETRIED_REASONS:
-                raise LinkError(
-                    f"vehicle refused the {kind.name}: {self._refusal(kind, result.name)}"
+                raise _TransferFailed(
+                    f"vehicle refused the {kind.name}: {self._refusal(kind, result.name)}", False
                 )
-            if self.deadline.expired():
+            if deadline.expired():
                 break
-            time.sleep(min(_RETRY_PAUSE_S, self.deadline.left()))
-        raise LinkError(
-            f"timed out after {self.deadline.seconds:g} s uploading the {kind.name}"
-            f" ({len(kind.items)} items, {attempts} attempts): not uploaded"
+            time.sleep(min(_RETRY_PAUSE_S, deadline.left()))
+        raise _TransferFailed(
+            f"timed out after {deadline.seconds:g} s uploading the {kind.name}"
+            f" ({len(kind.items)} items, {attempts} attempts)",
+            self._may_have_completed(kind),
         )
+
+    def _may_have_completed(self, kind: _Kind) -> bool:
+        """Whether the vehicle had asked for the last item (so only the final ack was lost).
+        MAVSDK reports (seq + 1) / (count + 1) when the vehicle asks for item seq."""
+        if kind.name != "mission":
+            return True  # no progress from MAVSDK: assume it may have
+        n = len(kind.items)
+        return self._last_progress * (n + 1) >= n - 0.5
+
+    def _download(self, kind: _Kind, deadline: Deadline, what: str) -> list[Any]:
+        """The list the vehicle holds now, tried again while time is left."""
+        from mavsdk.plugins.mission_raw import MissionRawResult
+
+        while True:
+            got = _await(kind.download, deadline)
+            if got is not None and got[0] == MissionRawResult.SUCCESS:
+                return list(got[1])
+            if got is not None and got[0] == MissionRawResult.NO_MISSION_AVAILABLE:
+                return []
+            if got is None or deadline.expired():
+                raise _TransferFailed(
+                    f"could not {what} {kind.name} within {deadline.seconds:g} s", False
+                )
+            time.sleep(min(_RETRY_PAUSE_S, deadline.left()))
+
+    def _holds_new(self, kind: _Kind) -> bool:
+        """After a failed upload: does the vehicle hold the new list all the same?"""
+        try:
+            held = self._download(kind, Deadline(RESTORE_S), "check the vehicle's")
+        except LinkError:
+            return False
+        return _same(held, kind.items)
+
+    def _restore(
+        self, changed: list[_Kind], old: dict[str, list[Any]], holds: dict[str, str]
+    ) -> None:
+        """Put back, newest first, the lists this upload changed; `holds` says how it went."""
+        for kind in reversed(changed):
+            previous = _Kind(kind.name, _as_upload(old[kind.name]), kind.upload, kind.download)
+            try:
+                if previous.items:
+                    self._transfer(previous, Deadline(RESTORE_S))
+                else:
+                    self._clear(kind, Deadline(RESTORE_S))
+                holds[kind.name] = "old"
+            except LinkError:
+                holds[kind.name] = "unknown"
+
+    def _clear(self, kind: _Kind, deadline: Deadline) -> None:
+        """Empty a list the vehicle had empty before: MISSION_CLEAR_ALL (MAVSDK cannot upload
+        an empty list), through the Geofence plugin for the fence, raw for rally points."""
+        from mavsdk.plugins.geofence import Geofence, GeofenceResult
+
+        if kind.name == "fence":
+            got = _await(Geofence(self.system).clear_geofence_async, deadline)
+            if got is None or got[0] != GeofenceResult.SUCCESS:
+                raise LinkError(f"could not clear the {kind.name}")
+            return
+        self._clear_raw(kind, deadline)
+
+    def _clear_raw(self, kind: _Kind, deadline: Deadline) -> None:
+        """MISSION_CLEAR_ALL for rally points (mission_type 2), sent until a download is empty."""
+        from mavsdk.plugins.mavlink_direct import MavlinkDirect, MavlinkMessage
+
+        direct = MavlinkDirect(self.system)
+        sysid = self.system.get_system_id()
+        message = MavlinkMessage(
+            "MISSION_CLEAR_ALL", 0, 0, sysid, 1,
+            f'{{"target_system": {sysid}, "target_component": 1, "mission_type": 2}}',
+        )  # fmt: skip
+        while not deadline.expired():
+            direct.send_message(message)
+            if not self._download(kind, deadline, "check the vehicle's"):
+                return
+        raise LinkError(f"could not clear the {kind.name}")
 
     def _refusal(self, kind: _Kind, result: str) -> str:
         """Why, in words; for the mission also which item (the last one the vehicle asked for)."""
         reason = f"{_NOT_RETRIED_REASONS[result]} ({result})"
-        if kind.name != "mission" or result == "TOO_MANY_MISSION_ITEMS":
+        if kind.name != "mission" or result in ("TOO_MANY_MISSION_ITEMS", "DENIED"):
             return reason
         seq = round(self._last_progress * (len(kind.items) + 1)) - 1
         if not 0 <= seq < len(kind.items):
@@ -291,3 +504,18 @@ class Session:
             self.mission_raw.cancel_mission_upload()
         except MissionRawError:
             pass  # nothing in flight any more
+
+
+def _as_upload(items: list[Any]) -> list[Any]:
+    """Downloaded items made uploadable again: MAVSDK wants exactly one flagged current."""
+    for k, item in enumerate(items):
+        item.current = int(k == 0)
+    return items
+
+
+def holding(holds: dict[str, str]) -> str:
+    """'the vehicle holds its old mission and old fence', in one phrase."""
+    words = {"old": "its old", "new": "the new", "unknown": "an unknown (old or new)"}
+    parts = [f"{words[state]} {name}" for name, state in reversed(holds.items())]
+    text = ", ".join(parts[:-1]) + (" and " if len(parts) > 1 else "") + parts[-1]
+    return f"the vehicle holds {text}"
