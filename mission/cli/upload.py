@@ -135,9 +135,9 @@ def run(args: argparse.Namespace) -> int:
     with Session(args.connect, args.timeout, verbose=args.verbose) as session:
         try:
             session.connect()
-            for k, (path, (text, mission)) in enumerate(zip(files, plans), start=1):
+            for k, (path, plan) in enumerate(zip(files, plans), start=1):
                 tag = f"sortie {k} of {n}: " if n > 1 else ""
-                session.upload(text, source=str(path))
+                session.upload(plan.text, source=str(path), whole=plan.whole)
                 if n > 1:
                     s = session.sortie
                     what = ", ".join(f"{c} {kind} items" for kind, c in s["uploaded"].items())
@@ -145,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
                 if args.start:
                     session.start()
                 if args.wait:
-                    _follow(session, estimate_s(mission), tag)
+                    _follow(session, estimate_s(plan.mission), tag)
                 if k < n:
                     session.wait_disarmed()
                     _say(

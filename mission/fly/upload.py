@@ -3,10 +3,11 @@
 All or nothing: the vehicle replaces a list (mission, fence, rally points) only when a transfer
 completes, but a plan is three lists. So the fence and rally points the vehicle holds are
 downloaded first (a list it already holds is not sent again), the new ones go up before the
-mission, and if the mission (or rally points) then fail, the lists already changed are put
-back as they were. The mission goes last because any MAVSDK transfer resets its mission
-progress to that list's length (MAVSDK `mission_raw_impl.cpp`, `upload_mission_items_async` and
-`convert_items`). What the vehicle holds after a failure is stated, per list: 'old', 'new' or
+mission (an empty one in a .plan clears the vehicle's), and if the mission (or rally points)
+then fail, the lists already changed are put back as they were. The mission goes last because
+any MAVSDK transfer resets its mission progress to that list's length (MAVSDK
+`mission_raw_impl.cpp`: `upload_mission_items_async`, `convert_items`); downloads go through
+mission.fly.list_download, which leaves it alone. What the vehicle holds after a failure is stated, per list: 'old', 'new' or
 'unknown' (a restore that failed too).
 
 Every MAVSDK call is made asynchronously and waited for with the time left, so a dead link can
@@ -20,10 +21,10 @@ estimated time (mission.fly.flight_time) times FOLLOW_FACTOR plus FOLLOW_MARGIN_
 
     with Session("udpin://0.0.0.0:14550", timeout_s=30) as s:
         s.connect()
-        text, mission = load_plan("area.plan")
-        s.upload(text)
+        plan = load_plan("area.plan")
+        s.upload(plan.text, whole=plan.whole)
         s.start()
-        for done, total in s.follow(flight_time.estimate_s(mission)): ...
+        for done, total in s.follow(flight_time.estimate_s(plan.mission)): ...
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from geo.errors import InputError
+from mission.commands import FENCE, MISSION, RALLY
 from mission.model import Mission
 
 _POLL_S = 0.1  # how often follow() looks at the mission progress
@@ -61,15 +63,26 @@ class _TransferFailed(LinkError):
         self.maybe_taken = maybe_taken
 
 
-def load_plan(path: str | Path) -> tuple[str, Mission]:
-    """The mission and the QGroundControl .plan text MAVSDK imports: the file itself when it
-    is a .plan, else (QGC WPL 110 from Mission Planner, MAVProxy, ...) the mission as one."""
+@dataclass(frozen=True)
+class PlanFile:
+    """A mission file ready for upload: MAVSDK's input text and what it holds."""
+
+    text: str  # QGroundControl .plan text
+    mission: Mission
+    whole: bool  # a .plan: its fence and rally points replace the vehicle's, even when empty
+
+
+def load_plan(path: str | Path) -> PlanFile:
+    """The .plan text MAVSDK imports: the file itself when it is a .plan, else (QGC WPL 110
+    from Mission Planner, MAVProxy, ...) the mission rewritten as one."""
     from mission.formats import read_mission
     from mission.formats.plan import dumps_plan
 
     mission = read_mission(path)  # InputError on anything unreadable
     text = Path(path).read_text(encoding="utf-8-sig")
-    return (text if text.lstrip().startswith("{") else dumps_plan(mission)), mission
+    if text.lstrip().startswith("{"):
+        return PlanFile(text, mission, True)
+    return PlanFile(dumps_plan(mission), mission, False)
 
 
 def mavsdk_url(url: str) -> str:
@@ -148,7 +161,7 @@ class _Kind:
     name: str
     items: list[Any]
     upload: Callable[[list[Any], Callable[..., None]], None]
-    download: Callable[[Callable[..., None]], None]
+    mission_type: int  # MAV_MISSION_TYPE, for downloads
 
 
 class Session:
@@ -218,9 +231,14 @@ class Session:
         }
         self.report["connect_s"] = round(time.monotonic() - began, 3)
 
-    def upload(self, plan: str, source: str = "mission") -> dict[str, int]:
+    def upload(self, plan: str, source: str = "mission", whole: bool = True) -> dict[str, int]:
         """Import .plan text with MAVSDK (for this vehicle's firmware) and upload all of it, or
-        leave the vehicle as it was; LinkError saying what it holds when that fails."""
+        leave the vehicle as it was; LinkError saying what it holds when that fails.
+
+        whole: the plan's fence and rally points replace the vehicle's, an empty list clearing
+        them (QGroundControl's .plan); else only non-empty ones are sent (a .waypoints file
+        carries the mission alone, and Mission Planner leaves fence and rally as they are).
+        """
         from mission.formats.mavsdk_import import import_plan_text
 
         mr = self.mission_raw
@@ -228,40 +246,27 @@ class Session:
         if not data.mission_items:
             raise InputError(f"{source}: the mission has no items")
         kinds = [
-            _Kind(
-                "fence", data.geofence_items, mr.upload_geofence_async, mr.download_geofence_async
-            ),
-            _Kind(
-                "rally points",
-                data.rally_items,
-                mr.upload_rally_points_async,
-                mr.download_rallypoints_async,
-            ),
-            _Kind(
-                "mission", data.mission_items, self._upload_mission_async, mr.download_mission_async
-            ),
+            _Kind("fence", data.geofence_items, mr.upload_geofence_async, FENCE),
+            _Kind("rally points", data.rally_items, mr.upload_rally_points_async, RALLY),
+            _Kind("mission", data.mission_items, self._upload_mission_async, MISSION),
         ]
-        kinds = [k for k in kinds if k.items]
-        self.sorties.append({"source": source, "uploaded": {k.name: len(k.items) for k in kinds}})
+        kinds = [k for k in kinds if k.items or whole]
+        self.sorties.append(
+            {"source": source, "uploaded": {k.name: len(k.items) for k in kinds if k.items}}
+        )
         began = time.monotonic()
         self._phase()
         holds = {k.name: "old" for k in kinds}
         old: dict[str, list[Any]] = {}
         changed: list[_Kind] = []
         try:
+            for kind in kinds[:-1]:  # read everything before changing anything
+                old[kind.name] = self._download(kind, self.deadline, "read the vehicle's")
             for kind in kinds:
-                if kind.name != "mission":
-                    old[kind.name] = self._download(kind, self.deadline, "read the vehicle's")
-                    if _same(old[kind.name], kind.items):
-                        holds[kind.name] = "new"  # already there: nothing to send
-                        self.sortie.setdefault("unchanged", []).append(kind.name)
-                        continue
-                try:
-                    self._transfer(kind)
-                except _TransferFailed as exc:
-                    if not (exc.maybe_taken and self._holds_new(kind)):
-                        raise
-                    self.sortie.setdefault("checked_by_download", []).append(kind.name)
+                if kind.name in old and _same(old[kind.name], kind.items):  # nothing to send
+                    self.sortie.setdefault("unchanged", []).append(kind.name)
+                    continue
+                self._put(kind)
                 changed.append(kind)
                 holds[kind.name] = "new"
         except LinkError as exc:
@@ -270,13 +275,26 @@ class Session:
             raise LinkError(f"not uploaded: {exc}; {holding(holds)}") from None
         except KeyboardInterrupt:
             self._cancel()
-            current = next((k for k in kinds if k not in changed and holds[k.name] == "old"), None)
+            current = next((k for k in kinds if k not in changed), None)
             if current is not None:
                 holds[current.name] = "unknown"  # the interrupted transfer may have completed
             self._finish_upload(began, holds)
             raise
-        self._finish_upload(began, holds)
+        self._finish_upload(began, dict.fromkeys(holds, "new"))
         return self.sortie["uploaded"]
+
+    def _put(self, kind: _Kind) -> None:
+        """Make the vehicle hold this list: upload it, or clear the vehicle's when it is empty."""
+        if not kind.items:
+            self._clear(kind, self.deadline)
+            self.sortie.setdefault("cleared", []).append(kind.name)
+            return
+        try:
+            self._transfer(kind)
+        except _TransferFailed as exc:
+            if not (exc.maybe_taken and self._holds_new(kind)):
+                raise
+            self.sortie.setdefault("checked_by_download", []).append(kind.name)
 
     def _finish_upload(self, began: float, holds: dict[str, str]) -> None:
         self.sortie["upload_s"] = round(time.monotonic() - began, 3)
@@ -421,20 +439,15 @@ class Session:
         return self._last_progress * (n + 1) >= n - 0.5
 
     def _download(self, kind: _Kind, deadline: Deadline, what: str) -> list[Any]:
-        """The list the vehicle holds now, tried again while time is left."""
-        from mavsdk.plugins.mission_raw import MissionRawResult
+        """The list the vehicle holds now (mission.fly.list_download: MAVSDK's own gives up)."""
+        from mission.fly.list_download import download_list
 
-        while True:
-            got = _await(kind.download, deadline)
-            if got is not None and got[0] == MissionRawResult.SUCCESS:
-                return list(got[1])
-            if got is not None and got[0] == MissionRawResult.NO_MISSION_AVAILABLE:
-                return []
-            if got is None or deadline.expired():
-                raise _TransferFailed(
-                    f"could not {what} {kind.name} within {deadline.seconds:g} s", False
-                )
-            time.sleep(min(_RETRY_PAUSE_S, deadline.left()))
+        items = download_list(self.system, kind.mission_type, deadline.left)
+        if items is None:
+            raise _TransferFailed(
+                f"could not {what} {kind.name} within {deadline.seconds:g} s", False
+            )
+        return items
 
     def _holds_new(self, kind: _Kind) -> bool:
         """After a failed upload: does the vehicle hold the new list all the same?"""
@@ -449,7 +462,7 @@ class Session:
     ) -> None:
         """Put back, newest first, the lists this upload changed; `holds` says how it went."""
         for kind in reversed(changed):
-            previous = _Kind(kind.name, _as_upload(old[kind.name]), kind.upload, kind.download)
+            previous = _Kind(kind.name, _as_upload(old[kind.name]), kind.upload, kind.mission_type)
             try:
                 if previous.items:
                     self._transfer(previous, Deadline(RESTORE_S))
