@@ -1,9 +1,8 @@
 """`mission-gen upload` is all or nothing: a refused or lost upload leaves the vehicle's old fence,
 rally points and mission (or all the new ones), never a mix, and the one error line says which.
 
-A vehicle that refuses the mission is made from the vehicle's own mission protocol
-(mission.fly.protocol.MissionServer) on a pymavlink link with a validator that answers
-MAV_MISSION_DENIED, as ArduPilot does to a second uploader; the lossy case runs `sim-vehicle
+A vehicle that refuses the mission with MAV_MISSION_DENIED, as ArduPilot does to a second
+uploader, is tests.upload_vehicle.ScriptedVehicle; the lossy case runs `sim-vehicle
 --loss 0.3`. 127.0.0.1 only, every wait bounded, every process and thread stopped.
 """
 
@@ -11,73 +10,18 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import threading
-import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
-from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from mission.cli import main
 from mission.commands import FENCE, MISSION, RALLY
-from mission.fly.protocol import MissionServer
 from mission.formats import read_mission
 from mission.formats.plan import dumps_plan
-from mission.mavlink_env import mavutil
 from tests.link_util import EXAMPLE, as_tuples, download, expected_items, free_udp_port, sim_vehicle
+from tests.upload_vehicle import ScriptedVehicle
 
 RALLY_POINTS = ((36.0005, 120.1205, 25.0), (35.9995, 120.1195, 30.0))
-
-
-class DenyingVehicle:
-    """An ArduPilot-flavoured vehicle that serves the mission protocol and refuses the lists of
-    the mission types in `deny` with MAV_MISSION_DENIED at their first item."""
-
-    def __init__(self, port: int) -> None:
-        self.conn = mavutil().mavlink_connection(
-            f"udpout:127.0.0.1:{port}", source_system=1, source_component=1
-        )
-        self.deny: set[int] = set()
-        self.server = MissionServer(
-            self.conn.mav,
-            self.conn.mav.send,
-            lambda kind, _item: mavlink.MAV_MISSION_DENIED
-            if kind in self.deny
-            else mavlink.MAV_MISSION_ACCEPTED,
-            {MISSION: 700, FENCE: 200, RALLY: 20},
-            lambda _kind: None,
-        )
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._serve, daemon=True)
-
-    def _serve(self) -> None:
-        beat = 0.0
-        while not self._stop.is_set():
-            if time.monotonic() - beat > 0.5:
-                beat = time.monotonic()
-                self.conn.mav.heartbeat_send(
-                    mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0, 3
-                )
-            while (msg := self.conn.recv_msg()) is not None:
-                if getattr(msg, "target_system", 1) in (0, 1):
-                    self.server.handle(msg)
-            self.server.poll()
-            time.sleep(0.002)
-
-    def held(self, kind: int) -> list[tuple]:
-        return [tuple(it)[1:3] + tuple(it)[4:] for it in self.server.stored[kind]]
-
-    @contextmanager
-    def running(self) -> Iterator[DenyingVehicle]:
-        self._thread.start()
-        try:
-            yield self
-        finally:
-            self._stop.set()
-            self._thread.join(timeout=5)
-            self.conn.close()
 
 
 @pytest.fixture(scope="module")
@@ -107,7 +51,7 @@ def _upload(capsys, plan: Path, port: int, *args: str) -> tuple[int, dict, list[
 def test_a_refused_mission_puts_the_old_fence_back(plans, capsys) -> None:
     a, b = plans
     port = free_udp_port()
-    with DenyingVehicle(port).running() as vehicle:
+    with ScriptedVehicle(port).running() as vehicle:
         rc, report, err = _upload(capsys, a, port, "--timeout", "20")
         assert rc == 0, err
         old = {kind: vehicle.held(kind) for kind in (MISSION, FENCE, RALLY)}
@@ -132,7 +76,7 @@ def test_a_refused_mission_puts_the_old_fence_back(plans, capsys) -> None:
 def test_a_vehicle_without_a_fence_gets_none_back(plans, capsys) -> None:
     _, b = plans
     port = free_udp_port()
-    with DenyingVehicle(port).running() as vehicle:
+    with ScriptedVehicle(port).running() as vehicle:
         vehicle.deny = {MISSION}
         rc, report, err = _upload(capsys, b, port, "--timeout", "20")
         assert rc == 1 and len(err) == 1 and "not uploaded" in err[0]
@@ -146,7 +90,7 @@ def test_a_vehicle_without_a_fence_gets_none_back(plans, capsys) -> None:
 def test_a_refused_fence_changes_nothing_and_a_held_fence_is_not_sent_again(plans, capsys) -> None:
     a, b = plans
     port = free_udp_port()
-    with DenyingVehicle(port).running() as vehicle:
+    with ScriptedVehicle(port).running() as vehicle:
         assert _upload(capsys, a, port, "--timeout", "20")[0] == 0
         old = {kind: vehicle.held(kind) for kind in (MISSION, FENCE)}
         rc, report, _ = _upload(capsys, a, port, "--timeout", "20")

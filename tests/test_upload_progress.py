@@ -1,5 +1,6 @@
 """`mission-gen upload --start --wait` progress: a live bar on a terminal, even a pseudo-terminal
-that reports no size (0 x 0, as `script` or `docker exec -t` make), and plain lines otherwise.
+that reports no size (0 x 0, as `script` or `docker exec -t` make), and otherwise a plain line
+every few seconds (not one per item: a 600-item sortie would print 600 lines).
 
 Real processes (the terminal must be the uploader's own); 127.0.0.1 only; every wait bounded.
 """
@@ -17,6 +18,7 @@ from pathlib import Path
 
 import pytest
 
+from mission.cli.upload import PROGRESS_EVERY_S
 from mission.formats.plan import dumps_plan
 from tests.link_util import ROOT, free_udp_port, sim_vehicle
 from tests.vehicle_util import LAND, TAKEOFF, WAYPOINT, mission, nav
@@ -82,15 +84,24 @@ def test_a_terminal_shows_a_live_bar(tmp_path: Path) -> None:
     assert text.strip().splitlines()[-1].strip(" \r").endswith("mission finished")
 
 
-@pytest.mark.timeout(60)
-def test_a_non_terminal_gets_one_plain_line_per_item(tmp_path: Path) -> None:
+@pytest.mark.timeout(90)
+def test_a_non_terminal_gets_a_plain_line_every_few_seconds(tmp_path: Path) -> None:
     port = free_udp_port()
-    vehicle_args = ("--connect", f"udpout:127.0.0.1:{port}", "--speedup", "100", "--exit-after-mission")
+    vehicle_args = ("--connect", f"udpout:127.0.0.1:{port}", "--speedup", "10", "--exit-after-mission")
     with sim_vehicle(tmp_path, *vehicle_args):
-        done = subprocess.run(_upload_argv(_plan(tmp_path), port), capture_output=True, text=True, timeout=45,
+        t0 = time.monotonic()
+        done = subprocess.run(_upload_argv(_plan(tmp_path), port), capture_output=True, text=True, timeout=75,
                               cwd=ROOT)
+        wall = time.monotonic() - t0
     assert done.returncode == 0, done.stderr
     lines = done.stderr.splitlines()
     assert "\r" not in done.stderr and lines[-1].endswith("mission finished")
-    total = int(lines[-2].split()[-2])
-    assert lines[:-1] == [f"mission-gen upload: item {k} of {total} done" for k in range(1, total + 1)]
+    line = re.compile(r"mission-gen upload: item (\d+) of (\d+) done \((\d+) s\)$")
+    steps = [line.match(text) for text in lines[:-1]]
+    assert all(steps), lines
+    items = [int(m[1]) for m in steps]
+    total = int(steps[-1][2])
+    seconds = [int(m[3]) for m in steps]
+    assert items[-1] == total >= 10 and items == sorted(items)
+    assert 2 <= len(steps) <= wall / PROGRESS_EVERY_S + 2 and len(steps) < total  # not one per item
+    assert all(b - a >= PROGRESS_EVERY_S - 1 for a, b in zip(seconds[:-2], seconds[1:-1]))
