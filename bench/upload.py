@@ -3,7 +3,9 @@
 Goal: under 2 s (650 items is ArduPilot Copter's storage on common 16 KB boards, home included).
 Baseline, measured in the same run on the same link: MAVSDK downloading the same 650 items back,
 the same number of round trips driven from the ground station's side. Also shown: the whole
-`mission-gen upload` process (interpreter, MAVSDK start-up, vehicle discovery, upload).
+`mission-gen upload` process (interpreter, MAVSDK start-up, vehicle discovery, upload), and the
+upload time the command reports against the time measured around its call here (their ratio
+must be 1: the report once said 0.06 s for uploads that took seconds).
 
     python bench/upload.py [--repeat 5]
 """
@@ -51,6 +53,24 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def _account(plan: Path, url: str) -> tuple[float, float, float]:
+    """`mission-gen upload` run in this process: wall time, and the connect and upload times
+    its report gives (what is left is reading the file and MAVSDK's start-up)."""
+    import contextlib
+    import io
+    import json
+
+    from mission.cli import main as cli
+
+    out = io.StringIO()
+    t0 = time.perf_counter()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
+        assert cli(["upload", str(plan), "--connect", url, "--json"]) == 0
+    wall = time.perf_counter() - t0
+    report = json.loads(out.getvalue())
+    return wall, report["connect_s"], report["upload_s"]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
@@ -74,13 +94,14 @@ def main() -> None:
         stderr=subprocess.DEVNULL,
     )
     try:
-        uploads, downloads = [], []
+        uploads, downloads, reported = [], [], []
         with Session(url, timeout_s=60) as session:
             session.connect()
             for _ in range(args.repeat):
                 t0 = time.perf_counter()
                 counts = session.upload(text, source="bench")
                 uploads.append(time.perf_counter() - t0)
+                reported.append(session.sortie["upload_s"])
                 assert counts["mission"] == ITEMS, counts
                 t0 = time.perf_counter()
                 held = session.mission_raw.download_mission()
@@ -90,7 +111,7 @@ def main() -> None:
             plan = Path(tmp) / "bench650.plan"
             plan.write_text(text)
             t0 = time.perf_counter()
-            subprocess.run(
+            done = subprocess.run(
                 [
                     sys.executable,
                     "-m",
@@ -104,9 +125,11 @@ def main() -> None:
                 ],
                 check=True,
                 cwd=ROOT,
-                stderr=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+                text=True,
             )
             process_s = time.perf_counter() - t0
+            accounts = [_account(plan, url) for _ in range(args.repeat)]
     finally:
         vehicle.kill()
         vehicle.wait(timeout=10)
@@ -118,7 +141,15 @@ def main() -> None:
     print(
         f"  baseline, MAVSDK download of the same items on the same link: {down:.3f} s (upload / download = {up / down:.2f})"
     )
+    rep = statistics.median(reported)
+    print(f"  reported upload time / measured: {rep:.3f} / {up:.3f} s = {rep / up:.2f}")
     print(f"  whole `mission-gen upload` process, discovery included: {process_s:.2f} s")
+    print(f"    its own line: {done.stderr.strip().splitlines()[-1]}")
+    wall, found, sent = (statistics.median(a[k] for a in accounts) for k in range(3))
+    print(
+        f"  `mission-gen upload` in this process, median of {args.repeat}: {wall:.3f} s ="
+        f" vehicle found {found:.3f} + upload {sent:.3f} + the rest {wall - found - sent:.3f}"
+    )
 
 
 if __name__ == "__main__":

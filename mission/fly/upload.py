@@ -241,6 +241,7 @@ class Session:
         """
         from mission.formats.mavsdk_import import import_plan_text
 
+        began = time.monotonic()  # the report's upload_s: this whole call, MAVSDK's import too
         mr = self.mission_raw
         data = import_plan_text(mr, plan, source)
         if not data.mission_items:
@@ -254,7 +255,6 @@ class Session:
         self.sorties.append(
             {"source": source, "uploaded": {k.name: len(k.items) for k in kinds if k.items}}
         )
-        began = time.monotonic()
         self._phase()
         holds = {k.name: "old" for k in kinds}
         old: dict[str, list[Any]] = {}
