@@ -1,6 +1,8 @@
 """The one exception type for bad user input, so the CLI can print one line and exit 2."""
 
+import json
 from pathlib import Path
+from typing import Any
 
 
 class InputError(ValueError):
@@ -15,3 +17,16 @@ def read_text(path: Path, kind: str, encoding: str = "utf-8") -> str:
         raise InputError(f"{path}: cannot read: {exc.strerror or exc}") from None
     except UnicodeDecodeError:
         raise InputError(f"{path}: not {kind}: not UTF-8 text") from None
+
+
+def parse_json(text: str, source: str, kind: str) -> Any:
+    """JSON text as Python values, or an InputError: the decoder's own errors, nesting deeper
+    than Python's recursion limit, and integers longer than int's 4,300-digit limit."""
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{source}: not {kind}: {exc.msg} at line {exc.lineno}") from None
+    except RecursionError:
+        raise InputError(f"{source}: not {kind}: nested too deeply") from None
+    except ValueError as exc:  # "Exceeds the limit (4300 digits) for integer string conversion"
+        raise InputError(f"{source}: not {kind}: {str(exc).split(';')[0]}") from None

@@ -10,7 +10,6 @@ unwrapped (continuous across the antimeridian, possibly beyond 180) so shapely s
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -22,7 +21,7 @@ import shapely
 from shapely.geometry import MultiPolygon, Polygon, box
 from shapely.geometry.base import BaseGeometry
 
-from geo.errors import InputError, read_text
+from geo.errors import InputError, parse_json, read_text
 from geo.frame import LocalFrame
 
 ROLES = ("area", "obstacle", "node", "home")
@@ -72,21 +71,20 @@ def _fail(where: str, what: str) -> InputError:
 
 
 def _read_json(path: Path) -> Any:
-    text = read_text(path, "JSON")
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{path}: not JSON: {exc.msg} at line {exc.lineno}") from None
+    return parse_json(read_text(path, "JSON"), str(path), "JSON")
 
 
 def _check_crs(path: Path, doc: dict[str, Any]) -> None:
     crs = doc.get("crs")
     if crs is None:
         return
-    name = ""
-    if isinstance(crs, dict):
-        props = crs.get("properties") or {}
-        name = str(props.get("name", "")) if isinstance(props, dict) else ""
+    props = crs.get("properties") if isinstance(crs, dict) else None
+    name = props.get("name") if isinstance(props, dict) else None
+    if not isinstance(name, str):
+        raise InputError(
+            f"{path}: malformed crs member {crs!r:.60}: RFC 7946 drops it; the 2008 form is "
+            '{"type": "name", "properties": {"name": "urn:ogc:def:crs:OGC:1.3:CRS84"}}'
+        )
     if name.strip().lower() not in _WGS84_NAMES:
         raise InputError(
             f"{path}: crs {name or crs!r} is not WGS84: GeoJSON must be in WGS84 lon/lat "
@@ -127,10 +125,12 @@ def _features(path: Path) -> list[_Feature]:
 def _position(where: str, p: Any) -> tuple[float, float]:
     if not isinstance(p, (list, tuple)) or len(p) < 2:
         raise _fail(where, f"position {p!r} is not [lon, lat]")
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in p[:2]):
+        raise _fail(where, f"position {p!r:.60} is not numeric (JSON numbers, not strings or booleans)")
     try:
         lon, lat = float(p[0]), float(p[1])
-    except (TypeError, ValueError):
-        raise _fail(where, f"position {p!r} is not numeric") from None
+    except OverflowError:  # an integer of hundreds of digits
+        raise _fail(where, f"position {p!r:.60}... has a number too large for a float") from None
     if not (math.isfinite(lon) and math.isfinite(lat)):
         raise _fail(where, f"position {p!r} is not finite (NaN or infinity)")
     if not (-180.0 <= lon <= 180.0 and -90.0 <= lat <= 90.0):
@@ -209,18 +209,23 @@ def _unwrap_lon(lon: Any, unwrap: bool) -> Any:
     return np.where(lon < 0.0, lon + 360.0, lon) if unwrap else lon
 
 
+def _as_float(value: int | float) -> float:
+    """A JSON number as a float; an integer too large for one is infinite (refused later)."""
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf
+
+
 def _unwrap_needed(features: Sequence[_Feature]) -> bool:
     lons: list[float] = []
-
-    def walk(c: Any) -> None:
-        if isinstance(c, list) and c and isinstance(c[0], (int, float)):
-            lons.append(float(c[0]))
+    todo = [f.coords for f in features]  # a stack, not recursion: any nesting depth is read
+    while todo:
+        c = todo.pop()
+        if isinstance(c, list) and c and type(c[0]) in (int, float):
+            lons.append(_as_float(c[0]))
         elif isinstance(c, list):
-            for x in c:
-                walk(x)
-
-    for f in features:
-        walk(f.coords)
+            todo.extend(c)
     finite = [x for x in lons if math.isfinite(x)]
     return bool(finite) and max(finite) - min(finite) > 180.0
 

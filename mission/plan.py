@@ -37,6 +37,14 @@ from mission.formats.plan import dumps_plan
 from mission.formats.waypoints import dumps_waypoints
 from mission.model import Mission
 from mission.report import MissionTiming, PlanningReport, PlanReport, mission_report
+from planning.estimate import (
+    SizeEstimate,
+    SizeLimits,
+    check_size,
+    check_tolerance,
+    estimate,
+    sci,
+)
 from planning.pipeline import PlanOptions, PlanResult, plan
 from planning.trajectory import Trajectory
 from planning.transits import default_home
@@ -50,6 +58,7 @@ __all__ = [
     "MissionOptions",
     "MissionPlan",
     "PlanOptions",
+    "SizeLimits",
     "plan_mission",
 ]
 
@@ -58,6 +67,16 @@ __all__ = [
 # autopilots should maintain from the fence", libraries/AC_Fence/AC_Fence.h) plus a metre of GPS
 # drift. `compare` keeps the paper's 0.
 DEFAULT_CLEARANCE_M = 3.0
+# Above 120 m (400 ft) a small drone needs an authorisation almost everywhere (EU 2019/947
+# UAS.OPEN.010, FAA 14 CFR 107.51): higher altitudes need allow_high.
+ALTITUDE_CEILING_M = 120.0
+# The default copter's fastest waypoint speed: ArduPilot's WPNAV_SPEED range is 10..2000 cm/s
+# (libraries/AC_WPNav/AC_WPNav.cpp, "@Range: 10 2000").
+MAX_SPEED_M_S = 20.0
+DEFAULT_MAX_SORTIES = 1000
+# DO_SEND_SCRIPT_MESSAGE's id lands in Mission_Command.p1, a uint16_t (libraries/AP_Mission/
+# AP_Mission.cpp mission_cmd_from_mavlink_int, AP_Mission.h).
+SCRIPT_ID_RANGE = (0, 65535)
 
 
 @dataclass(frozen=True)
@@ -71,12 +90,32 @@ class MissionOptions:
     firmware: str = "ardupilot"  # "ardupilot" or "px4"
     fence: bool = True  # the area and its obstacles as geofence
     clearance: float = DEFAULT_CLEARANCE_M  # metres kept from every obstacle and the fence
+    size: SizeLimits = field(default_factory=SizeLimits)  # cells and points one plan may ask for
+    max_sorties: int = DEFAULT_MAX_SORTIES  # refused when the flight time alone needs more
+    allow_high: bool = False  # altitudes above ALTITUDE_CEILING_M
 
     def check(self) -> None:
         """Refuse what no mission can be built with, before any planning."""
         check_settings(self.flight, self.beacon, self.limits, self.firmware)
         if not (math.isfinite(self.clearance) and self.clearance >= 0):
             raise InputError(f"clearance {self.clearance}: must be a finite number of metres >= 0")
+        self.size.check()
+        if self.max_sorties < 1:
+            raise InputError(f"max_sorties {self.max_sorties}: must be >= 1")
+        low, high = SCRIPT_ID_RANGE
+        if not low <= self.beacon.script_id <= high:
+            raise InputError(f"beacon.script_id {self.beacon.script_id}: expected {low}..{high}")
+        fl = self.flight
+        if not math.isfinite(fl.altitude) or (fl.altitude > ALTITUDE_CEILING_M and not self.allow_high):
+            raise InputError(
+                f"flight.altitude {fl.altitude:g}: above the {ALTITUDE_CEILING_M:g} m ceiling of "
+                "most drone rules; set allow_high if you are cleared to fly higher"
+            )
+        if not fl.speed <= MAX_SPEED_M_S:
+            raise InputError(
+                f"flight.speed {fl.speed:g}: above the {MAX_SPEED_M_S:g} m/s a copter flies "
+                "waypoints at (ArduPilot WPNAV_SPEED at most 2000 cm/s)"
+            )
 
 
 @dataclass(frozen=True)
@@ -153,6 +192,47 @@ def _context(
     )
 
 
+@dataclass(frozen=True)
+class MissionEstimate:
+    """The plan's size (planning.estimate) and what it means for the mission, before the work."""
+
+    size: SizeEstimate
+    time_s: float  # at least: the local trajectories at cruise speed, no transit, no stop
+    sorties: int  # at least: that time over the endurance
+
+    def line(self) -> str:
+        hours = self.time_s / 3600
+        return f"about {hours:.3g} h of flight, at least {self.sorties} sortie(s)"
+
+
+def estimate_mission(workspace: Workspace, options: MissionOptions) -> MissionEstimate:
+    """The figures of the plan from the area's size and the options, and the limits checked."""
+    p = options.planning
+    x0, y0, x1, y1 = workspace.area.bounds
+    size = estimate(x1 - x0, y1 - y0, float(workspace.free.area), p.cell_size, p.resolution)
+    check_size(size, options.size, workspace.source)
+    check_tolerance(p.tolerance, p.cell_size, workspace.source)
+    time_s = size.length_m / options.flight.speed
+    endurance = options.limits.endurance_s
+    sorties = max(1, math.ceil(time_s / endurance)) if math.isfinite(endurance) else 1
+    est = MissionEstimate(size, time_s, sorties)
+    every = options.beacon.every or p.resolution
+    broadcasts = size.length_m / every if options.beacon.mode == "distance" else 0.0
+    if broadcasts > options.size.max_points:
+        raise InputError(
+            f"{workspace.source}: about {sci(broadcasts)} beacon broadcasts, one every "
+            f"{every:g} m along {size.length_m / 1000:.3g} km (limit {sci(options.size.max_points)}, "
+            "size.max_points); use a larger beacon.every or resolution, or raise the limit"
+        )
+    if sorties > options.max_sorties:
+        raise InputError(
+            f"{workspace.source}: {est.line()} at {options.flight.speed:g} m/s with "
+            f"{options.limits.endurance_min:g} min per battery (limit {options.max_sorties}, "
+            "max_sorties); use larger cells or resolution, or raise the limit"
+        )
+    return est
+
+
 def plan_mission(area: Scene | str | Path, options: MissionOptions | None = None) -> MissionPlan:
     """Plan the complete trajectory over `area` (a Scene, or the path of a GeoJSON file) and
     build its sorties: takeoff, the way there, the trajectory with beacon commands, the way
@@ -165,6 +245,7 @@ def plan_mission(area: Scene | str | Path, options: MissionOptions | None = None
     workspace = Workspace.from_scene(scene, frame, options.clearance)
     if workspace.home is None:  # a stated, stable home: the planners start at its cell
         workspace = replace(workspace, home=default_home(workspace))
+    estimate_mission(workspace, options)
     result = plan(workspace, options.planning, scene.source)
     t1 = time.perf_counter()
     ctx = _context(result, workspace, frame, options)

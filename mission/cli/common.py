@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import sys
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from typing import Any, TypeVar
 
 from geo.errors import InputError
@@ -33,6 +34,10 @@ PARAMETER_FLAGS = {
     "limits.max_items": "--max-items",
     "limits.endurance_min": "--endurance",
     "limits.acceleration": "--acceleration",
+    "size.max_cells": "--max-cells",
+    "size.max_points": "--max-points",
+    "max_sorties": "--max-sorties",
+    "allow_high": "--allow-high",
     "choose another base": "choose another -o",
 }
 _PARAMETER = re.compile(r"(?<![\w.-])(" + "|".join(map(re.escape, PARAMETER_FLAGS)) + r")(?![\w.])")
@@ -86,17 +91,45 @@ def progress(items: Iterable[T], desc: str, total: int | None = None) -> Iterato
     yield from progress_bar(desc, total, items)
 
 
+def finite(text: str) -> float:
+    """argparse type: a finite number (NaN and infinity would reach the mission file)."""
+    value = float(text)
+    if not math.isfinite(value):
+        raise ValueError(text)
+    return value
+
+
 def non_negative(text: str) -> float:
     """argparse type: a finite number >= 0."""
-    value = float(text)
-    if not 0 <= value < float("inf"):
+    value = finite(text)
+    if value < 0:
         raise ValueError(text)
     return value
 
 
 def positive(text: str) -> float:
-    """argparse type: a number > 0."""
-    value = float(text)
-    if not value > 0 or value == float("inf"):
+    """argparse type: a finite number > 0."""
+    value = finite(text)
+    if value <= 0:
+        raise ValueError(text)
+    return value
+
+
+def finite_list(count: tuple[int, ...]) -> Callable[[str], tuple[float, ...]]:
+    """argparse type: comma-separated finite numbers, as many as one of `count`."""
+
+    def numbers(text: str) -> tuple[float, ...]:
+        values = tuple(finite(v) for v in text.split(","))
+        if len(values) not in count:
+            raise ValueError(text)
+        return values
+
+    return numbers
+
+
+def non_negative_int(text: str) -> int:
+    """argparse type: a whole number >= 0."""
+    value = int(text)
+    if value < 0:
         raise ValueError(text)
     return value

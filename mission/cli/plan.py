@@ -9,7 +9,6 @@ file behind. Defaults are the library's (DEFAULTS); its errors name fields, show
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
@@ -18,22 +17,20 @@ from mission.atomic import check_writable
 from mission.build.beacon import COMMANDS, MODES, BeaconSettings
 from mission.build.items import END_ACTIONS, FlightSettings
 from mission.build.sorties import DEFAULT_MAX_ITEMS, Limits
-from mission.cli.common import emit_report, with_flags
+from mission.cli.common import emit_report, finite, non_negative_int, positive, with_flags
 from mission.cli.planning_args import add_planning_arguments, plan_options, read_scene
 from mission.formats.outputs import FORMATS, output_paths
-from mission.plan import MissionOptions, plan_mission
+from mission.plan import (
+    ALTITUDE_CEILING_M,
+    MAX_SPEED_M_S,
+    MissionOptions,
+    SizeLimits,
+    plan_mission,
+)
 from mission.report import PlanReport
 from planning.clearance import Clearance
 
 DEFAULTS = MissionOptions()
-
-
-def finite(text: str) -> float:
-    """argparse type: a finite number (NaN and infinity would reach the mission file)."""
-    value = float(text)
-    if not math.isfinite(value):
-        raise ValueError(text)
-    return value
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -49,9 +46,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     out.add_argument("--report", metavar="FILE", help="write the full report to FILE")
     fly = parser.add_argument_group("flight")
     fly.add_argument("--altitude", type=finite, default=fl.altitude, metavar="M",
-                     help=f"altitude above home (default {fl.altitude:g})")
+                     help=f"altitude above home (default {fl.altitude:g}; above "
+                          f"{ALTITUDE_CEILING_M:g} needs --allow-high)")
+    fly.add_argument("--allow-high", action="store_true",
+                     help=f"allow altitudes above {ALTITUDE_CEILING_M:g} m, the common legal limit")
     fly.add_argument("--speed", type=finite, default=fl.speed, metavar="M/S",
-                     help=f"cruise speed (default {fl.speed:g})")
+                     help=f"cruise speed (default {fl.speed:g}, at most {MAX_SPEED_M_S:g})")
     fly.add_argument("--acceleration", type=finite, default=lim.acceleration, metavar="M/S2",
                      help="acceleration for the flight-time estimate "
                           f"(default {lim.acceleration:g})")
@@ -86,8 +86,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     b.add_argument("--servo", type=int, default=bc.servo,
                    help=f"servo: output, 1-based (default {bc.servo})")
     b.add_argument("--pwm", type=int, default=bc.pwm, help=f"servo: PWM in us (default {bc.pwm})")
-    b.add_argument("--script-id", type=int, default=bc.script_id,
+    b.add_argument("--script-id", type=non_negative_int, default=bc.script_id,
                    help=f"script: message id (default {bc.script_id})")
+    size = parser.add_argument_group("size limits (checked on an estimate before planning)")
+    size.add_argument("--max-cells", type=positive, default=DEFAULTS.size.max_cells, metavar="N",
+                      help=f"cells of the grid (default {DEFAULTS.size.max_cells:.0e})")
+    size.add_argument("--max-points", type=positive, default=DEFAULTS.size.max_points,
+                      metavar="N", help="complete-trajectory points "
+                                        f"(default {DEFAULTS.size.max_points:.0e})")
+    size.add_argument("--max-sorties", type=int, default=DEFAULTS.max_sorties, metavar="N",
+                      help="sorties the flight time needs with --endurance "
+                           f"(default {DEFAULTS.max_sorties})")
 
 
 def options(args: argparse.Namespace) -> MissionOptions:
@@ -103,6 +112,9 @@ def options(args: argparse.Namespace) -> MissionOptions:
         firmware=args.firmware,
         fence=args.fence,
         clearance=args.clearance,
+        size=SizeLimits(args.max_cells, args.max_points),
+        max_sorties=args.max_sorties,
+        allow_high=args.allow_high,
     )
 
 
