@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import os
@@ -115,6 +116,16 @@ def positive(text: str) -> float:
     return value
 
 
+def airframe_speed(text: str) -> float:
+    """argparse type: a speed > 0 the default copter can fly (mission.plan.MAX_SPEED_M_S)."""
+    from mission.plan import MAX_SPEED_M_S
+
+    value = positive(text)
+    if value > MAX_SPEED_M_S:
+        raise argparse.ArgumentTypeError(f"{text}: above the {MAX_SPEED_M_S:g} m/s of the copter")
+    return value
+
+
 def finite_list(count: tuple[int, ...]) -> Callable[[str], tuple[float, ...]]:
     """argparse type: comma-separated finite numbers, as many as one of `count`."""
 
@@ -133,3 +144,11 @@ def non_negative_int(text: str) -> int:
     if value < 0:
         raise ValueError(text)
     return value
+
+
+def wind_vector(text: str) -> tuple[float, float]:
+    """argparse type: 'E,N' wind in m/s towards east and north (e.g. 3,-1), each below 100."""
+    east, north = finite_list((2,))(text)
+    if not all(abs(v) < 100 for v in (east, north)):
+        raise ValueError(text)
+    return east, north

@@ -16,7 +16,14 @@ from typing import Any
 
 from geo.errors import InputError
 from mission.atomic import check_writable
-from mission.cli.common import emit_report, positive
+from mission.cli.common import (
+    airframe_speed,
+    emit_report,
+    finite_list,
+    non_negative,
+    positive,
+    wind_vector,
+)
 
 
 def _fraction(text: str) -> float:
@@ -35,19 +42,6 @@ def _system_id(text: str) -> int:
 
 # argparse names the type in its one-line error ("invalid fraction value: '2'")
 _fraction.__name__, _system_id.__name__ = "fraction (0 <= P < 1)", "system id (1..255)"
-
-
-def _numbers(count: tuple[int, ...]) -> Any:
-    """argparse type: comma-separated floats, as many as one of `count`."""
-
-    def parse(text: str) -> tuple[float, ...]:
-        values = tuple(float(v) for v in text.split(","))
-        if len(values) not in count:
-            raise ValueError(text)
-        return values
-
-    parse.__name__ = "numbers"
-    return parse
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -85,23 +79,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--home",
-        type=_numbers((2, 3)),
+        type=finite_list((2, 3)),
         metavar="LAT,LON[,ALT]",
         help="start position (default: the home of the first uploaded mission)",
     )
     p.add_argument(
-        "--speed", type=positive, default=5.0, metavar="M/S", help="cruise speed (default 5)"
+        "--speed", type=airframe_speed, default=5.0, metavar="M/S", help="cruise speed (default 5)"
     )
     p.add_argument(
         "--wind",
-        type=_numbers((2,)),
+        type=wind_vector,
         default=(0.0, 0.0),
         metavar="E,N",
         help="constant wind the controller fights, m/s east,north (default 0,0)",
     )
     p.add_argument(
         "--gps-noise",
-        type=float,
+        type=non_negative,
         default=0.0,
         metavar="M",
         help="GPS drift, metres rms (default 0)",
@@ -137,6 +131,20 @@ def _signals_stop(stop: Any) -> Iterator[None]:
             signal.signal(sig, handler)
 
 
+def check_host(url: str) -> None:
+    """An unresolvable host in --connect, said in one line before any socket is opened."""
+    import socket
+
+    host = url.replace("://", ":", 1).partition(":")[2].rpartition(":")[0]
+    if not host:
+        return  # the link names what is wrong with the URL
+    try:
+        socket.getaddrinfo(host, None)
+    except (OSError, UnicodeError) as exc:
+        reason = getattr(exc, "strerror", None) or exc
+        raise InputError(f"--connect {url}: cannot resolve host {host!r}: {reason}") from None
+
+
 def run(args: argparse.Namespace) -> int:
     from mission.firmware import FIRMWARES
     from mission.fly.autopilot import MockAutopilot
@@ -145,14 +153,14 @@ def run(args: argparse.Namespace) -> int:
 
     if args.tlog:
         check_writable(args.tlog)
-    if args.gps_noise < 0:
-        raise InputError(f"--gps-noise {args.gps_noise:g}: must be >= 0")
+    check_host(args.connect)
     home = None
     if args.home is not None:
+        from mission.formats._checks import check_position
+
         lat, lon, *alt = args.home
-        if not (-90 <= lat <= 90 and -180 <= lon <= 180):
-            raise InputError(f"--home {lat},{lon}: latitude / longitude out of range")
         home = (lat, lon, alt[0] if alt else 0.0)
+        check_position(f"--home {','.join(f'{v:g}' for v in args.home)}", *home)
     conn = open_link(args.connect, args.sysid)
     link = Link(conn, args.sysid, loss=args.loss, seed=args.seed)
     params = VehicleParams(speed=args.speed)

@@ -14,17 +14,15 @@ import sys
 from dataclasses import replace
 
 from mission.atomic import check_writable
-from mission.cli.common import emit_report, non_negative, positive, progress
+from mission.cli.common import (
+    airframe_speed,
+    emit_report,
+    non_negative,
+    positive,
+    progress,
+    wind_vector,
+)
 from mission.fly.sim import DEFAULT_MAX_TIME_S
-
-
-def wind_vector(text: str) -> tuple[float, float]:
-    """argparse type: 'E,N' wind in m/s towards east and north (e.g. 3,-1)."""
-    east, north = (float(v) for v in text.split(","))
-    if not all(abs(v) < 100 for v in (east, north)):
-        raise ValueError(text)
-    return east, north
-
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -36,7 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="constant wind in m/s blowing towards east, north (default 0,0)")
     parser.add_argument("--gps-noise", type=non_negative, default=0.0, metavar="M",
                         help="standard deviation of the GPS position error in metres (default 0)")
-    parser.add_argument("--speed", type=positive, metavar="M/S",
+    parser.add_argument("--speed", type=airframe_speed, metavar="M/S",
                         help="cruise speed (default: the mission's cruiseSpeed)")
     parser.add_argument("--max-time", type=positive, default=DEFAULT_MAX_TIME_S, metavar="S",
                         help="stop after this many simulated seconds (default 21600)")

@@ -12,15 +12,16 @@ import json
 import math
 from typing import Any
 
-from geo.errors import InputError
+from geo.errors import InputError, parse_json
 from mission.commands import GLOBAL_FRAMES
 from mission.firmware import FIRMWARES
-from mission.formats._checks import check_position
+from mission.formats._checks import check_count, check_position
 from mission.model import FencePolygon, Mission, MissionItem
 
 GROUND_STATION = "mission-gen"
 _FIRMWARE_BY_AUTOPILOT = {fw.mav_autopilot: name for name, fw in FIRMWARES.items()}
 _ALT_MODE_RELATIVE = 1
+MAX_SPEED_M_S = 100.0  # no multirotor or small plane cruises faster; 1e308 overflows the vehicle
 
 
 def _param(value: float) -> float | None:
@@ -98,8 +99,27 @@ def _number(where: str, value: Any) -> float:
     if value is None:
         return math.nan
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"{where}: {value!r} is not a number")
-    return float(value)
+        raise InputError(f"{where}: {value!r:.40} is not a number")
+    try:
+        return float(value)
+    except OverflowError:  # an integer of hundreds of digits
+        raise InputError(f"{where}: {str(value)[:20]}... is too large for a number") from None
+
+
+def _whole(where: str, obj: dict[str, Any], key: str, default: int) -> int:
+    """An optional integer member (a MAV_AUTOPILOT or MAV_TYPE number): QGC writes numbers."""
+    value = obj.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise InputError(f"{where}: '{key}' {value!r:.40} is not an integer (a MAVLink enum value)")
+    return value
+
+
+def _speed(where: str, obj: dict[str, Any], key: str, default: float) -> float:
+    """cruiseSpeed / hoverSpeed: what the vehicle flies at when no DO_CHANGE_SPEED says."""
+    value = _number(f"{where}: {key}", obj.get(key, default))
+    if not 0 < value <= MAX_SPEED_M_S:
+        raise InputError(f"{where}: {key} {value:g} m/s is not in (0, {MAX_SPEED_M_S:g}]")
+    return value
 
 
 def _simple_item(where: str, obj: Any) -> MissionItem:
@@ -169,11 +189,7 @@ def _rally(where: str, doc: dict[str, Any]) -> tuple[tuple[float, float, float],
 
 def parse_plan(text: str, source: str) -> Mission:
     """A Mission from .plan text; InputError naming the file and the item on anything wrong."""
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as exc:
-        reason = f"{exc.msg} at line {exc.lineno}"
-        raise InputError(f"{source}: not a .plan: invalid JSON: {reason}") from None
+    doc = parse_json(text, source, "a .plan: invalid JSON")
     if not isinstance(doc, dict) or doc.get("fileType") != "Plan":
         raise InputError(f"{source}: not a QGroundControl .plan (fileType is not 'Plan')")
     if _require(source, doc, "version", int) != 1:
@@ -187,14 +203,19 @@ def parse_plan(text: str, source: str) -> Mission:
         raise InputError(f"{where}: plannedHomePosition is not [lat, lon, alt]")
     home_t = tuple(_number(f"{where}: plannedHomePosition", v) for v in home)
     check_position(f"{where}: plannedHomePosition", *home_t)
-    autopilot = mission.get("firmwareType", FIRMWARES["ardupilot"].mav_autopilot)
+    autopilot = _whole(where, mission, "firmwareType", FIRMWARES["ardupilot"].mav_autopilot)
+    vehicle = _whole(where, mission, "vehicleType", Mission.vehicle_type)
+    raw_items = _require(where, mission, "items", list)
+    check_count(where, len(raw_items))
+    items = _items(where, raw_items)
+    check_count(where, len(items))
     return Mission(
-        items=tuple(_items(where, _require(where, mission, "items", list))),
+        items=tuple(items),
         home=home_t,  # type: ignore[arg-type]
         firmware=_FIRMWARE_BY_AUTOPILOT.get(autopilot, "ardupilot"),
-        vehicle_type=int(mission.get("vehicleType", Mission.vehicle_type)),
-        cruise_speed=_number(f"{where}: cruiseSpeed", mission.get("cruiseSpeed", Mission.cruise_speed)),
-        hover_speed=_number(f"{where}: hoverSpeed", mission.get("hoverSpeed", Mission.hover_speed)),
+        vehicle_type=vehicle,
+        cruise_speed=_speed(where, mission, "cruiseSpeed", Mission.cruise_speed),
+        hover_speed=_speed(where, mission, "hoverSpeed", Mission.hover_speed),
         fence=_fence(source, doc),
         rally=_rally(source, doc),
         source=source,

@@ -10,7 +10,7 @@ from collections.abc import Iterable, Iterator
 
 from geo.errors import InputError
 from mission.commands import FRAME_GLOBAL, GLOBAL_FRAMES
-from mission.formats._checks import check_position
+from mission.formats._checks import check_count, check_position
 from mission.model import Mission, MissionItem
 
 HEADER = "QGC WPL 110"
@@ -59,12 +59,13 @@ def parse_waypoints(text: str, source: str) -> Mission:
     if not lines or lines[0].strip() != HEADER:
         first = lines[0].strip()[:40] if lines else ""
         raise InputError(f"{source}: not a QGC WPL 110 file (first line is {first!r})")
+    check_count(source, sum(1 for line in lines[2:] if line.strip()))  # header, home: no items
     loader = mavwp.MAVWPLoader()
     counted = _Counted(lines[1:], first=2)
     try:
         # MAVWPLoader.load() opens the file itself; its line parser is what we want to share.
         loader._read_waypoints_v110(counted)
-    except (mavwp.MAVWPError, ValueError) as exc:
+    except (mavwp.MAVWPError, ValueError, OverflowError) as exc:
         reason = getattr(exc, "message", None) or str(exc)
         raise InputError(f"{source}: line {counted.number}: {reason}") from None
     if loader.count() == 0:
