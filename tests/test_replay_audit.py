@@ -156,7 +156,8 @@ def test_real_arducopter_log_matches_its_own_positions(capsys) -> None:
     assert any(s["sysid"] == 255 and s.get("mav_type") == 6 for s in r["systems"])
     assert r["bad_data"] > 0
     t, lat, lon, no_fix = independent_track(path)
-    assert r["samples"] == {"used": len(t), "ignored_no_fix": no_fix} and no_fix > 0
+    assert r["samples"] == {"used": len(t), "ignored_no_fix": no_fix, "ignored_bad_position": 0,
+                            "ignored_bad_time": 0} and no_fix > 0
     assert r["duration_s"] == pytest.approx(t[-1] - t[0], abs=0.01)
     assert r["distance_m"] == pytest.approx(geodesic_length(lat, lon), rel=0.002)
     assert r["altitude_m"]["rel_max"] > 5.0

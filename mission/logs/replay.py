@@ -175,6 +175,10 @@ def audit(log: FlightLog, scene: Any = None, mission: Mission | None = None,
     x, y = frame.to_local(log.lon, log.lat)
     xy = np.column_stack([x, y])
     steps = np.hypot(*np.diff(xy, axis=0).T) if len(xy) > 1 else np.zeros(0)
+    # Distance in a frame on the log's own positions: an area far away distorts the scene's.
+    own = LocalFrame(float(log.lat[0]), float(log.lon[0]))
+    own_xy = np.column_stack(own.to_local(log.lon, log.lat))
+    distance = float(np.hypot(*np.diff(own_xy, axis=0).T).sum()) if len(own_xy) > 1 else 0.0
     dt = np.diff(log.t)
     reached = sorted({s for _, s in log.reached})
     beacons, notes = list(log.beacons), beacon_notes(log, mission)
@@ -192,8 +196,10 @@ def audit(log: FlightLog, scene: Any = None, mission: Mission | None = None,
         "systems": log.systems,
         "start_epoch_s": round(t0, 3),
         "duration_s": round(float(log.t[-1] - t0), 2),
-        "distance_m": round(float(steps.sum()), 2),
-        "samples": {"used": int(log.t.size), "ignored_no_fix": log.no_fix},
+        "distance_m": round(distance, 2),
+        "samples": {"used": int(log.t.size), "ignored_no_fix": log.no_fix,
+                    "ignored_bad_position": log.bad_position, "ignored_bad_time": log.bad_time},
+        "skipped_bytes": log.skipped_bytes,
         "altitude_m": {"rel_min": round(float(log.alt_rel.min()), 2), "rel_max": round(float(log.alt_rel.max()), 2),
                        "amsl_min": round(float(log.alt_amsl.min()), 2), "amsl_max": round(float(log.alt_amsl.max()), 2)},
         "mission": {

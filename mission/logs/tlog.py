@@ -33,6 +33,10 @@ _TIMESTAMP = struct.Struct(">Q")
 _NOT_VEHICLES = {6, 18, 26, 27, 30, 31}  # MAV_TYPE: GCS, onboard controller, gimbal, ADS-B, camera, charger
 _AUTOPILOT_INVALID = 8
 _WANTED = {"HEARTBEAT", "GLOBAL_POSITION_INT", "MISSION_ITEM_REACHED", "MISSION_CURRENT", *BEACON_MESSAGES}
+# Timestamps of a flight: the Unix epoch to 2100 (s); later ones (0xFFFF...) are corrupt records,
+# left out. Logs of tests and simulators may start near 0.
+_T_MIN, _T_MAX = 0.0, 4_102_444_800.0
+_RESYNC_BYTES = 1 << 16  # how far into a log its first whole record is looked for
 SERVO_PORT_WIDTH = 8  # SERVO_OUTPUT_RAW.port: a set of 8 outputs (0 = MAIN 1-8, 1 = AUX 9-16)
 
 
@@ -169,6 +173,49 @@ class FlightLog:
     start: float = 0.0  # epoch s of the vehicle's first message
     servo_t: np.ndarray = field(default_factory=lambda: np.zeros(0))  # SERVO_OUTPUT_RAW times
     servo_pwm: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # [sample, output - 1], NaN: not sent
+    skipped_bytes: int = 0  # bytes before the first whole record (a log cut at its front)
+    bad_time: int = 0  # messages whose timestamp is no date of a flight (left out)
+    bad_position: int = 0  # GLOBAL_POSITION_INT out of latitude / longitude range (left out)
+
+
+def _frame_length(buf: bytes) -> int:
+    """Length of the MAVLink frame starting buf (0: no frame starts there)."""
+    if len(buf) < 3 or buf[0] not in (mavlink.PROTOCOL_MARKER_V1, mavlink.PROTOCOL_MARKER_V2):
+        return 0
+    if buf[0] == mavlink.PROTOCOL_MARKER_V1:
+        return mavlink.HEADER_LEN_V1 + buf[1] + 2  # the header counts STX; + CRC
+    signed = buf[2] & mavlink.MAVLINK_IFLAG_SIGNED
+    return mavlink.HEADER_LEN_V2 + buf[1] + 2 + (mavlink.MAVLINK_SIGNATURE_BLOCK_LEN if signed else 0)
+
+
+def _record_at(data: bytes, at: int) -> int:
+    """Length of the whole record (timestamp and a frame whose CRC checks) at `at`, else 0."""
+    size = _frame_length(data[at + _TIMESTAMP.size:])
+    frame = data[at + _TIMESTAMP.size : at + _TIMESTAMP.size + size]
+    if not size or len(frame) < size or not _T_MIN <= _TIMESTAMP.unpack_from(data, at)[0] * 1e-6 <= _T_MAX:
+        return 0
+    parser = mavlink.MAVLink(None)
+    parser.robust_parsing = True
+    try:
+        msgs = parser.parse_buffer(frame) or []
+    except mavlink.MAVError:
+        return 0
+    whole = len(msgs) == 1 and msgs[0].get_type() != "BAD_DATA"
+    return _TIMESTAMP.size + size if whole else 0
+
+
+def first_record(f: Any) -> int:
+    """Move `f` to the first of two consecutive whole records within _RESYNC_BYTES (a log cut at
+    its front starts inside one); the bytes skipped. At 0 when no such pair is found: mavutil's
+    robust parsing then counts what it cannot read."""
+    data = f.read(_RESYNC_BYTES)
+    for at in range(max(len(data) - _TIMESTAMP.size, 0)):
+        size = _record_at(data, at)
+        if size and (at + size >= len(data) or _record_at(data, at + size)):
+            f.seek(at)
+            return at
+    f.seek(0)
+    return 0
 
 
 def _raw_messages(path: Path) -> tuple[list[Any], FlightLog]:
@@ -181,6 +228,7 @@ def _raw_messages(path: Path) -> tuple[list[Any], FlightLog]:
     try:
         # the streaming reader: mavlink_connection's mmap index of a .tlog fails on a torn first record
         conn = mavutil().mavlogfile(str(path), robust_parsing=True)
+        log.skipped_bytes = first_record(conn.f)
     except OSError as exc:
         raise InputError(f"{path}: cannot read: {exc.strerror or exc}") from None
     kept: list[Any] = []
@@ -234,7 +282,10 @@ def read_tlog(path: str | Path) -> FlightLog:
         raise InputError(f"{path}: no vehicle in the log: no autopilot HEARTBEAT and no GLOBAL_POSITION_INT")
     _collect(log, [m for m in msgs if m.get_srcSystem() == log.sysid])
     if not log.t.size:
-        what = f"{log.no_fix} GLOBAL_POSITION_INT, none with a GPS fix" if log.no_fix else "no GLOBAL_POSITION_INT"
+        what = "no GLOBAL_POSITION_INT"
+        if log.no_fix or log.bad_position or log.bad_time:
+            what = (f"{log.no_fix} GLOBAL_POSITION_INT without a GPS fix, {log.bad_position} out of "
+                    f"range and {log.bad_time} message(s) with a timestamp after 2100")
         raise InputError(f"{path}: nothing to audit: system {log.sysid} sent {what}")
     return log
 
@@ -243,12 +294,16 @@ def _collect(log: FlightLog, msgs: list[Any]) -> None:
     rows = []
     servos: list[tuple[float, int, list[int]]] = []
     relays = 0
-    log.start = float(msgs[0]._timestamp) if msgs else 0.0
-    for m in msgs:
+    timed = [m for m in msgs if _T_MIN <= float(m._timestamp) <= _T_MAX]
+    log.bad_time = len(msgs) - len(timed)
+    log.start = float(timed[0]._timestamp) if timed else 0.0
+    for m in timed:
         kind, t = m.get_type(), float(m._timestamp)
         if kind == "GLOBAL_POSITION_INT":
             if m.lat == 0 and m.lon == 0:
                 log.no_fix += 1
+            elif not (abs(m.lat) <= 900_000_000 and abs(m.lon) <= 1_800_000_000):
+                log.bad_position += 1
             else:
                 rows.append((t, m.lat * 1e-7, m.lon * 1e-7, m.relative_alt * 1e-3, m.alt * 1e-3))
         elif kind == "MISSION_ITEM_REACHED":
