@@ -159,3 +159,22 @@ def test_no_fence_and_fence_polygons(scene) -> None:
     assert [p.inclusion for p in fenced.fence] == [True, False, False]
     assert len(fenced.fence[0].vertices) == 4  # the ring is written open, as QGC does
     assert sorties(scene, Limits(2000), fence=False)[0].mission.fence == ()
+
+
+def test_split_works_however_many_cells_lie_on_the_way_home() -> None:
+    """A 600 m corridor at 2 m cells: the far end is 290 cells from home, far more than a sortie's
+    30 items, yet the straight way home is one leg; every sortie fits and the route is covered."""
+    area, home = shapely.box(-300, -10, 300, 10), (-298.0, 0.0)
+    ws = Workspace(area, np.array([], dtype=object), home=home, source="corridor")
+    result = plan(ws, PlanOptions(cell_size=2.0, resolution=2.0))
+    limits = Limits(max_items=30)
+    ctx = SortieContext(result.trajectory, ws, result.graph, FRAME, home, FlightSettings(),
+                        BeaconSettings(mode="none"), limits, "ardupilot", False)
+    hops = Transits(result.graph, ws, home).bounds(result.trajectory.cells, result.trajectory.points)[1]
+    assert hops.max() > 5 * limits.max_items  # the graph's bound alone could split nothing
+    split = build_sorties(ctx)
+    assert len(split) > 1
+    for s in split:
+        assert len(s.mission.items) + 1 <= limits.max_items  # ArduPilot stores home as item 0
+    reached = np.vstack([s.path for s in split])
+    assert reached[:, 0].max() > 290  # the far end is flown

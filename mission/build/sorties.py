@@ -4,8 +4,9 @@ store can fly.
 Every sortie takes off from home, flies the shortest obstacle-free way to where the previous one
 stopped (the connectivity graph's shortest path between empty cells, then pulled taut inside
 C_free), continues the route, and flies the same kind of path back before RTL. Limits are
-checked with upper bounds (graph distances, one stop per transit vertex), so a sortie accepted
-by the split is always within them once its real transits are built.
+checked with upper bounds (graph distances, one stop per transit vertex) and, where a bound is
+over, with the string-pulled way home the sortie will fly, so a sortie accepted by the split is
+always within them once its real transits are built, however many cells lie on its way.
 """
 
 from __future__ import annotations
@@ -177,6 +178,23 @@ def split(
     m = len(route)
     lands = flight.end in ("rtl", "land")
     slices: list[Slice] = []
+    taut: dict[int, tuple[int, float]] = {}
+
+    def fits(items: int, time_s: float) -> bool:
+        return items <= max_items and time_s <= endurance_s
+
+    def home_time(length: float, hops: int) -> float:
+        """The way home: `hops` waypoints, each leg at most L/v + v/a + a corner hold."""
+        return length / v + (hops + 1) * (v / a + CORNER_HOLD_S)
+
+    def way_home(e: int) -> tuple[int, float]:
+        """Waypoints and length of the way home the sortie flies (string-pulled, so it does not
+        grow with the number of cells on the way, as the graph's bound does)."""
+        if e not in taut:
+            path = transits.path_from_home(route.points[e], int(route.cells[e]))
+            taut[e] = max(len(path) - 2, 0), _length(path)
+        return taut[e]
+
     s = 0
     while s < m - 1:
         way_in = transits.path_from_home(route.points[s], int(route.cells[s]))
@@ -193,12 +211,14 @@ def split(
             total_items = items + (broadcast_items if broadcasts else 0)
             if e == m - 1 and flight.end != "rtl":
                 total_time = route_time + vertical_time(flight.altitude, flight.end == "land")
-            else:  # the way home: at most out_hops waypoints, each leg at most L/v + v/a + hold
-                total_items += int(out_hops[e])
-                per_leg = v / a + CORNER_HOLD_S
-                total_time = route_time + out_len[e] / v + (out_hops[e] + 1) * per_leg
-                total_time += vertical_time(flight.altitude, lands)
-            if total_items > max_items or total_time > endurance_s:
+            else:
+                total_time = route_time + vertical_time(flight.altitude, lands)
+                hops, home_len = int(out_hops[e]), float(out_len[e])
+                if not fits(total_items + hops, total_time + home_time(home_len, hops)):
+                    hops, home_len = way_home(e)  # the graph's bound is over: the taut way home
+                total_items += hops
+                total_time += home_time(home_len, hops)
+            if not fits(total_items, total_time):
                 why = "items" if total_items > max_items else "flight time"
                 break
             best = e
