@@ -269,6 +269,34 @@ def _enclosing(polys: Sequence[_Feature], shapes: dict[int, BaseGeometry]) -> _F
     return None
 
 
+# A home farther than this from the area is a wrong coordinate (lat / lon swapped, another site),
+# not a launch point: the beacon would fly that far out and back on every sortie.
+MAX_HOME_DISTANCE_M = 1000.0
+
+
+def _check_home(
+    where: str,
+    home: tuple[float, float],
+    area: Polygon | MultiPolygon,
+    obstacles: Sequence[Polygon],
+    obstacle_where: Sequence[str],
+) -> None:
+    """Refuse a home inside an obstacle or far from the area, naming both features."""
+    point = shapely.Point(home)
+    inside = [w for o, w in zip(obstacles, obstacle_where) if o.contains(point)]
+    if inside:
+        same_file = where.split(": ")[0] + ": "
+        raise _fail(where, f"the home point lies inside {inside[0].removeprefix(same_file)}; move it")
+    frame = LocalFrame.centred_on(area)
+    gap = float(shapely.distance(frame.geometry_to_local(area), frame.geometry_to_local(point)))
+    if gap > MAX_HOME_DISTANCE_M:
+        raise _fail(
+            where,
+            f"the home point is {gap / 1000:.1f} km from the area (at most "
+            f"{MAX_HOME_DISTANCE_M / 1000:g} km); check its coordinates (lon, lat order)",
+        )
+
+
 def load_scene(
     path: str | Path,
     obstacle_files: Sequence[str | Path] = (),
@@ -339,9 +367,12 @@ def load_scene(
         raise _fail(areas[1].where, f"is a second area (the first is {areas[0].where})")
 
     obstacles: list[Polygon] = []
+    obstacle_where: list[str] = []
     for f in obstacles_f:
         # Obstacles are solid (the paper's assumption 3): a courtyard cannot be reached anyway.
-        obstacles.extend(Polygon(p.exterior) for p in _parts(shape(f)))
+        solid = [Polygon(p.exterior) for p in _parts(shape(f))]
+        obstacles.extend(solid)
+        obstacle_where += [f.where] * len(solid)
     if area_from_bounds is not None:
         inputs = obstacles + ([shape(outer)] if outer is not None else [])
         area: Polygon | MultiPolygon = _bounds_area(inputs, area_from_bounds, unwrap)
@@ -360,8 +391,11 @@ def load_scene(
         elif f.role == "home":
             lon, lat = _point(f)
             homes.append((float(_unwrap_lon(lon, unwrap)), lat))
+            home_where = f.where
     if len(homes) > 1:
         raise InputError(f"{path}: {len(homes)} home points; give at most one")
+    if homes:
+        _check_home(home_where, homes[0], area, obstacles, obstacle_where)
     return Scene(
         source=str(path),
         area=area,
