@@ -6,7 +6,16 @@ from typing import Any
 
 
 class InputError(ValueError):
-    """Bad input: the message is one line naming the file, the feature and what is wrong."""
+    """Bad input: the message is one line naming the file, the feature and what is wrong.
+
+    Line breaks and other unprintable characters a file's own text brings in (a feature's name,
+    a geometry type) are shown escaped, so the message stays one line whatever the input."""
+
+    def __init__(self, message: object) -> None:
+        text = str(message)
+        if not text.isprintable():
+            text = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+        super().__init__(text)
 
 
 def read_text(path: Path, kind: str, encoding: str = "utf-8") -> str:

@@ -11,4 +11,5 @@ ARDUPILOT_TLOG = DATA / "arducopter_flight.tlog"  # a real ArduPilot flight (see
 MISSION_PLANNER_FILE = DATA / "mission_planner_mission.waypoints"  # written by Mission Planner
 GEOJSONIO = DATA / "geojsonio_export.geojson"  # synthetic, shaped like a geojson.io export
 OVERTURE = DATA / "overture_buildings.geojson"  # synthetic, shaped like an Overture export
+BAD_INPUTS = DATA / "bad"  # small broken inputs of every kind (see bad/README.md)
 EXAMPLE_README = EXAMPLES / "README.md"  # the scenario's independent reference cell counts

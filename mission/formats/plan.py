@@ -157,10 +157,18 @@ def _items(where: str, raw: list[Any]) -> list[MissionItem]:
     return items
 
 
+def _members(where: str, section: Any, name: str, key: str) -> list[Any]:
+    """The list `key` of an optional section (geoFence, rallyPoints): absent is empty."""
+    values = section.get(key, []) if isinstance(section, dict) else []
+    if not isinstance(values, list):
+        raise InputError(f"{where}: {name} '{key}' is not an array")
+    return values
+
+
 def _fence(where: str, doc: dict[str, Any]) -> tuple[FencePolygon, ...]:
     fence = doc.get("geoFence") or {}
     polygons = []
-    for i, poly in enumerate(fence.get("polygons", []) if isinstance(fence, dict) else []):
+    for i, poly in enumerate(_members(where, fence, "geoFence", "polygons")):
         at = f"{where}: geoFence polygon {i}"
         vertices = _require(at, poly, "polygon", list)
         pairs = []
@@ -177,7 +185,7 @@ def _fence(where: str, doc: dict[str, Any]) -> tuple[FencePolygon, ...]:
 def _rally(where: str, doc: dict[str, Any]) -> tuple[tuple[float, float, float], ...]:
     rally = doc.get("rallyPoints") or {}
     points = []
-    for i, p in enumerate(rally.get("points", []) if isinstance(rally, dict) else []):
+    for i, p in enumerate(_members(where, rally, "rallyPoints", "points")):
         at = f"{where}: rally point {i}"
         if not isinstance(p, list) or len(p) != 3:
             raise InputError(f"{at}: not [lat, lon, alt]")
