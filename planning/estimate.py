@@ -20,10 +20,11 @@ from geo.errors import InputError
 BYTES_PER_CELL = 1300.0
 BYTES_PER_POINT = 200.0  # a complete-trajectory vertex: coordinates, cell, flags, Python lists
 DEFAULT_MAX_CELLS = 2e6  # about 2.6 GB at BYTES_PER_CELL
-# Complete-trajectory vertices (and distance-mode broadcasts, mission.plan): a 1 km square at 2 m
-# cells (about 490,000 vertices) plans in 18 s; the paper's scene at r = 0.01 m (1.9e6) ran for
-# more than 600 s.
-DEFAULT_MAX_POINTS = 1e6
+# Complete-trajectory vertices (and distance-mode broadcasts, mission.plan). Measured with
+# /usr/bin/time -v on a loaded 2-core machine: a 4 km square at 5 m cells (1.3e6 vertices, 39
+# sorties) plans in 74 s and 1.0 GB; the paper's scene at r = 0.01 m with --beacon none (1.9e6)
+# in 61 s and 0.76 GB.
+DEFAULT_MAX_POINTS = 2e6
 # The boundary tolerance is for the few centimetres a surveyed boundary is off, never a cell's.
 MAX_TOLERANCE_FRACTION = 0.1
 

@@ -234,7 +234,10 @@ def test_a_50_km_square_at_5_m_is_refused_with_its_estimate(capsys, outputs: Pat
 
 
 def test_the_papers_scene_at_resolution_1_cm_is_refused(capsys, outputs: Path) -> None:
+    """One broadcast per r along 1.7e4 km of local trajectories (the issue: over 600 s)."""
     line = plan_refused(capsys, outputs, EXAMPLE, "--resolution", "0.01")
+    assert "beacon broadcasts" in line and "--max-points" in line
+    line = plan_refused(capsys, outputs, EXAMPLE, "--resolution", "0.005", "--beacon", "none")
     assert "trajectory points" in line and "--max-points" in line
 
 
