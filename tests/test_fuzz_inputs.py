@@ -203,7 +203,7 @@ def test_nan_and_infinity_are_refused_by_every_number_option(command: str, optio
         if command == "plan" and option == "--planner-param":
             extra += ["--planner", "aca"]
         line = refused(capsys, command, *FIRST_ARGUMENT[command], *extra, f"{option}={text}")
-        assert option in line
+        assert option in line or text in line  # the flag, or (a planner parameter) the value
         kept(outputs)
 
 

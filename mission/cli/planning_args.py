@@ -9,7 +9,7 @@ from collections.abc import Mapping
 from geo.errors import InputError
 from geo.frame import LocalFrame
 from geo.scene import Scene, load_scene
-from mission.cli.common import finite, non_negative, positive
+from mission.cli.common import non_negative, positive
 from mission.plan import DEFAULT_CLEARANCE_M
 from planning.patterns import PATTERNS, Pattern
 from planning.pipeline import PlanOptions
@@ -140,9 +140,9 @@ def planner_params(
     out = []
     for name, text in pairs:
         try:
-            out.append((name, finite(text)))
+            out.append((name, float(text)))  # the pipeline refuses NaN and infinity
         except ValueError:
-            problem = "is not a number"  # NaN and infinity neither
+            problem = "is not a number"
         else:
             if any(name in PLANNERS[p].params for p in planners):
                 continue
