@@ -209,7 +209,9 @@ def estimate_mission(workspace: Workspace, options: MissionOptions) -> MissionEs
     """The figures of the plan from the area's size and the options, and the limits checked."""
     p = options.planning
     x0, y0, x1, y1 = workspace.area.bounds
-    size = estimate(x1 - x0, y1 - y0, float(workspace.free.area), p.cell_size, p.resolution)
+    size = estimate(
+        x1 - x0, y1 - y0, float(workspace.free.area), p.cell_size, p.resolution, p.tolerance
+    )
     check_size(size, options.size, workspace.source)
     check_tolerance(p.tolerance, p.cell_size, workspace.source)
     time_s = size.length_m / options.flight.speed

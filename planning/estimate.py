@@ -57,10 +57,17 @@ class SizeEstimate:
 
 
 def estimate(
-    width: float, height: float, free_area: float, cell_size: float, resolution: float
+    width: float,
+    height: float,
+    free_area: float,
+    cell_size: float,
+    resolution: float,
+    tolerance: float = 0.0,
 ) -> SizeEstimate:
-    """The size of a plan of a `width` x `height` m bounding box holding `free_area` m^2 of C_free."""
-    cols, rows = width / cell_size, height / cell_size  # floats: 1e-300 m cells give inf, no error
+    """The size of a plan of a `width` x `height` m bounding box holding `free_area` m^2 of C_free
+    (the grid of planning.cells.decompose: the boundary tolerance spares a sliver of a cell)."""
+    # floats: 1e-300 m cells give inf, no error
+    cols, rows = (width - tolerance) / cell_size, (height - tolerance) / cell_size
     cells = math.inf
     if math.isfinite(cols * rows):
         cells = float(max(math.ceil(cols), 1)) * float(max(math.ceil(rows), 1))

@@ -20,6 +20,9 @@ from geo.scene import load_scene
 from mission.cli import _parser, main
 from mission.formats.plan import parse_plan
 from mission.formats.waypoints import parse_waypoints
+from planning.estimate import estimate
+from planning.pipeline import PlanOptions, plan
+from planning.workspace import Workspace
 from tests.geojson_util import write_scene
 from tests.paths import ARDUPILOT_TLOG, BAD_INPUTS, EXAMPLE
 
@@ -239,6 +242,20 @@ def test_the_papers_scene_at_resolution_1_cm_is_refused(capsys, outputs: Path) -
     assert "beacon broadcasts" in line and "--max-points" in line
     line = plan_refused(capsys, outputs, EXAMPLE, "--resolution", "0.005", "--beacon", "none")
     assert "trajectory points" in line and "--max-points" in line
+
+
+@pytest.mark.parametrize("cell, r", [(25.0, 5.0), (50.0, 5.0), (20.0, 2.0)])
+def test_the_estimate_counts_the_grid_and_bounds_the_trajectory(cell: float, r: float) -> None:
+    """The figures the limits are checked on: the grid's cells exactly, the complete trajectory's
+    points from above, within a factor of 2."""
+    scene = load_scene(EXAMPLE)
+    ws = Workspace.from_scene(scene, scene.frame())
+    x0, y0, x1, y1 = ws.area.bounds
+    options = PlanOptions(cell_size=cell, resolution=r)
+    est = estimate(x1 - x0, y1 - y0, ws.free.area, cell, r, options.tolerance)
+    result = plan(ws, options)
+    assert est.cells == result.grid.size
+    assert len(result.trajectory.points) <= est.points <= 2 * len(result.trajectory.points)
 
 
 def test_altitude_above_the_ceiling_plans_with_allow_high(capsys, tmp_path: Path) -> None:
