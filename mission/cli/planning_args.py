@@ -150,7 +150,7 @@ def planner_params(
     out = []
     for name, text in pairs:
         try:
-            out.append((name, float(text)))
+            out.append((name, float(text)))  # the pipeline refuses NaN and infinity
         except ValueError:
             problem = "is not a number"
         else:
