@@ -45,6 +45,16 @@ def to_jsonable(value: Any) -> Any:
 
 
 @dataclass(frozen=True)
+class FenceReport:
+    """The written fence against the firmware's fence storage (in vertices)."""
+
+    polygons: int
+    vertices: int
+    storage_vertices: float
+    capacity_vertices: float
+
+
+@dataclass(frozen=True)
 class SortieReport:
     """One sortie: its items (and what MAVSDK uploads), length, time and beacons."""
 
@@ -55,6 +65,7 @@ class SortieReport:
     time_s: float
     beacons: int
     beacon_positions: np.ndarray  # (k, 2) lat, lon where the beacon fires
+    fence: FenceReport  # this sortie's own geofence
     files: tuple[str, ...] = ()  # filled in by MissionPlan.write
 
 
@@ -65,16 +76,6 @@ class BeaconReport:
     every_m: float | None
     hold_s: float
     count: int
-
-
-@dataclass(frozen=True)
-class FenceReport:
-    """The written fence against the firmware's fence storage (in vertices)."""
-
-    polygons: int
-    vertices: int
-    storage_vertices: float
-    capacity_vertices: float
 
 
 @dataclass(frozen=True)
@@ -101,7 +102,7 @@ class MissionReport:
     end: str
     simplify_tolerance_m: float
     beacon: BeaconReport
-    fence: FenceReport
+    fence: FenceReport  # the largest sortie's (every sortie's own: sorties[k].fence)
     limits: LimitsReport
     items: int
     length_m: float
@@ -135,10 +136,10 @@ def mission_report(
                 time_s=s.time_s,
                 beacons=len(s.beacons),
                 beacon_positions=np.column_stack([lat, lon]),
+                fence=fence_report(s.mission.fence, ctx.firmware),
             )
         )
     flight, beacon, limits = ctx.flight, ctx.beacon, ctx.limits
-    fence = sorties[0].mission.fence
     command = {"points": beacon.command, "distance": "DO_SET_CAM_TRIGG_DIST"}.get(beacon.mode)
     home = sorties[0].mission.home
     return MissionReport(
@@ -156,7 +157,7 @@ def mission_report(
             hold_s=beacon.hold if beacon.mode == "points" else 0.0,
             count=sum(p.beacons for p in per),
         ),
-        fence=fence_report(fence, ctx.firmware),
+        fence=max((p.fence for p in per), key=lambda f: f.storage_vertices),
         limits=LimitsReport(
             ctx.max_items, None if math.isinf(limits.endurance_min) else limits.endurance_min
         ),

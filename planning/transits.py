@@ -28,6 +28,10 @@ HOME_INSET_M = 2.0
 # Half-width of the inclusion-fence corridor around the way from an outside home to the area.
 CORRIDOR_M = 10.0
 _ENTRY_CANDIDATES = 16  # nearest empty cells an outside home tries to reach
+# The farthest a home point may lie outside the area. Why 1 km: a multicopter at 5 m/s spends
+# over 3 minutes each way on it, a fifth of a 30-minute battery before any cell is covered, and a
+# home farther out is almost surely a wrong file (another site, or lat/lon swapped).
+MAX_HOME_DISTANCE_M = 1000.0
 
 
 def segments(start: np.ndarray, ends: np.ndarray) -> np.ndarray:
@@ -79,6 +83,12 @@ def entry(
     if v >= 0:
         return v, home[None, :], False
     where = f"{ws.source}: the home point"
+    away = float(shapely.distance(ws.area, Point(home)))
+    if away > MAX_HOME_DISTANCE_M:
+        raise InputError(
+            f"{where} lies {away / 1000:.1f} km from the area, more than the "
+            f"{MAX_HOME_DISTANCE_M:g} m a flight to it may take: is it the right file?"
+        )
     if shapely.contains(ws.obstacle_union, Point(home)):
         raise InputError(f"{where} lies inside an obstacle; move it")
     inside = bool(shapely.covers(ws.free, Point(home)))

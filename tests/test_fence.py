@@ -11,6 +11,7 @@ import pytest
 import shapely
 
 from geo.errors import InputError
+from geo.frame import LocalFrame
 from mission.build.fence import fit_fence
 from mission.cli import main
 from mission.firmware import FIRMWARES
@@ -77,14 +78,54 @@ def scattered_triangles(n: int = 30) -> list[shapely.Polygon]:
 
 
 def test_plan_refuses_a_fence_it_cannot_fit_in_one_line(tmp_path: Path, capsys) -> None:
+    """At clearance 0 the path may touch the obstacles: no fence of its own fits round a sortie
+    with a margin, so the area's fence is the only one, and it does not fit."""
     scene = write_scene(tmp_path / "triangles.geojson", AREA, scattered_triangles())
     out = tmp_path / "m.plan"
-    code = main([str(scene), "--cell-size", "25", "--resolution", "25", "-o", str(out)])
+    args = [str(scene), "--cell-size", "25", "--resolution", "25", "--clearance", "0", "-o", str(out)]
+    code = main(args)
     err = capsys.readouterr().err
     assert code == 2 and not out.exists()
     assert len(err.strip().splitlines()) == 1 and "geofence needs 94 vertices in 31 polygons" in err and "triangles.geojson" in err
-    assert main([str(scene), "--cell-size", "25", "--resolution", "25", "--no-fence", "-o", str(out)]) == 0
+    assert main([*args, "--no-fence"]) == 0
     capsys.readouterr()
+
+
+def _rings(plan_file: Path) -> tuple[shapely.Polygon, list[shapely.Polygon], np.ndarray]:
+    """A written sortie's inclusion polygon, exclusion polygons and flown path, in lon/lat."""
+    doc = json.loads(plan_file.read_text())
+    rings = [(p["inclusion"], shapely.Polygon([(b, a) for a, b in p["polygon"]]))
+             for p in doc["geoFence"]["polygons"]]
+    inclusion = [r for inside, r in rings if inside]
+    assert len(inclusion) == 1
+    home = doc["mission"]["plannedHomePosition"][1::-1]
+    flown = [(it["params"][5], it["params"][4]) for it in doc["mission"]["items"]
+             if it["command"] == 16]
+    return inclusion[0], [r for inside, r in rings if not inside], np.array([home, *flown, home])
+
+
+def test_a_fence_too_large_for_the_area_becomes_one_fence_per_sortie(tmp_path: Path, capsys) -> None:
+    """The same triangles at the default clearance: each sortie's fence fits, holds its whole path
+    (home to home) with a margin, and every triangle inside its inclusion polygon is excluded."""
+    scene = write_scene(tmp_path / "triangles.geojson", AREA, scattered_triangles())
+    out = tmp_path / "m.plan"
+    assert main([str(scene), "--cell-size", "25", "--resolution", "25", "-o", str(out), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)["mission"]
+    capacity = FIRMWARES["ardupilot"].fence_storage
+    frame = LocalFrame(36.0, 120.12)  # the scene's own centre (write_scene)
+    triangles = [frame.geometry_to_wgs84(t) for t in scattered_triangles()]
+    metre = 1.0 / 111_000.0  # degrees of latitude in a metre, about
+    assert len(report["sorties"]) >= 2
+    for sortie in report["sorties"]:
+        assert sortie["fence"]["storage_vertices"] <= capacity.vertices
+        inclusion, exclusion, path = _rings(Path(sortie["files"][0]))
+        line = shapely.LineString(path)
+        assert inclusion.covers(line.buffer(metre))  # a metre's margin at least, home included
+        assert not any(e.intersects(line) for e in exclusion)
+        for t in triangles:
+            if inclusion.intersects(t):
+                assert any(e.covers(t) for e in exclusion)
+    assert report["fence"]["storage_vertices"] == max(s["fence"]["storage_vertices"] for s in report["sorties"])
 
 
 def test_plan_reports_the_fence_against_the_capacity(tmp_path: Path, capsys) -> None:

@@ -5,6 +5,9 @@ Why: a real street map has hundreds of building vertices, and an autopilot store
 a fence it refuses at upload protects nothing. Exclusion polygons are merged and simplified
 outward only: each one still covers its obstacles, reaches at most `margin` m beyond them, and
 keeps `margin` m from the path the vehicle flies, so the fence never stands on the mission.
+Where even that fence does not fit (a quarter of a city), each sortie carries a fence of its own:
+an inclusion polygon around the path it flies, and exclusion polygons only for the obstacles
+that polygon encloses (sortie_fence).
 """
 
 from __future__ import annotations
@@ -169,28 +172,137 @@ def fence_polygons(fence: Fence, frame: LocalFrame) -> tuple[FencePolygon, ...]:
 
 
 # How far a merged exclusion polygon may reach beyond its obstacles, and how far any changed one
-# keeps from the flown path (near the path, obstacles stay as they are). Placeholder until
-# --clearance lands: then the clearance, or a fraction of it.
+# keeps from the flown path (near the path, obstacles stay as they are); also the least distance
+# from a sortie's path to its own fence (at most 2/3 of the clearance, see sortie_fence).
 FENCE_MARGIN_M = 2.0  # ArduPilot FENCE_MARGIN default (libraries/AC_Fence/AC_Fence.h)
+_ARC_SEGS = 2  # segments per quarter circle of the buffers a sortie fence starts from
 
 
-def mission_fence(
-    ws: Workspace,
-    frame: LocalFrame,
-    firmware: str,
-    paths: list[np.ndarray],
-    corridor: BaseGeometry | None = None,
-) -> tuple[FencePolygon, ...]:
-    """The fence of a plan whose sorties fly `paths` (local metres), fitted to the firmware's
-    storage without coming onto those paths. An outside home's `corridor` is merged into the
-    area's polygon: ArduPilot breaches outside any one inclusion polygon
-    (AC_PolyFence_loader::breached, intersection unless FENCE_OPTIONS bit 1)."""
+def _ccw_ring(polygon: Polygon) -> np.ndarray:
+    """The exterior ring of a polygon, open and counter-clockwise."""
+    return np.asarray(shapely.geometry.polygon.orient(Polygon(polygon.exterior)).exterior.coords)[:-1]
+
+
+def simplify_between(ring: np.ndarray, inner: BaseGeometry, outer: BaseGeometry) -> np.ndarray:
+    """Vertices of an open counter-clockwise ring dropped while its polygon keeps off `inner` and
+    inside `outer` (the ring must start between them). Why not Douglas-Peucker: that moves the
+    boundary both ways by its tolerance, onto the path or into a building; here a convex vertex
+    goes only if the triangle it cuts off misses `inner`, a reflex one only if the triangle it
+    fills lies in `outer`, and neither if another vertex lies in that triangle (the ring stays
+    simple). Each pass drops the smallest such triangles, no two within two vertices; an ear is
+    tested again only when one of its vertices changed (vertices are only ever removed)."""
+    pts = np.asarray(ring, dtype=float)
+    shapely.prepare(inner)
+    shapely.prepare(outer)
+    ok = np.zeros(len(pts), dtype=bool)
+    size = np.zeros(len(pts))
+    dirty = np.ones(len(pts), dtype=bool)
+    while len(pts) > 3:
+        n = len(pts)
+        at = np.flatnonzero(dirty)
+        prev, here, nxt = pts[(at - 1) % n], pts[at], pts[(at + 1) % n]
+        (ax, ay), (bx, by) = (here - prev).T, (nxt - here).T
+        turn = ax * by - ay * bx
+        ears = shapely.polygons(np.stack([prev, here, nxt, prev], axis=1))
+        fine = turn == 0
+        convex, reflex = np.flatnonzero(turn > 0), np.flatnonzero(turn < 0)
+        fine[convex] = ~shapely.intersects(ears[convex], inner)
+        fine[reflex] = shapely.covers(outer, ears[reflex])
+        ear, hit = shapely.STRtree(shapely.points(pts)).query(ears[fine], predicate="intersects")
+        own = np.flatnonzero(fine)
+        others = (hit - at[own[ear]] + 1) % n > 2  # a vertex of the ring other than the ear's own
+        fine[own[ear[others]]] = False
+        ok[at], size[at] = fine, np.abs(turn)
+        rank = np.full(n, n, dtype=np.int64)
+        rank[ok] = np.argsort(np.argsort(size[ok], kind="stable"), kind="stable")
+        drop = ok.copy()
+        for k in (1, 2):  # the smallest within two vertices either side
+            drop &= (rank < np.roll(rank, k)) & (rank < np.roll(rank, -k))
+        if not drop.any() or n - drop.sum() < 3:
+            break
+        dirty = np.zeros(n, dtype=bool)
+        dirty[(np.flatnonzero(drop)[:, None] + [-1, 1]) % n] = True
+        keep = ~drop
+        pts, ok, size, dirty = pts[keep], ok[keep], size[keep], dirty[keep]
+    return pts
+
+
+def _largest(geometry: BaseGeometry) -> Polygon:
+    return max(shapely.get_parts(geometry), key=lambda g: g.area)
+
+
+def sortie_fence(
+    path: np.ndarray, room: BaseGeometry, obstacles: np.ndarray, clearance: float
+) -> Fence | None:
+    """The fence of one sortie that flies `path` (local metres) through `room` (the area, plus an
+    outside home's corridor, less the obstacles), or None where the path is not `clearance` clear.
+
+    The path keeps `clearance` from obstacles and fence, so its buffer by (margin + clearance) / 2
+    touches no obstacle: its outline, simplified between the path's buffer by the margin and
+    `room`, is the inclusion polygon. ArduPilot breaches outside it (AC_PolyFence_loader::
+    breached), so the whole sortie, takeoff and return included, stays the margin inside it. The
+    outline's holes that hold obstacles (a block the sortie flies round) become exclusion
+    polygons, simplified between those obstacles and the margin; obstacles outside the outline
+    need none. margin = min(FENCE_MARGIN_M, 2/3 of the clearance) leaves room to simplify."""
+    margin = min(FENCE_MARGIN_M, 2.0 * clearance / 3.0)
+    if margin <= 0 or len(path) < 2:
+        return None
+    line = shapely.linestrings(path)
+    keep = shapely.buffer(line, margin, quad_segs=_ARC_SEGS)
+    outline = _largest(shapely.buffer(line, (margin + clearance) / 2, quad_segs=_ARC_SEGS))
+    inclusion = Polygon(simplify_between(_ccw_ring(outline), keep, room))
+    holes = np.array([Polygon(r) for r in outline.interiors], dtype=object)
+    at, obstacle = shapely.STRtree(obstacles).query(holes, predicate="intersects")
+    exclusion = []
+    for h in np.unique(at):
+        mine = shapely.union_all(obstacles[obstacle[at == h]])
+        beside = shapely.difference(shapely.buffer(holes[h], clearance), keep)
+        exclusion.append(Polygon(simplify_between(_ccw_ring(holes[h]), mine, beside)))
+    fence = Fence((inclusion,), tuple(exclusion))
+    return fence if _keeps_rules(fence, keep, obstacles) else None
+
+
+def _keeps_rules(fence: Fence, keep: BaseGeometry, obstacles: np.ndarray) -> bool:
+    """Every polygon valid, the path's margin inside the inclusion and off every exclusion, and
+    every obstacle that reaches into the inclusion covered by an exclusion."""
+    polygons = np.array([*fence.inclusion, *fence.exclusion], dtype=object)
+    if not shapely.is_valid(polygons).all() or not fence.inclusion[0].covers(keep):
+        return False
+    excluded = shapely.union_all(np.array(fence.exclusion, dtype=object))
+    if shapely.intersects(excluded, keep):
+        return False
+    inside = obstacles[shapely.intersects(obstacles, fence.inclusion[0])]
+    return bool(shapely.covers(excluded, inside).all()) if len(inside) else True
+
+
+def whole_fence(
+    ws: Workspace, firmware: str, paths: list[np.ndarray], corridor: BaseGeometry | None = None
+) -> Fence:
+    """The one fence of every sortie: the area (an outside home's `corridor` merged into its
+    polygon: ArduPilot breaches outside any one inclusion polygon, AC_PolyFence_loader::breached,
+    intersection unless FENCE_OPTIONS bit 1) and its obstacles, fitted to the firmware's storage
+    without coming onto the flown `paths` (local metres). Raises InputError when it cannot fit."""
     flown = shapely.multilinestrings([shapely.linestrings(p) for p in paths if len(p) > 1])
     capacity = FIRMWARES[firmware].fence_storage
-    inside = ws.area if corridor is None else shapely.union(ws.area, corridor)
-    fence = fit_fence(inside, list(ws.obstacles), capacity.vertices, FENCE_MARGIN_M, flown,
-                      capacity.per_polygon, ws.source)
-    return fence_polygons(fence, frame)
+    return fit_fence(_inside(ws, corridor), list(ws.obstacles), capacity.vertices, FENCE_MARGIN_M,
+                     flown, capacity.per_polygon, ws.source)
+
+
+def _inside(ws: Workspace, corridor: BaseGeometry | None) -> BaseGeometry:
+    return ws.area if corridor is None else shapely.union(ws.area, corridor)
+
+
+def sortie_room(ws: Workspace, corridor: BaseGeometry | None = None) -> BaseGeometry:
+    """Where a sortie's inclusion polygon may reach: the area and the corridor, off the obstacles."""
+    if corridor is None:
+        return ws.scene_free
+    return shapely.difference(_inside(ws, corridor), ws.obstacle_union_original)
+
+
+def fits(fence: Fence, firmware: str) -> bool:
+    """Whether the firmware's fence storage holds `fence`."""
+    capacity = FIRMWARES[firmware].fence_storage
+    return fence.cost(capacity) <= capacity.vertices
 
 
 def fence_report(fence: tuple[FencePolygon, ...], firmware: str) -> FenceReport:

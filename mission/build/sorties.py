@@ -26,7 +26,7 @@ from mission.build.beacon import (
     trigger_distance,
     trigger_legs,
 )
-from mission.build.fence import mission_fence
+from mission.build.fence import Fence, fence_polygons, fits, sortie_fence, sortie_room, whole_fence
 from mission.build.items import FlightSettings, Route, Stop, build_route, mission_items
 from mission.firmware import FIRMWARES
 from mission.fly.dynamics import VehicleParams
@@ -336,10 +336,49 @@ def build_sorties(ctx: SortieContext) -> list[Sortie]:
         sorties.append(builder.sortie(sl, fired))
     if not ctx.fence:
         return sorties
-    fence_t = mission_fence(
-        ws, ctx.frame, ctx.firmware, [s.path for s in sorties], transits.corridor
-    )
-    return [replace(s, mission=replace(s.mission, fence=fence_t)) for s in sorties]
+    try:
+        fence = whole_fence(ws, ctx.firmware, [s.path for s in sorties], transits.corridor)
+    except InputError:
+        if ws.clearance <= 0:  # no margin for a fence of its own round each sortie's path
+            raise
+        return _fenced_apart(builder, dict(zip(slices, sorties)))
+    polygons = fence_polygons(fence, ctx.frame)
+    return [replace(s, mission=replace(s.mission, fence=polygons)) for s in sorties]
+
+
+def _fenced_apart(builder: _Builder, built: dict[Slice, Sortie]) -> list[Sortie]:
+    """Every sortie with a fence of its own (mission.build.fence.sortie_fence), where one fence
+    for the whole area cannot fit the storage. A sortie whose fence still does not fit is flown
+    as two, split at its middle route point: a shorter sortie flies round fewer blocks."""
+    ctx, ws = builder.ctx, builder.ctx.workspace
+    room = sortie_room(ws, builder.transits.corridor)
+    queue, done, fired = list(built), [], 0
+    while queue:
+        sl = queue.pop(0)
+        sortie = built.get(sl) or builder.sortie(sl, fired)
+        fence = sortie_fence(sortie.path, room, ws.obstacles, ws.clearance)
+        if fence is None or not fits(fence, ctx.firmware):
+            if sl.last - sl.first < 2:
+                raise InputError(_unfit(ws.source, len(done) + 1, fence, ctx.firmware))
+            mid = (sl.first + sl.last) // 2
+            queue[:0] = [Slice(sl.first, mid, False), Slice(mid, sl.last, sl.final)]
+            continue
+        polygons = fence_polygons(fence, ctx.frame)
+        done.append(replace(sortie, mission=replace(sortie.mission, fence=polygons)))
+        fired += len(sortie.beacons) if ctx.beacon.mode == "points" else 0
+    return done
+
+
+def _unfit(source: str, k: int, fence: Fence | None, firmware: str) -> str:
+    """One line: why sortie k has no fence that fits."""
+    if fence is None:
+        return (f"{source}: sortie {k} flies within the clearance of an obstacle or the area "
+                f"boundary, so no geofence keeps a margin from it; use --no-fence")
+    capacity = FIRMWARES[firmware].fence_storage
+    polygons = len(fence.inclusion) + len(fence.exclusion)
+    return (f"{source}: the geofence of sortie {k} needs {fence.vertices} vertices in {polygons} "
+            f"polygons (storage for {fence.cost(capacity):g}) but the autopilot stores "
+            f"{capacity.vertices:g}; use --no-fence")
 
 
 def _length(points: np.ndarray) -> float:
