@@ -8,6 +8,12 @@ Cases, each in its own process so that its peak RSS is its own:
 Each case runs every registered planner (planning.routes.PLANNERS, at its default parameters) and
 every registered local pattern (planning.patterns.PATTERNS) at r = 5 m; a planner that refuses the
 graph (the ant colony above its vertex limit) is listed as skipped with its reason.
+Mumbai rows (mumbai_rows, each cell size in its own process): the OpenStreetMap quarter
+(examples/mumbai_buildings.geojson, --area-from-bounds 30, --clearance 3) planned and written at
+10 and 5 m cells: seconds and peak RSS, against the same plan without a fence (the baseline: the
+ratio is what the fence per sortie costs), sorties, the largest sortie fence against ArduPilot's
+storage, and the coverage of the reachable free area (share of C_free within r/2 of the legs flown
+with the trigger on, read back from the written files).
 Goals on this machine: large decompose + graph + greedy < 10 s total and < 1.5 GB peak; the ant
 colony on the paper scenario at 20 m < 5 s. Baseline, measured in the same run on the same graph:
 scipy's compiled depth-first order (a lower bound for any traversal of the graph).
@@ -21,6 +27,7 @@ import resource
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import shapely
@@ -112,9 +119,13 @@ def main() -> int:
     parser.add_argument(
         "--case", choices=("paper", "large"), help="run one case here and print JSON"
     )
+    parser.add_argument("--mumbai", nargs=2, metavar=("CELL", "FENCE"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.case:
         print(json.dumps(run_case(args.case)))
+        return 0
+    if args.mumbai:
+        print(json.dumps(run_mumbai(float(args.mumbai[0]), args.mumbai[1] == "fence")))
         return 0
     results = {}
     for case in ("paper", "large"):
@@ -145,7 +156,94 @@ def main() -> int:
         print(f"  {label:<36} {value:8.3f} s  goal {goal:g} s  ratio {value / goal:.2f}")
     peak, goal = results["large"]["peak_rss_mb"], MEMORY_GOAL_MB
     print(f"  {'large: peak RSS':<36} {peak:8.0f} MB goal {goal:g} MB  ratio {peak / goal:.2f}")
+    mumbai_rows()
     return 0
+
+
+# --- Mumbai rows -------------------------------------------------------------------------------
+
+MUMBAI_CELLS = (10.0, 5.0)
+MUMBAI_CLEARANCE_M = 3.0
+
+
+def broadcast_legs(plan_file: Path, frame) -> np.ndarray:
+    """Legs (shapely segments, local metres) a written sortie flies with the distance trigger on:
+    from the waypoint after which DO_SET_CAM_TRIGG_DIST(d > 0) runs to the one after which
+    DO_SET_CAM_TRIGG_DIST(0) runs."""
+    from mission.commands import NAV_WAYPOINT
+    from mission.formats import read_mission
+
+    mission = read_mission(plan_file)
+    points, on, state = [], [], False
+    for item in mission.items:
+        if item.command == NAV_WAYPOINT:
+            points.append(item.params[4:6])
+            on.append(state)
+        elif item.command == 206:  # DO_SET_CAM_TRIGG_DIST: p1 > 0 on, 0 off
+            state = item.params[0] > 0
+            if on:
+                on[-1] = on[-1] or state  # the trigger goes on at this waypoint
+    lat, lon = np.array(points, dtype=float).reshape(-1, 2).T
+    xy = np.column_stack(frame.to_local(lon, lat))
+    fired = np.array(on[1:], dtype=bool) & np.array(on[:-1], dtype=bool)
+    segs = shapely.linestrings(np.stack([xy[:-1], xy[1:]], axis=1)) if len(xy) > 1 else []
+    return np.asarray(segs, dtype=object)[fired] if len(xy) > 1 else np.zeros(0, dtype=object)
+
+
+def run_mumbai(cell: float, fence: bool) -> dict:
+    """Plan and write the Mumbai quarter at `cell` m cells; the figures of one row."""
+    import tempfile
+
+    from mission.plan import MissionOptions, plan_mission
+    from planning.pipeline import PlanOptions
+
+    t = time.perf_counter()
+    scene = load_scene(ROOT / "examples" / "mumbai_buildings.geojson", (), 30.0)
+    options = MissionOptions(planning=PlanOptions(cell_size=cell), clearance=MUMBAI_CLEARANCE_M,
+                             fence=fence)
+    result = plan_mission(scene, options)
+    with tempfile.TemporaryDirectory() as d:
+        written = result.write(Path(d) / "mumbai")
+        seconds = time.perf_counter() - t
+        row = {"cell": cell, "fence": fence, "seconds": seconds, "sorties": len(result.sorties),
+               "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
+        if fence:
+            files = [Path(s.files[0]) for s in written.mission.sorties]
+            row["fence_max"] = written.mission.fence.storage_vertices
+            row["fence_capacity"] = written.mission.fence.capacity_vertices
+            row["coverage"] = _coverage(scene, result, files, options.planning.resolution)
+    return row
+
+
+def _coverage(scene, result, files: list[Path], resolution: float) -> float:
+    """Share of the reachable C_free (the part of the free space after the clearance that holds
+    home) within r/2 of the legs flown with the trigger on."""
+    ws = Workspace.from_scene(scene, result.frame, MUMBAI_CLEARANCE_M)
+    home = shapely.points(result.sorties[0].path[0])
+    reachable = [p for p in shapely.get_parts(ws.free) if shapely.dwithin(p, home, 1e-6)]
+    legs = np.concatenate([broadcast_legs(f, result.frame) for f in files])
+    seen = shapely.union_all(shapely.buffer(legs, resolution / 2))
+    free = reachable[0]
+    return float(shapely.area(shapely.intersection(free, seen)) / shapely.area(free))
+
+
+def mumbai_rows() -> None:
+    """Print the Mumbai rows: each plan in its own process (its own peak RSS)."""
+    print("mumbai: examples/mumbai_buildings.geojson --area-from-bounds 30 --clearance 3")
+    for cell in MUMBAI_CELLS:
+        rows = {}
+        for fence in ("fence", "no-fence"):
+            out = subprocess.run([sys.executable, __file__, "--mumbai", f"{cell:g}", fence],
+                                 check=True, capture_output=True, text=True)
+            rows[fence] = json.loads(out.stdout)
+        r, base = rows["fence"], rows["no-fence"]
+        print(
+            f"  {cell:g} m cells: {r['seconds']:7.1f} s ({r['seconds'] / base['seconds']:.2f} x the "
+            f"plan without fence, {base['seconds']:.1f} s), peak RSS {r['peak_rss_mb']:.0f} MB "
+            f"({base['peak_rss_mb']:.0f} MB), {r['sorties']} sorties ({base['sorties']}), largest "
+            f"sortie fence {r['fence_max']:g} / {r['fence_capacity']:g}, coverage of the "
+            f"reachable free area {100 * r['coverage']:.1f} %"
+        )
 
 
 if __name__ == "__main__":

@@ -4,6 +4,7 @@ the flown path, and a fence that cannot fit is refused in one line."""
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,7 @@ from geo.errors import InputError
 from geo.frame import LocalFrame
 from mission.build.fence import fit_fence
 from mission.cli import main
-from mission.firmware import FIRMWARES
+from mission.firmware import FIRMWARES, FenceCapacity
 from tests.geojson_util import write_scene
 
 AREA = shapely.box(-200, -200, 200, 200)
@@ -141,3 +142,15 @@ def test_plan_reports_the_fence_against_the_capacity(tmp_path: Path, capsys) -> 
         assert fence["vertices"] < vertices(clusters())  # merged: as they are, 41 polygons do not fit
         assert fence["storage_vertices"] == fence["vertices"] + capacity.per_polygon * fence["polygons"]
         assert fence["storage_vertices"] <= fence["capacity_vertices"] == capacity.vertices
+
+
+def test_a_sortie_fence_that_cannot_fit_is_refused_in_one_line(tmp_path: Path, capsys, monkeypatch) -> None:
+    """With storage for 3 vertices no inclusion polygon fits, however short the sortie is split."""
+    tiny = replace(FIRMWARES["ardupilot"], fence_storage=FenceCapacity(3.0))
+    monkeypatch.setitem(FIRMWARES, "ardupilot", tiny)
+    scene = write_scene(tmp_path / "triangles.geojson", AREA, scattered_triangles())
+    out = tmp_path / "m.plan"
+    assert main([str(scene), "--cell-size", "25", "--resolution", "25", "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and not out.exists()
+    assert "triangles.geojson: the geofence of sortie 1 needs" in err and "stores 3;" in err

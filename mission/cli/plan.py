@@ -141,6 +141,10 @@ def summary(report: PlanReport) -> str:
         f"beacon {m.beacon.mode}: {m.beacon.count} broadcasts",
     ]
     lines.append(_clearance_line(m.clearance))
+    if m.fence.polygons:
+        f = m.fence
+        lines.append(f"geofence: the largest sortie's takes {f.storage_vertices:g} of the "
+                     f"{f.capacity_vertices:g} vertices the autopilot stores")
     lines += [
         f"  pocket left out ({q.reason}): {q.cells} cells, {q.area_m2:.0f} m^2 at "
         f"{q.lat:.6f}, {q.lon:.6f}"
