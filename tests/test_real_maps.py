@@ -32,6 +32,7 @@ MARGIN = 30.0  # --area-from-bounds
 # an end marker, a type and a count byte a polygon, 8 bytes a vertex, in 560 bytes.
 FENCE_BYTES = 560
 TAKEOFF, WAYPOINT, RTL = 22, 16, 20
+FENCE_MARGIN = 2.0  # ArduPilot's FENCE_MARGIN default: what the fence keeps from the path
 
 
 class Frame:
@@ -112,9 +113,9 @@ def _legs(path: np.ndarray) -> np.ndarray:
 
 def test_mumbai_keeps_the_clearance_and_each_sortie_fence_fits(mumbai, city) -> None:
     """Every leg of every written sortie at least 3 m from every building and 3 m inside the area;
-    every sortie's fence in ArduPilot's storage, its path (home to home) a metre or more inside
-    the inclusion polygon and off every exclusion polygon, each building that reaches into the
-    inclusion polygon covered by an exclusion polygon."""
+    every sortie's fence in ArduPilot's storage, its path (home to home) FENCE_MARGIN inside the
+    inclusion polygon and as far from every exclusion polygon (to a centimetre), each building
+    that reaches into the inclusion polygon covered by an exclusion polygon."""
     _, report = mumbai
     frame, buildings, area = city
     union = shapely.union_all(buildings)
@@ -128,8 +129,8 @@ def test_mumbai_keeps_the_clearance_and_each_sortie_fence_fits(mumbai, city) -> 
         assert float(shapely.distance(legs, area.exterior).min()) >= CLEARANCE - 1e-3, f
         assert storage <= FENCE_BYTES, f
         line = shapely.LineString(path)
-        assert inclusion is not None and inclusion.covers(line.buffer(1.0)), f
-        assert not any(e.intersects(line) for e in exclusion), f
+        assert inclusion is not None and inclusion.covers(line.buffer(FENCE_MARGIN - 0.01)), f
+        assert all(e.distance(line) >= FENCE_MARGIN - 0.01 for e in exclusion), f
         for b in buildings[shapely.intersects(buildings, inclusion)]:
             assert any(e.covers(b) for e in exclusion), f
 
