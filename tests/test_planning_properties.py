@@ -201,7 +201,9 @@ def check_joined(ws: Workspace, graph, l: float) -> None:
     legs = shapely.linestrings(np.stack([pts[:-1], pts[1:]], axis=1))
     cells = shapely.union_all(graph.grid.boxes(res.graph.cells))
     in_cells = shapely.covers(cells.buffer(1e-6 * l), legs)
-    assert shapely.covers(ws.free.buffer(1e-6), legs[~in_cells]).all()
+    # a join starts and ends on a local trajectory, which may lie up to the area tolerance out
+    slack = PlanOptions().tolerance + 1e-6
+    assert shapely.covers(ws.free.buffer(slack), legs[~in_cells]).all()
     assert not res.trajectory.broadcast[~in_cells].any()
 
 
