@@ -49,6 +49,7 @@ class Scene:
     nodes: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     node_ids: tuple[Any, ...] = ()
     home: tuple[float, float] | None = None
+    home_amsl: float | None = None  # m, the home Point's third coordinate (RFC 7946 altitude)
     repairs: tuple[str, ...] = ()
 
     def frame(self) -> LocalFrame:
@@ -169,6 +170,21 @@ def _point(f: _Feature) -> tuple[float, float]:
     if f.kind != "Point":
         raise _fail(f.where, f"a {f.role} must be a Point, not {f.kind}")
     return _position(f.where, f.coords)
+
+
+def _altitude(f: _Feature) -> float | None:
+    """A Point's optional third coordinate, the home altitude in metres AMSL. RFC 7946 (3.1.1)
+    defines it over the WGS84 ellipsoid; map tools that write one write a terrain elevation,
+    which is AMSL, and AMSL is what plannedHomePosition and .waypoints line 0 hold."""
+    if len(f.coords) < 3:
+        return None
+    try:
+        alt = float(f.coords[2])
+    except (TypeError, ValueError):
+        raise _fail(f.where, f"altitude {f.coords[2]!r} is not numeric") from None
+    if not math.isfinite(alt):
+        raise _fail(f.where, f"altitude {f.coords[2]!r} is not finite (NaN or infinity)")
+    return alt
 
 
 def _to_shapely(
@@ -346,7 +362,7 @@ def load_scene(
         obstacles.extend(Polygon(h) for p in _parts(raw_area) for h in p.interiors)
         area = shells[0] if len(shells) == 1 else MultiPolygon(shells)
 
-    nodes, ids, homes = [], [], []
+    nodes, ids, homes, home_alts = [], [], [], []
     for i, f in enumerate(main):
         if f.role == "node" or (f.role is None and f.kind == "Point" and points_used):
             lon, lat = _point(f)
@@ -355,6 +371,7 @@ def load_scene(
         elif f.role == "home":
             lon, lat = _point(f)
             homes.append((float(_unwrap_lon(lon, unwrap)), lat))
+            home_alts.append(_altitude(f))
     if len(homes) > 1:
         raise InputError(f"{path}: {len(homes)} home points; give at most one")
     return Scene(
@@ -364,6 +381,7 @@ def load_scene(
         nodes=np.array(nodes, dtype=float).reshape(-1, 2),
         node_ids=tuple(ids),
         home=homes[0] if homes else None,
+        home_amsl=home_alts[0] if home_alts else None,
         repairs=tuple(repairs),
     )
 

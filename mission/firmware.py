@@ -17,6 +17,13 @@ from mission.model import Mission, MissionItem
 # Frames a mission item may use on either firmware (the model flies no local frames).
 _MISSION_FRAMES = cmd.GLOBAL_FRAMES | {cmd.FRAME_MISSION}
 
+# Commands whose param4 is the heading (MAVLink common.xml: "NaN to use the current system yaw
+# heading mode"). 0 there is an order to face north: PX4's parse_mavlink_mission_item
+# (src/modules/mavlink/mavlink_mission.cpp) stores wrap_2pi(radians(param4)) as the item's yaw,
+# and its navigator turns to a finite yaw only (mission_block.cpp is_mission_item_reached:
+# PX4_ISFINITE(_mission_item.yaw)); a NaN yaw keeps MIS_YAWMODE (face the next waypoint).
+_YAW_PARAM4 = frozenset({cmd.NAV_WAYPOINT, cmd.NAV_LOITER_UNLIM, cmd.NAV_LAND, cmd.NAV_TAKEOFF})
+
 
 def _px4_mode(main: int, sub: int = 0) -> int:
     """PX4 packs its main and sub mode into custom_mode's third and fourth bytes."""
@@ -101,6 +108,15 @@ class Firmware:
             if math.isinf(value) or (math.isnan(value) and k not in allowed):
                 return k
         return None
+
+    def yaw(self, command: int) -> float:
+        """param4 of a NAV item the planner writes: NaN (the autopilot's own heading mode,
+        QGroundControl's null) where the command's p4 is a heading and the firmware takes NaN
+        there (nan_params: ArduPilot's AP_Mission::sanity_check_params refuses NaN in p4 of
+        LOITER_UNLIM), else 0."""
+        if command in _YAW_PARAM4 and 4 in self.nan_params.get(command, frozenset()):
+            return math.nan
+        return 0.0
 
     def base_mode(self, mode: str, armed: bool) -> int:
         """HEARTBEAT base_mode for a vehicle mode."""

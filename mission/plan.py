@@ -31,6 +31,7 @@ from mission.build.sorties import (
     build_sorties,
     check_settings,
 )
+from mission.formats.fence_files import dumps_fence, dumps_rally
 from mission.formats.geojson import dumps_paths
 from mission.formats.outputs import output_paths, stale_files, write_all
 from mission.formats.plan import dumps_plan
@@ -71,12 +72,27 @@ class MissionOptions:
     firmware: str = "ardupilot"  # "ardupilot" or "px4"
     fence: bool = True  # the area and its obstacles as geofence
     clearance: float = DEFAULT_CLEARANCE_M  # metres kept from every obstacle and the fence
+    home_amsl: float | None = None  # m; None: the scene home's 3rd coordinate, else 0 (home_amsl)
 
     def check(self) -> None:
         """Refuse what no mission can be built with, before any planning."""
         check_settings(self.flight, self.beacon, self.limits, self.firmware)
         if not (math.isfinite(self.clearance) and self.clearance >= 0):
             raise InputError(f"clearance {self.clearance}: must be a finite number of metres >= 0")
+        if self.home_amsl is not None and not math.isfinite(self.home_amsl):
+            raise InputError(f"home_amsl {self.home_amsl}: must be a finite altitude in metres")
+
+
+# The home altitude when neither the options nor the scene state one: QGroundControl's own default
+# for the planned home (PlannedHomePositionAltitude 0 m in MissionSettings.FactMetaData.json),
+# which it replaces by the terrain height only where it has terrain data
+# (MissionSettingsItem::_setHomeAltFromTerrain). The CLI warns when it is used.
+DEFAULT_HOME_AMSL_M = 0.0
+
+
+def home_amsl(options: MissionOptions, scene: Scene) -> float | None:
+    """The stated home altitude AMSL: the option, else the scene's; None when neither states it."""
+    return options.home_amsl if options.home_amsl is not None else scene.home_amsl
 
 
 @dataclass(frozen=True)
@@ -103,9 +119,14 @@ class MissionPlan:
         protected = [*inputs, source] if source else list(inputs)
         outputs = output_paths(base, formats, len(self.sorties), protected)
         dumps = {"plan": dumps_plan, "waypoints": dumps_waypoints}
+        per_plan = {"fence": dumps_fence, "rally": dumps_rally}  # every sortie has the same
         files = []
         for fmt, paths in outputs.items():
-            if fmt == "geojson":
+            if fmt in per_plan:
+                text = per_plan[fmt](self.sorties[0].mission)
+                outputs[fmt] = [paths[0]] if text is not None else []  # none: an old one is stale
+                files += [(paths[0], text)] if text is not None else []
+            elif fmt == "geojson":
                 props = [
                     {"items": r.items, "length_m": r.length_m, "time_s": r.time_s}
                     for r in self.report.mission.sorties
@@ -120,7 +141,7 @@ class MissionPlan:
         removed = stale_files(base, outputs)
         write_all(files, removed)
         per_sortie = [
-            [paths[min(k, len(paths) - 1)] for paths in outputs.values()]
+            [paths[min(k, len(paths) - 1)] for paths in outputs.values() if paths]
             for k in range(len(self.sorties))
         ]
         return self.report.with_files(per_sortie, removed)
@@ -168,7 +189,12 @@ def plan_mission(area: Scene | str | Path, options: MissionOptions | None = None
     result = plan(workspace, options.planning, scene.source)
     t1 = time.perf_counter()
     ctx = _context(result, workspace, frame, options)
-    sorties = build_sorties(ctx)
+    amsl = home_amsl(options, scene)
+    amsl = DEFAULT_HOME_AMSL_M if amsl is None else amsl
+    sorties = [
+        replace(s, mission=replace(s.mission, home=(*s.mission.home[:2], amsl)))
+        for s in build_sorties(ctx)
+    ]
     t2 = time.perf_counter()
     report = PlanReport(
         PlanningReport.from_pipeline(result.report, frame),

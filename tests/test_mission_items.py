@@ -19,6 +19,7 @@ from mission.build.beacon import (
 )
 from mission.build.items import FlightSettings, Stop, build_route, mission_items
 from mission.commands import FRAME_GLOBAL_RELATIVE_ALT, FRAME_MISSION
+from mission.firmware import FIRMWARES
 from planning.trajectory import Trajectory
 
 FRAME = LocalFrame(36.0, 120.12)
@@ -84,15 +85,19 @@ def test_beacons_every_metres_along_each_run() -> None:
     assert r.broadcast.sum() == len(r) - 2  # the one transit leg (12, 3) -> (30, 3) stays silent
 
 
-def test_items_frames_and_precision() -> None:
+@pytest.mark.parametrize("firmware", ["ardupilot", "px4"])
+def test_items_frames_and_precision(firmware: str) -> None:
     flight = FlightSettings(altitude=42.0, speed=7.0)
     stops = [Stop((10.123456, -20.5)), Stop((30.0, 40.0), 1.5, (beacon_item(BeaconSettings(mode="points"), 0),))]
-    items = mission_items(stops, (1.0, 2.0), FRAME, flight, "rtl")
+    items = mission_items(stops, (1.0, 2.0), FRAME, flight, "rtl", firmware)
     assert [i.command for i in items] == [22, 178, 16, 16, 203, 20]
     assert items[1].params[:3] == (1.0, 7.0, -1.0)
     for it in items:
-        assert it.frame == (FRAME_MISSION if it.command in (178, 203) else FRAME_GLOBAL_RELATIVE_ALT)
-        assert all(math.isfinite(p) for p in it.params)
+        # Only takeoff and waypoints have a position; RTL, like the DO items, is in frame 2.
+        assert it.frame == (FRAME_GLOBAL_RELATIVE_ALT if it.command in (16, 22) else FRAME_MISSION)
+        # The yaw of takeoff and waypoints is NaN (the autopilot's heading mode); nothing else is.
+        assert math.isnan(it.params[3]) == (it.command in (16, 22))
+        assert all(math.isfinite(p) for k, p in enumerate(it.params) if k != 3)
     assert items[0].alt == items[2].alt == 42.0 and items[3].params[0] == 1.5
     x, y = FRAME.to_local([items[2].lon, items[0].lon], [items[2].lat, items[0].lat])
     np.testing.assert_allclose(np.column_stack([x, y]), [(10.123456, -20.5), (1.0, 2.0)], atol=1e-6)
@@ -104,6 +109,17 @@ def test_end_actions(end: str, last: int) -> None:
     assert items[-1].command == last
     if end in ("land", "loiter"):
         assert (items[-1].lat, items[-1].lon) == (items[-2].lat, items[-2].lon)
+
+
+@pytest.mark.parametrize("firmware, nan_yaw", [("ardupilot", {16, 21, 22}), ("px4", {16, 17, 21, 22})])
+def test_yaw_is_nan_exactly_where_the_firmware_takes_it(firmware: str, nan_yaw: set[int]) -> None:
+    """ArduPilot's AP_Mission::sanity_check_params refuses NaN in p4 of LOITER_UNLIM; PX4 reads
+    the p4 of all four as a heading."""
+    fw = FIRMWARES[firmware]
+    for end in ("land", "loiter", "rtl"):
+        for it in mission_items([Stop((5.0, 5.0))], (0.0, 0.0), FRAME, FlightSettings(), end, firmware):
+            assert math.isnan(it.params[3]) == (it.command in nan_yaw)
+            assert fw.bad_nan_param(it.command, it.params) is None
 
 
 def test_flight_settings_refuse_nonsense() -> None:

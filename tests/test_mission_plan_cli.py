@@ -16,6 +16,7 @@ from mission.build.beacon import flown_corners
 from mission.cli import main
 from mission.fly.vehicle import VehicleParams
 from mission.formats.mavsdk_import import import_plan, offline_mission_raw
+from mission.formats.outputs import COMPANIONS
 
 POSITION_COMMANDS = {16, 17, 21, 22}  # waypoint, loiter, land, takeoff
 RTL, TRIGG_DIST = 20, 206
@@ -93,7 +94,10 @@ def paper_runs(tmp_path_factory, paper_scene_path: Path) -> dict[float, tuple[Pa
 
 
 def _files(report: dict, ext: str) -> list[Path]:
-    return [Path(f) for s in report["mission"]["sorties"] for f in s["files"] if f.endswith(ext)]
+    """Each sortie's own file of a format (not the fence and rally files every sortie shares)."""
+    shared = tuple(e for kinds in COMPANIONS.values() for e in kinds.values())
+    return [Path(f) for s in report["mission"]["sorties"] for f in s["files"]
+            if f.endswith(ext) and not f.endswith(shared)]
 
 
 def test_paper_plans_are_accepted_by_mavsdk_with_the_reported_counts(paper_runs) -> None:
@@ -104,7 +108,11 @@ def test_paper_plans_are_accepted_by_mavsdk_with_the_reported_counts(paper_runs)
                 assert len(data.mission_items) == sortie["uploaded_items"] == sortie["items"] + 1
                 assert len(data.mission_items) <= report["mission"]["limits"]["max_items"]
                 assert len(data.geofence_items) == report["mission"]["fence"]["vertices"]
-                assert "NaN" not in path.read_text() and "null" not in path.read_text()
+                text = path.read_text()
+                assert "NaN" not in text  # MAVSDK refuses the token; QGC's NaN is null
+                for it in json.loads(text)["mission"]["items"]:  # null: yaw p4 ArduPilot takes
+                    nulls = [k for k, v in enumerate(it["params"]) if v is None]
+                    assert nulls == ([3] if it["command"] in (16, 21, 22) else [])
 
 
 def test_paper_waypoints_load_in_pymavlink(paper_runs) -> None:

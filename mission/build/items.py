@@ -21,6 +21,7 @@ from geo.errors import InputError
 from geo.frame import LocalFrame
 from mission.build.beacon import BeaconSettings
 from mission.commands import FRAME_GLOBAL_RELATIVE_ALT, FRAME_MISSION
+from mission.firmware import FIRMWARES, Firmware
 from mission.model import MissionItem
 from planning.trajectory import Trajectory, true_runs
 
@@ -184,22 +185,34 @@ def build_route(
     return simplify(route, tolerance, free)
 
 
-# --- items ----------------------------------------------------------------------------------
+# --- items ---------------------------------------------------------------------------------
 
 
-def _nav(command: int, lat: float, lon: float, alt: float, p1: float = 0.0) -> MissionItem:
-    params = (float(p1), 0.0, 0.0, 0.0, float(lat), float(lon), float(alt))
+def _nav(
+    command: int, lat: float, lon: float, alt: float, fw: Firmware, p1: float = 0.0
+) -> MissionItem:
+    """A NAV item at a position, altitude above home, yaw left to the autopilot where it can be."""
+    params = (float(p1), 0.0, 0.0, fw.yaw(command), float(lat), float(lon), float(alt))
     return MissionItem(command, FRAME_GLOBAL_RELATIVE_ALT, params)
 
 
-def end_items(end: str, lat: float, lon: float, altitude: float) -> tuple[MissionItem, ...]:
-    """The mission's last item: RTL, land or loiter at the last point, or nothing."""
+def end_items(
+    end: str, lat: float, lon: float, altitude: float, fw: Firmware
+) -> tuple[MissionItem, ...]:
+    """The mission's last item: RTL, land or loiter at the last point, or nothing.
+
+    RTL has no position, so it goes in MAV_FRAME_MISSION: PX4's parse_mavlink_mission_item
+    (src/modules/mavlink/mavlink_mission.cpp) accepts NAV_RETURN_TO_LAUNCH only there and answers
+    MAV_MISSION_UNSUPPORTED in a global frame; QGroundControl writes every command without a
+    coordinate in frame 2 (SimpleMissionItem::_setDefaultsForCommand), and ArduPilot's
+    AP_Mission::mavlink_int_to_mission_cmd takes MAV_FRAME_MISSION beside the global frames.
+    """
     if end == "rtl":
-        return (_nav(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, 0.0, 0.0, 0.0),)
+        return (MissionItem(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, FRAME_MISSION, (0.0,) * 7),)
     if end == "land":
-        return (_nav(mavlink.MAV_CMD_NAV_LAND, lat, lon, 0.0),)
+        return (_nav(mavlink.MAV_CMD_NAV_LAND, lat, lon, 0.0, fw),)
     if end == "loiter":
-        return (_nav(mavlink.MAV_CMD_NAV_LOITER_UNLIM, lat, lon, altitude),)
+        return (_nav(mavlink.MAV_CMD_NAV_LOITER_UNLIM, lat, lon, altitude, fw),)
     return ()
 
 
@@ -209,13 +222,16 @@ def mission_items(
     frame: LocalFrame,
     flight: FlightSettings,
     end: str,
+    firmware: str = "ardupilot",
 ) -> tuple[MissionItem, ...]:
-    """Takeoff over home, set the cruise speed, fly the stops, end. Lat/lon through `frame`."""
+    """Takeoff over home, set the cruise speed, fly the stops, end. Lat/lon through `frame`;
+    the yaw of each NAV item as `firmware` takes it (mission.firmware.Firmware.yaw)."""
+    fw = FIRMWARES[firmware]
     xy = np.array([home_xy] + [s.xy for s in stops], dtype=float)
     lon, lat = frame.to_wgs84(xy[:, 0], xy[:, 1])
     alt = flight.altitude
     items = [
-        _nav(mavlink.MAV_CMD_NAV_TAKEOFF, lat[0], lon[0], alt),
+        _nav(mavlink.MAV_CMD_NAV_TAKEOFF, lat[0], lon[0], alt, fw),
         # p1 1 = ground speed, p3 -1 = throttle unchanged
         MissionItem(
             mavlink.MAV_CMD_DO_CHANGE_SPEED,
@@ -224,7 +240,7 @@ def mission_items(
         ),
     ]
     for k, stop in enumerate(stops, start=1):
-        items.append(_nav(mavlink.MAV_CMD_NAV_WAYPOINT, lat[k], lon[k], alt, p1=stop.hold))
+        items.append(_nav(mavlink.MAV_CMD_NAV_WAYPOINT, lat[k], lon[k], alt, fw, p1=stop.hold))
         items.extend(stop.then)
-    items.extend(end_items(end, lat[-1], lon[-1], alt))
+    items.extend(end_items(end, lat[-1], lon[-1], alt, fw))
     return tuple(items)

@@ -287,7 +287,7 @@ class _Builder:
         time_s += vertical_time(flight.altitude, end in ("rtl", "land"))
         lon, lat = frame.to_wgs84(home[:1], home[1:])
         mission = Mission(
-            items=mission_items(stops, tuple(home.tolist()), frame, flight, end),
+            items=mission_items(stops, tuple(home.tolist()), frame, flight, end, self.ctx.firmware),
             home=(float(lat[0]), float(lon[0]), 0.0),
             firmware=self.ctx.firmware,
             cruise_speed=flight.speed,

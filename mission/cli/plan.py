@@ -21,7 +21,7 @@ from mission.build.sorties import DEFAULT_MAX_ITEMS, Limits
 from mission.cli.common import emit_report, with_flags
 from mission.cli.planning_args import add_planning_arguments, plan_options, read_scene
 from mission.formats.outputs import FORMATS, output_paths
-from mission.plan import MissionOptions, plan_mission
+from mission.plan import DEFAULT_HOME_AMSL_M, MissionOptions, home_amsl, plan_mission
 from mission.report import PlanReport
 from planning.clearance import Clearance
 
@@ -61,6 +61,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     fly.add_argument("--end", choices=END_ACTIONS, default=fl.end,
                      help=f"rtl (home along an obstacle-free way), land or loiter at the last "
                           f"waypoint, none (default {fl.end})")
+    fly.add_argument("--home-amsl", type=finite, default=DEFAULTS.home_amsl, metavar="M",
+                     help="home altitude above mean sea level, for plannedHomePosition and line 0 "
+                          "of .waypoints (default: the home point's 3rd coordinate, else "
+                          f"{DEFAULT_HOME_AMSL_M:g} with a warning)")
     fly.add_argument("--firmware", choices=list(DEFAULT_MAX_ITEMS), default=DEFAULTS.firmware,
                      help=f"autopilot (default {DEFAULTS.firmware})")
     fly.add_argument("--no-fence", action="store_false", dest="fence",
@@ -103,6 +107,7 @@ def options(args: argparse.Namespace) -> MissionOptions:
         firmware=args.firmware,
         fence=args.fence,
         clearance=args.clearance,
+        home_amsl=args.home_amsl,
     )
 
 
@@ -179,8 +184,13 @@ def _run(args: argparse.Namespace) -> int:
         check_writable(paths[0])  # an unwritable place fails before planning
     if args.report:
         check_writable(args.report)
-    plan = plan_mission(read_scene(args), chosen)
+    scene = read_scene(args)
+    plan = plan_mission(scene, chosen)
     report = plan.write(base, args.format, inputs)
+    if home_amsl(chosen, scene) is None:  # said once the files exist, beside what they hold
+        print(f"mission-gen plan: warning: {args.area}: no home altitude stated (--home-amsl, or a "
+              f"3rd coordinate on the home point); home is {DEFAULT_HOME_AMSL_M:g} m AMSL, as "
+              "QGroundControl plans without terrain data", file=sys.stderr)
     for path in report.mission.removed_stale_files:
         print(f"removed {path}: a sortie file of an earlier run under the same name",
               file=sys.stderr)

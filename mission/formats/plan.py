@@ -13,6 +13,7 @@ import math
 from typing import Any
 
 from geo.errors import InputError
+from mission import commands as cmd
 from mission.commands import GLOBAL_FRAMES
 from mission.firmware import FIRMWARES
 from mission.formats._checks import check_position
@@ -20,7 +21,14 @@ from mission.model import FencePolygon, Mission, MissionItem
 
 GROUND_STATION = "mission-gen"
 _FIRMWARE_BY_AUTOPILOT = {fw.mav_autopilot: name for name, fw in FIRMWARES.items()}
-_ALT_MODE_RELATIVE = 1
+# QGroundControl's AltMode (QGroundControlQmlGlobal.h) of each frame with an altitude:
+# Mixed 0 (globalPlanAltitudeMode only), Relative 1, Absolute 2, TerrainFrame 4.
+_ALT_MODE_MIXED = 0
+_ALT_MODES = {
+    **dict.fromkeys((cmd.FRAME_GLOBAL_RELATIVE_ALT, cmd.FRAME_GLOBAL_RELATIVE_ALT_INT), 1),
+    **dict.fromkeys(cmd.AMSL_FRAMES, 2),
+    **dict.fromkeys(cmd.TERRAIN_FRAMES, 4),
+}
 
 
 def _param(value: float) -> float | None:
@@ -29,7 +37,10 @@ def _param(value: float) -> float | None:
 
 
 def _item_json(item: MissionItem, jump_id: int) -> dict[str, Any]:
-    return {
+    """A SimpleItem as QGroundControl saves it (SimpleMissionItem::save): an item with an
+    altitude also carries AltitudeMode, Altitude and AMSLAltAboveTerrain (all three, which its
+    load requires together); the last is NaN (null) unless QGC computed it from terrain."""
+    out: dict[str, Any] = {
         "type": "SimpleItem",
         "command": int(item.command),
         "frame": int(item.frame),
@@ -37,6 +48,16 @@ def _item_json(item: MissionItem, jump_id: int) -> dict[str, Any]:
         "doJumpId": jump_id,
         "params": [_param(p) for p in item.params],
     }
+    mode = _ALT_MODES.get(item.frame)
+    if mode is not None:
+        out.update(AltitudeMode=mode, Altitude=_param(item.alt), AMSLAltAboveTerrain=None)
+    return out
+
+
+def _plan_altitude_mode(items: tuple[MissionItem, ...]) -> int:
+    """globalPlanAltitudeMode: the one mode every item with an altitude shares, else Mixed."""
+    modes = {_ALT_MODES[it.frame] for it in items if it.frame in _ALT_MODES}
+    return modes.pop() if len(modes) == 1 else _ALT_MODE_MIXED
 
 
 def plan_document(mission: Mission) -> dict[str, Any]:
@@ -51,7 +72,7 @@ def plan_document(mission: Mission) -> dict[str, Any]:
             "vehicleType": int(mission.vehicle_type),
             "cruiseSpeed": float(mission.cruise_speed),
             "hoverSpeed": float(mission.hover_speed),
-            "globalPlanAltitudeMode": _ALT_MODE_RELATIVE,
+            "globalPlanAltitudeMode": _plan_altitude_mode(mission.items),
             "plannedHomePosition": [float(v) for v in mission.home],
             "items": [_item_json(it, i + 1) for i, it in enumerate(mission.items)],
         },

@@ -6,6 +6,7 @@ expects; read through pymavlink's MAVWPLoader (any whitespace), taking home from
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Iterator
 
 from geo.errors import InputError
@@ -17,21 +18,29 @@ HEADER = "QGC WPL 110"
 _NAV_WAYPOINT = 16
 
 
-def _line(
+def item_line(
     seq: int, current: int, frame: int, command: int, params: Iterable[float], auto: bool
 ) -> str:
+    """One QGC WPL 110 line: seq, current, frame, command, p1..p7, autocontinue, tab-separated."""
     fields = [str(seq), str(current), str(frame), str(command)]
-    fields += [f"{float(p):.8f}" for p in params]
+    fields += [_number(p) for p in params]
     fields.append("1" if auto else "0")
     return "\t".join(fields)
+
+
+def _number(value: float) -> str:
+    """A param with 8 decimals; NaN spelled `NaN`, the .NET symbol Mission Planner's reader
+    parses (ExtLibs/Utilities/WaypointFile.cs: double.Parse with InvariantCulture) and Python's
+    float(), which pymavlink's reader uses, takes too."""
+    return "NaN" if math.isnan(value) else f"{float(value):.8f}"
 
 
 def dumps_waypoints(mission: Mission) -> str:
     """The .waypoints text: line 0 is home (frame 0, AMSL), then the items from seq 1."""
     lat, lon, alt = mission.home
-    lines = [HEADER, _line(0, 1, FRAME_GLOBAL, _NAV_WAYPOINT, (0, 0, 0, 0, lat, lon, alt), True)]
+    lines = [HEADER, item_line(0, 1, FRAME_GLOBAL, _NAV_WAYPOINT, (0, 0, 0, 0, lat, lon, alt), True)]
     for seq, it in enumerate(mission.items, start=1):
-        lines.append(_line(seq, 0, it.frame, it.command, it.params, it.autocontinue))
+        lines.append(item_line(seq, 0, it.frame, it.command, it.params, it.autocontinue))
     return "\n".join(lines) + "\n"
 
 
