@@ -213,3 +213,40 @@ def test_unreadable_mission_file(tmp_path: Path) -> None:
     (tmp_path / "bin.plan").write_bytes(b"\xff\xfe\x00\x81")
     with pytest.raises(InputError, match="not UTF-8"):
         read_mission(tmp_path / "bin.plan")
+
+
+def test_items_with_an_altitude_carry_qgc_altitude_keys() -> None:
+    """SimpleMissionItem::save writes AltitudeMode / Altitude / AMSLAltAboveTerrain together, for
+    items that specify an altitude only; the plan's mode is Mixed (0) when the items differ."""
+    doc = json.loads(dumps_plan(_mission()))
+    keys = {"AltitudeMode", "Altitude", "AMSLAltAboveTerrain"}
+    for it in doc["mission"]["items"]:
+        if it["frame"] == FRAME_GLOBAL_RELATIVE_ALT:
+            assert (it["AltitudeMode"], it["Altitude"], it["AMSLAltAboveTerrain"]) == (1, it["params"][6], None)
+        else:
+            assert not keys & set(it)
+    assert doc["mission"]["globalPlanAltitudeMode"] == 1
+    mixed = _mission()
+    amsl = MissionItem(16, 0, (0, 0, 0, 0, 36.0, 120.0, 80.0))
+    doc = json.loads(dumps_plan(Mission((*mixed.items, amsl), mixed.home)))
+    assert doc["mission"]["items"][-1]["AltitudeMode"] == 2 and doc["mission"]["globalPlanAltitudeMode"] == 0
+
+
+def test_nan_yaw_is_written_as_dotnet_spells_it_and_reads_back(tmp_path: Path) -> None:
+    item = MissionItem(16, FRAME_GLOBAL_RELATIVE_ALT, (0, 0, 0, math.nan, 36.0, 120.0, 30))
+    text = dumps_waypoints(Mission((item,), (36.0, 120.0, 55.0)))
+    assert text.splitlines()[2].split("\t")[7] == "NaN"
+    (tmp_path / "m.waypoints").write_text(text)
+    back = read_mission(tmp_path / "m.waypoints")
+    assert math.isnan(back.items[0].params[3]) and back.home[2] == 55.0
+
+
+def test_fence_file_has_the_return_point_then_every_vertex() -> None:
+    from mission.formats.fence_files import dumps_fence
+
+    mission = _mission()
+    rows = [line.split("\t") for line in dumps_fence(mission).splitlines()[1:]]
+    assert all(len(r) == 12 for r in rows) and [int(r[0]) for r in rows] == list(range(len(rows)))
+    assert rows[0][3] == "5000" and (float(rows[0][8]), float(rows[0][9])) == pytest.approx(mission.home[:2])
+    assert [(r[3], r[4]) for r in rows[1:]] == [("5001", "3.00000000")] * 3 + [("5002", "3.00000000")] * 3
+    assert dumps_fence(Mission(mission.items, mission.home)) is None

@@ -11,8 +11,10 @@ Mission Planner's older `.fen` (GCSViews/FlightPlanner.cs) holds one inclusion p
 so it could not carry the obstacles' exclusion polygons.
 
 Rally: BASE.ral, Mission Planner's rally file (GCSViews/FlightPlanner.cs, "Rally (*.ral)"): a
-comment line, then `RALLY lat lon alt break_alt land_dir flags` a point, tab-separated, the
-altitude above home; pymavlink's MAVRallyLoader and MissionItemProtocol_Rally read it too.
+comment line, then `RALLY lat lon alt break_alt land_dir flags` a point, the altitude above home.
+Mission Planner splits on tabs and spaces; pymavlink's MissionItemProtocol_Rally (MAVProxy's
+`rally load`) knows the format only by `RALLY ` with a space, so a space follows RALLY and tabs
+the rest, as pymavlink's own MAVRallyLoader.save writes it.
 """
 
 from __future__ import annotations
@@ -54,5 +56,5 @@ def dumps_rally(mission: Mission) -> str | None:
     if not mission.rally:
         return None
     lines = [f"# saved by {GROUND_STATION}"]
-    lines += [f"RALLY\t{lat:.8f}\t{lon:.8f}\t{alt:.2f}\t0\t0\t0" for lat, lon, alt in mission.rally]
+    lines += [f"RALLY {lat:.8f}\t{lon:.8f}\t{alt:.2f}\t0\t0\t0" for lat, lon, alt in mission.rally]
     return "\n".join(lines) + "\n"
