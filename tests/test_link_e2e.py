@@ -167,7 +167,7 @@ def test_mavproxy_downloads_the_same_mission(paper_plan, tmp_path, capsys):
     assert got.home[:2] == pytest.approx(plan.home[:2], abs=1e-6)
     assert [(i.command, i.frame) for i in got.items] == [(i.command, i.frame) for i in plan.items]
     for a, b in zip(got.items, plan.items):
-        assert a.params == pytest.approx(b.params, abs=1e-6)
+        assert a.params == pytest.approx(b.params, abs=1e-6, nan_ok=True)  # NaN yaw stays NaN
 
 
 @pytest.fixture(scope="module")
