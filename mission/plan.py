@@ -72,7 +72,7 @@ class MissionOptions:
     firmware: str = "ardupilot"  # "ardupilot" or "px4"
     fence: bool = True  # the area and its obstacles as geofence
     clearance: float = DEFAULT_CLEARANCE_M  # metres kept from every obstacle and the fence
-    home_amsl: float | None = None  # m; None: the scene home's 3rd coordinate, else 0 (home_amsl)
+    home_amsl: float | None = None  # m; None: the scene home's 3rd coordinate, else 0 (DEFAULT_HOME_AMSL_M)
 
     def check(self) -> None:
         """Refuse what no mission can be built with, before any planning."""
@@ -124,8 +124,10 @@ class MissionPlan:
         for fmt, paths in outputs.items():
             if fmt in per_plan:
                 text = per_plan[fmt](self.sorties[0].mission)
-                outputs[fmt] = [paths[0]] if text is not None else []  # none: an old one is stale
-                files += [(paths[0], text)] if text is not None else []
+                if text is None:
+                    outputs[fmt] = []  # nothing to write: a file of an earlier run is stale
+                else:
+                    files.append((paths[0], text))
             elif fmt == "geojson":
                 props = [
                     {"items": r.items, "length_m": r.length_m, "time_s": r.time_s}
