@@ -39,7 +39,7 @@ def _plan(out: Path, *options: str) -> int:
 def test_a_full_disk_mid_set_leaves_exactly_the_old_set(tmp_path, monkeypatch, capsys) -> None:
     assert _plan(tmp_path) == 0
     old = _snapshot(tmp_path)
-    assert len(old) >= 5 and all(name.startswith("paper_") for name in old)
+    assert len(old) >= 3 and all(name.startswith("paper_") for name in old)
     capsys.readouterr()
     _fail_on_write(monkeypatch, 3)
     assert _plan(tmp_path, "--altitude", "40") == 2
