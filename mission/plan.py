@@ -35,8 +35,10 @@ from mission.formats.geojson import dumps_paths
 from mission.formats.outputs import output_paths, stale_files, write_all
 from mission.formats.plan import dumps_plan
 from mission.formats.waypoints import dumps_waypoints
+from mission.localize import located, plan_beacons
 from mission.model import Mission
 from mission.report import MissionTiming, PlanningReport, PlanReport, mission_report
+from planning.localize import LocalizeSettings
 from planning.pipeline import PlanOptions, PlanResult, plan
 from planning.trajectory import Trajectory
 from planning.transits import default_home
@@ -47,6 +49,7 @@ __all__ = [
     "BeaconSettings",
     "FlightSettings",
     "Limits",
+    "LocalizeSettings",
     "MissionOptions",
     "MissionPlan",
     "PlanOptions",
@@ -71,10 +74,12 @@ class MissionOptions:
     firmware: str = "ardupilot"  # "ardupilot" or "px4"
     fence: bool = True  # the area and its obstacles as geofence
     clearance: float = DEFAULT_CLEARANCE_M  # metres kept from every obstacle and the fence
+    localization: LocalizeSettings = field(default_factory=LocalizeSettings)  # the report's model
 
     def check(self) -> None:
         """Refuse what no mission can be built with, before any planning."""
         check_settings(self.flight, self.beacon, self.limits, self.firmware)
+        self.localization.check()
         if not (math.isfinite(self.clearance) and self.clearance >= 0):
             raise InputError(f"clearance {self.clearance}: must be a finite number of metres >= 0")
 
@@ -170,8 +175,10 @@ def plan_mission(area: Scene | str | Path, options: MissionOptions | None = None
     ctx = _context(result, workspace, frame, options)
     sorties = build_sorties(ctx)
     t2 = time.perf_counter()
+    beacons = plan_beacons([s.beacons for s in sorties], options.flight.altitude)
     report = PlanReport(
         PlanningReport.from_pipeline(result.report, frame),
         mission_report(sorties, ctx, MissionTiming(mission=t2 - t1, total=t2 - t0)),
+        located(workspace, frame, beacons, options.localization),
     )
     return MissionPlan(tuple(sorties), result.trajectory, frame, report)

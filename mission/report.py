@@ -18,6 +18,7 @@ if TYPE_CHECKING:  # the CLI imports to_jsonable for every command: keep this mo
     from geo.frame import LocalFrame
     from mission.build.sorties import Sortie, SortieContext
     from planning.clearance import Clearance
+    from planning.localize import LocalizationReport
 
 
 def to_jsonable(value: Any) -> Any:
@@ -237,13 +238,16 @@ class PlanningReport:
 
 @dataclass(frozen=True)
 class PlanReport:
-    """Everything `plan --json` prints: the planning report with the mission section."""
+    """Everything `plan --json` prints: the planning report with the mission and localization
+    sections."""
 
     planning: PlanningReport
     mission: MissionReport
+    localization: LocalizationReport | None = None  # measured from the sorties' virtual beacons
 
     def to_json(self) -> dict[str, Any]:
-        return {**to_jsonable(self.planning.data), "mission": self.mission.to_json()}
+        out = {**to_jsonable(self.planning.data), "mission": self.mission.to_json()}
+        return out | ({"localization": self.localization.to_json()} if self.localization else {})
 
     def with_files(self, files: Sequence[Sequence[Path]], removed: Sequence[Path]) -> PlanReport:
         """The report once written: each sortie's files, and the stale files removed."""

@@ -81,7 +81,7 @@ def test_json_reports_one_per_cell_size_and_planner(capsys, paper_scene_path):
 
 
 def test_tables_show_all_planners_the_bounds_and_the_papers_figures(capsys, paper_scene_path):
-    rc, out, _ = run(capsys, str(paper_scene_path))
+    rc, out, _ = run(capsys, str(paper_scene_path), "--paper-reference")
     assert rc == 0
     assert "Table 1" in out and "Table 2" in out
     for name in ("DFS", "greedy", "ACA", "lower bound"):

@@ -114,8 +114,9 @@ def test_a_registered_planner_plans_and_compares_at_the_papers_cell_sizes(
     assert (tmp_path / "paper.plan").is_file() or (tmp_path / "paper_1.plan").is_file()
 
     rc, text, err = run(
-        capsys, "compare", str(area), "--planner", "toy", "--cell-size", "50", "25", "20"
-    )
+        capsys, "compare", str(area), "--planner", "toy", "--cell-size", "50", "25", "20",
+        "--paper-reference",
+    )  # fmt: skip
     assert rc == 0, err
     rows = [line for line in text.splitlines() if " toy " in line]
     assert [r.split()[0] for r in rows] == ["50", "25", "20"] * 2  # global table and Table 2

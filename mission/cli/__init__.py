@@ -21,6 +21,7 @@ COMMANDS = {
     "sim-vehicle": ("mission.cli.sim_vehicle", "run the kinematic vehicle as a MAVLink autopilot"),
     "upload": ("mission.cli.upload", "upload a mission to an autopilot through MAVSDK"),
     "replay": ("mission.cli.replay", "audit a flight log against the area and the plan"),
+    "localize": ("mission.cli.localize", "measure which nodes a mission's virtual beacons localize"),
 }
 
 

@@ -1,23 +1,31 @@
 """`mission-gen compare`: the paper's Tables 1 and 2 for one area at several cell sizes.
 
 All planners run on the same cells; the tables show the paper's units (eqs. 1-5, every move
-counted as l) beside the true metres of the planned polylines, and the paper's own figures (for
-its own, unpublished obstacle map) in brackets where the cell size and planner are the paper's.
-Any registered planner runs at any cell size; each gets the --planner-param values it takes.
+counted as l) beside the true metres of the planned polylines; with --paper-reference (the paper's own scenario,
+examples/paper_fig2.geojson) the paper's figures in brackets where the cell size and planner are
+the paper's, never beside a user's own area. Any registered planner runs at any cell size; each
+gets the --planner-param values it takes. Then the local patterns side by side, each built into
+its mission as `plan` builds it: length, broadcasts and how well the beacons localize.
 """
 
 from __future__ import annotations
 
 import argparse
 from collections.abc import Mapping
-from dataclasses import replace
-from typing import Any
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
 
 from mission.cli.common import emit_report, progress
+from mission.cli.localize import add_radio_arguments
 from mission.cli.planning_args import add_planning_arguments, load
 from planning.patterns import PATTERNS, Pattern
-from planning.pipeline import decomposition, plan
+from planning.pipeline import PlanOptions, decomposition, plan
 from planning.routes import PLANNERS, Planner
+
+if TYPE_CHECKING:
+    from geo.scene import Scene
+    from mission.report import PlanningReport
+    from planning.localize import LocalizationReport
 
 # Table 1: empty, mixed, full, localizable nodes; Table 2: complete length (m) per planner.
 PAPER_TABLE1 = {50.0: (69, 30, 1, 199), 25.0: (314, 69, 17, 232), 20.0: (500, 92, 33, 243)}
@@ -36,6 +44,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="a list of one report per (cell size, planner) on stdout",
     )
+    parser.add_argument(
+        "--paper-reference",
+        action="store_true",
+        help="the area is the paper's scenario: show the paper's Table 1-2 figures in brackets",
+    )
+    add_radio_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -45,24 +59,108 @@ def run(args: argparse.Namespace) -> int:
         options = replace(base, cell_size=cell_size)
         cells = decomposition(workspace, options, scene.source)
         for planner in args.planner:
-            own = tuple(kv for kv in base.planner_params if kv[0] in PLANNERS[planner].params)
-            chosen = replace(options, planner=planner, planner_params=own)
+            chosen = _with_planner(options, planner)
             reports.append(plan(workspace, chosen, scene.source, cells).report)
     if args.json:
         emit_report(reports, True)
     else:
-        print(tables(reports))
+        print(tables(reports, args.paper_reference))
+        print()
+        print("\n".join(pattern_table(pattern_rows(scene, args, base))))
     return 0
 
 
-def _paper(cell_size: float, resolution: float) -> dict[str, int] | None:
-    """The paper's Table 2 row, if it applies (its cell sizes, its r); its planners and "lower"."""
-    return PAPER_TABLE2.get(cell_size) if resolution == PAPER_RESOLUTION else None
+def _with_planner(options: PlanOptions, planner: str) -> PlanOptions:
+    """The options for one planner: the --planner-param values it takes."""
+    own = tuple(kv for kv in options.planner_params if kv[0] in PLANNERS[planner].params)
+    return replace(options, planner=planner, planner_params=own)
 
 
-def _paper_figure(cell_size: float, resolution: float, planner: str) -> tuple[int, int] | None:
+def pattern_rows(scene: Scene, args: argparse.Namespace, base: PlanOptions) -> list[PatternRow]:
+    """Every registered local pattern at one cell size and planner (plan's defaults if chosen,
+    else the first ones) and the resolution, built into its mission as `plan` builds it (with
+    compare's clearance), and its localization."""
+    from mission.plan import MissionOptions, plan_mission
+    from planning.localize import LocalizeSettings
+
+    def pick(chosen: list[Any], default: Any) -> Any:
+        return default if default in chosen else chosen[0]
+
+    radio = LocalizeSettings(range_m=args.range, range_noise_m=args.range_noise, seed=args.seed)
+    size = pick(args.cell_size, PlanOptions().cell_size)
+    options = _with_planner(replace(base, cell_size=size), pick(args.planner, PlanOptions().planner))
+    rows = []
+    for name in progress(PATTERNS, "local patterns"):
+        chosen = MissionOptions(
+            planning=replace(options, local=name), clearance=args.clearance, localization=radio
+        )
+        report = plan_mission(scene, chosen).report
+        assert report.localization is not None  # plan_mission always measures it
+        rows.append(PatternRow(name, report.planning, report.mission.length_m,
+                               report.mission.beacon.count, report.localization))  # fmt: skip
+    return rows
+
+
+@dataclass(frozen=True)
+class PatternRow:
+    """One local pattern's mission: what the pattern table prints."""
+
+    local: str
+    planning: PlanningReport
+    mission_length_m: float
+    broadcasts: int
+    localization: LocalizationReport
+
+
+def pattern_table(rows: list[PatternRow]) -> list[str]:
+    """The local patterns side by side: lengths, broadcasts, localizable share, mean errors."""
+    first, loc = rows[0].planning, rows[0].localization
+    noise = loc.settings.range_noise_m
+
+    def pct(share: float | None) -> str:
+        return "-" if share is None else f"{100 * share:.1f} %"
+
+    def metres(value: float | None) -> str:
+        return "-" if value is None else f"{value:.2f}"
+
+    table = [
+        [
+            _label(PATTERNS, r.local),
+            f"{r.planning.complete_length_m:.0f}",
+            f"{r.mission_length_m:.0f}",
+            str(r.broadcasts),
+            pct(r.localization.localizable_share),
+            metres(r.localization.error.mean_m),
+            metres(r.localization.centroid_error.mean_m),
+        ]
+        for r in rows
+    ]
+    who = f"{loc.useful} useful nodes" if loc.subject == "nodes" else (
+        f"{loc.useful} samples of the free area {loc.sample_spacing_m:g} m apart"
+    )  # fmt: skip
+    title = (
+        f"Local patterns at l = {first.cell_size_m:g} m, r = {first.resolution_m:g} m "
+        f"({_label(PLANNERS, first.planner)}), each built into its mission: complete trajectory "
+        f"and mission length, broadcasts, and over {who} at R = {loc.settings.range_m:g} m"
+        + (f" with {noise:g} m range noise" if noise else "")
+        + ": localizable share, mean multilateration and centroid error"
+    )
+    headers = ["pattern", "complete m", "mission m", "broadcasts", "localizable", "error m",
+               "centroid m"]  # fmt: skip
+    return _table(title, headers, table, left=0)
+
+
+def _paper(cell_size: float, resolution: float, reference: bool) -> dict[str, int] | None:
+    """The paper's Table 2 row, if it applies (its scenario, its cell sizes, its r); its planners
+    and "lower"."""
+    return PAPER_TABLE2.get(cell_size) if reference and resolution == PAPER_RESOLUTION else None
+
+
+def _paper_figure(
+    cell_size: float, resolution: float, planner: str, reference: bool
+) -> tuple[int, int] | None:
     """The paper's Table 2 length for this planner and its lower bound, where the paper has them."""
-    row = _paper(cell_size, resolution)
+    row = _paper(cell_size, resolution, reference)
     return (row[planner], row["lower"]) if row and planner in row else None
 
 
@@ -106,12 +204,12 @@ def _by_size(reports: list[dict[str, Any]]) -> dict[float, list[dict[str, Any]]]
     return groups
 
 
-def table1(reports: list[dict[str, Any]]) -> list[str]:
+def table1(reports: list[dict[str, Any]], reference: bool = False) -> list[str]:
     nodes = reports[0]["nodes"]
     rows = []
     for size, (r, *_) in _by_size(reports).items():
         c, loc = r["cells"], r["nodes"]["localizable"]
-        paper = PAPER_TABLE1.get(size, (None,) * 4)
+        paper = PAPER_TABLE1.get(size, (None,) * 4) if reference else (None,) * 4
         share = f"{100.0 * loc / nodes['useful']:.1f} %" if nodes["useful"] else "-"
         counts = (c["empty"], c["mixed"], c["full"], loc)
         rows.append(
@@ -119,18 +217,19 @@ def table1(reports: list[dict[str, Any]]) -> list[str]:
         )
     title = (
         f"Table 1: cells and localizable nodes ({nodes['total']} nodes: {nodes['useful']} useful, "
-        f"{nodes['useless']} useless); [the paper's Table 1]"
+        f"{nodes['useless']} useless)" + ("; [the paper's Table 1]" if reference else "")
     )
     return _table(
         title, ["cell", "empty", "mixed", "full", "localizable", "of useful"], rows, left=0
     )
 
 
-def table_global(reports: list[dict[str, Any]]) -> list[str]:
+def table_global(reports: list[dict[str, Any]], reference: bool = False) -> list[str]:
     rows = []
     for size, group in _by_size(reports).items():
         for r in group:
-            g, fig = r["global"], _paper_figure(size, r["resolution_m"], r["planner"])
+            g = r["global"]
+            fig = _paper_figure(size, r["resolution_m"], r["planner"], reference)
             paper_m = None if fig is None else round((fig[0] - fig[1]) / size)
             rows.append(
                 [
@@ -152,21 +251,22 @@ def table_global(reports: list[dict[str, Any]]) -> list[str]:
                 "(eq. 1)",
             ]
         )
+    paper = " [the paper's, from its Table 2]" if reference else ""
     title = (
-        "Global trajectory: moves, backtracks m [the paper's, from its Table 2], eq. (2) length "
+        f"Global trajectory: moves, backtracks m{paper}, eq. (2) length "
         "(every move = l) and the true centre-to-centre length"
     )
     return _table(title, ["cell", "planner", "moves", "m", "eq. (2) m", "true m"], rows)
 
 
-def table2(reports: list[dict[str, Any]]) -> list[str]:
+def table2(reports: list[dict[str, Any]], reference: bool = False) -> list[str]:
     res = reports[0]["resolution_m"]
     rows = []
     for size, group in _by_size(reports).items():
-        paper = _paper(size, res)
+        paper = _paper(size, res, reference)
         lower = group[0]["complete"]["paper_lower_bound_m"]
         for r in group:
-            c, fig = r["complete"], _paper_figure(size, res, r["planner"])
+            c, fig = r["complete"], _paper_figure(size, res, r["planner"], reference)
             p, paper_excess = (None, None) if fig is None else (fig[0], _pct(*fig))
             rows.append(
                 [
@@ -192,10 +292,11 @@ def table2(reports: list[dict[str, Any]]) -> list[str]:
                 "",
             ]
         )
+    theirs = " [the paper's]" if reference else ""
     title = (
         f"Table 2: complete trajectory, {_label(PATTERNS, reports[0]['local'])} r = {res:g} m. "
-        "Paper's units: "
-        "eq. (4) and its excess over eq. (5) [the paper's]; true metres: the planned polyline, its "
+        f"Paper's units: eq. (4) and its excess over eq. (5){theirs}; "
+        "true metres: the planned polyline, its "
         "local (broadcast) and transit parts, and its excess over eq. (5)"
     )
     headers = [
@@ -224,8 +325,10 @@ def shape_notes(reports: list[dict[str, Any]]) -> list[str]:
     return notes
 
 
-def tables(reports: list[dict[str, Any]]) -> str:
-    """The three tables as text, then where the area disagrees with the paper's findings."""
+def tables(reports: list[dict[str, Any]], reference: bool = False) -> str:
+    """The three tables as text (the paper's figures beside ours with `reference`), then where
+    the area disagrees with the paper's findings."""
     notes = shape_notes(reports)
-    body = table1(reports) + [""] + table_global(reports) + [""] + table2(reports)
+    body = table1(reports, reference) + [""] + table_global(reports, reference)
+    body += [""] + table2(reports, reference)
     return "\n".join(body + ([""] + notes if notes else []))
