@@ -26,14 +26,16 @@ import shapely
 from geo.errors import InputError
 from planning.workspace import Workspace
 
-# Nodes per KD-tree query: bounds the (node, beacon) pairs held at once (~230 per node by default).
-CHUNK_NODES = 20_000
+# Nodes per block, of the KD-tree queries and the estimators: a block's pairs (~190 per node by
+# default, a few MB of arrays) stay in the cache through every pass over them.
+BLOCK_NODES = 2_048
 # Area samples when a scene has no nodes: spacing R / 10, coarser where that would exceed this.
 MAX_SAMPLES = 20_000
 # Shadowing draws are cut at this many standard deviations (the candidate pairs' search radius).
 SHADOWING_SIGMAS = 3.0
-_GN_ITERATIONS = 10  # Gauss-Newton refinements at most; it stops once every step is below _GN_STEP_M
-_GN_STEP_M = 1e-7
+# Gauss-Newton refinements at most; it stops once every node's step is below _GN_STEP_M.
+_GN_ITERATIONS = 5
+_GN_STEP_M = 1e-4
 
 
 @dataclass(frozen=True)
@@ -193,8 +195,8 @@ class LocalizationReport:
 
 
 def _chunks(n: int) -> Iterator[slice]:
-    for start in range(0, n, CHUNK_NODES):
-        yield slice(start, min(start + CHUNK_NODES, n))
+    for start in range(0, n, BLOCK_NODES):
+        yield slice(start, min(start + BLOCK_NODES, n))
 
 
 def _blocked(nodes: np.ndarray, beacons: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
@@ -209,6 +211,37 @@ def _blocked(nodes: np.ndarray, beacons: np.ndarray, obstacles: np.ndarray) -> n
     return out
 
 
+def _heard_blocks(
+    nodes: np.ndarray, beacons: np.ndarray, settings: LocalizeSettings, obstacles: np.ndarray | None
+) -> Iterator[tuple[slice, Heard]]:
+    """hear() block by block of BLOCK_NODES nodes: each block's nodes and its pairs (node
+    indices within the block), so that no more than one block's pairs are ever held."""
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(settings.seed)
+    sigma, n_exp = settings.shadowing_db, settings.path_loss_exponent
+    reach = settings.range_m * 10 ** (SHADOWING_SIGMAS * sigma / (10 * n_exp))
+    tree = cKDTree(beacons) if len(beacons) else None
+    for sl in _chunks(len(nodes)):
+        if tree is None:
+            yield sl, Heard(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
+            continue
+        ground = np.column_stack([nodes[sl], np.zeros(sl.stop - sl.start)])
+        pairs = cKDTree(ground).sparse_distance_matrix(tree, reach, output_type="ndarray")
+        i, j, d = pairs["i"].astype(np.int64), pairs["j"].astype(np.int64), pairs["v"]
+        if sigma > 0:
+            shadow = np.clip(rng.normal(0.0, sigma, len(d)), -SHADOWING_SIGMAS * sigma,
+                             SHADOWING_SIGMAS * sigma)  # fmt: skip
+            keep = d <= settings.range_m * 10 ** (shadow / (10 * n_exp))
+            i, j, d = i[keep], j[keep], d[keep]
+        if settings.blocking and obstacles is not None:
+            keep = ~_blocked(nodes[sl][i], beacons[j, :2], obstacles)
+            i, j, d = i[keep], j[keep], d[keep]
+        if settings.range_noise_m > 0:
+            d = np.maximum(d + rng.normal(0.0, settings.range_noise_m, len(d)), 0.0)
+        yield sl, Heard(i, j, d)
+
+
 def hear(
     nodes: np.ndarray,
     beacons: np.ndarray,
@@ -218,34 +251,12 @@ def hear(
     """The pairs that hear: 3-D distance within R (with shadowing: within R 10^(X / 10n), X the
     pair's shadowing in dB, so a pair with a stronger signal hears farther), not blocked by a
     tall obstacle when settings.blocking; measured ranges with seeded Gaussian noise."""
-    from scipy.spatial import cKDTree
-
     nodes, beacons = np.asarray(nodes, float).reshape(-1, 2), np.asarray(beacons, float)
-    empty = np.zeros(0, dtype=np.int64)
-    if not len(nodes) or not len(beacons):
-        return Heard(empty, empty, np.zeros(0))
-    rng = np.random.default_rng(settings.seed)
-    sigma, n_exp = settings.shadowing_db, settings.path_loss_exponent
-    reach = settings.range_m * 10 ** (SHADOWING_SIGMAS * sigma / (10 * n_exp))
-    tree = cKDTree(beacons)
-    parts = []
-    for sl in _chunks(len(nodes)):
-        ground = np.column_stack([nodes[sl], np.zeros(sl.stop - sl.start)])
-        pairs = cKDTree(ground).sparse_distance_matrix(tree, reach, output_type="ndarray")
-        i, j, d = pairs["i"].astype(np.int64) + sl.start, pairs["j"].astype(np.int64), pairs["v"]
-        limit = np.full(len(d), settings.range_m)
-        if sigma > 0:
-            shadow = np.clip(rng.normal(0.0, sigma, len(d)), -SHADOWING_SIGMAS * sigma,
-                             SHADOWING_SIGMAS * sigma)  # fmt: skip
-            limit = limit * 10 ** (shadow / (10 * n_exp))
-        keep = d <= limit
-        if settings.blocking and obstacles is not None:
-            keep[keep] = ~_blocked(nodes[i[keep]], beacons[j[keep], :2], obstacles)
-        parts.append((i[keep], j[keep], d[keep]))
-    i, j, d = (np.concatenate(p) for p in zip(*parts))
-    if settings.range_noise_m > 0:
-        d = np.maximum(d + rng.normal(0.0, settings.range_noise_m, len(d)), 0.0)
-    return Heard(i, j, d)
+    parts = [(h.node + sl.start, h.beacon, h.measured_m)
+             for sl, h in _heard_blocks(nodes, beacons, settings, obstacles)]  # fmt: skip
+    if not parts:
+        return Heard(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
+    return Heard(*(np.concatenate(p) for p in zip(*parts)))
 
 
 def _solve(a: np.ndarray, b: np.ndarray, c: np.ndarray, u: np.ndarray, v: np.ndarray
@@ -256,10 +267,30 @@ def _solve(a: np.ndarray, b: np.ndarray, c: np.ndarray, u: np.ndarray, v: np.nda
         return (c * u - b * v) / det, (a * v - b * u) / det
 
 
-def estimate(n: int, beacons: np.ndarray, heard: Heard, settings: LocalizeSettings) -> Estimates:
-    """Per node: heard count, spread, localizable, multilateration and centroid estimates."""
-    i, bx, by = heard.node, beacons[heard.beacon, 0], beacons[heard.beacon, 1]
-    count = np.bincount(i, minlength=n).astype(float)
+def estimate(
+    nodes: np.ndarray,
+    beacons: np.ndarray,
+    settings: LocalizeSettings,
+    obstacles: np.ndarray | None = None,
+) -> Estimates:
+    """Per node: beacons heard (as hear() finds them), spread, localizable, multilateration and
+    centroid estimates; block by block of BLOCK_NODES nodes, whose arrays stay in the cache."""
+    nodes, beacons = np.asarray(nodes, float).reshape(-1, 2), np.asarray(beacons, float)
+    n = len(nodes)
+    heard_n = np.zeros(n, dtype=np.int64)
+    spread, ok = np.zeros(n), np.zeros(n, dtype=bool)
+    multi, centroid = np.full((n, 2), np.nan), np.full((n, 2), np.nan)
+    for sl, h in _heard_blocks(nodes, beacons, settings, obstacles):
+        out = _block(sl.stop - sl.start, h.node, beacons[h.beacon], h.measured_m, settings)
+        heard_n[sl], spread[sl], ok[sl], multi[sl], centroid[sl] = out
+    return Estimates(heard_n, spread, ok, multi, centroid)
+
+
+def _block(n: int, i: np.ndarray, at: np.ndarray, measured: np.ndarray,
+           settings: LocalizeSettings) -> tuple[np.ndarray, ...]:
+    """estimate() for n nodes: i each pair's node (0..n-1), at its beacon (x, y, altitude)."""
+    bx, by, z2 = at[:, 0], at[:, 1], at[:, 2] ** 2
+    count = np.bincount(i, minlength=n)
 
     def total(w: np.ndarray) -> np.ndarray:
         return np.bincount(i, weights=w, minlength=n)
@@ -274,33 +305,36 @@ def estimate(n: int, beacons: np.ndarray, heard: Heard, settings: LocalizeSettin
     localizable = (count >= 3) & (spread >= max(settings.min_spread_m, 1e-9))
     # Linear least squares: ||p - c_j||^2 = rho_j^2 (horizontal ranges, the altitude known),
     # minus its mean over the node's beacons: c_j . p = (|c_j|^2 - rho_j^2) / 2 (sum c_j = 0).
-    rho2 = np.maximum(heard.measured_m**2 - beacons[heard.beacon, 2] ** 2, 0.0)
-    rhs = 0.5 * (cx * cx + cy * cy - rho2)
+    rhs = 0.5 * (cx * cx + cy * cy - np.maximum(measured**2 - z2, 0.0))
     px, py = _solve(sxx, sxy, syy, total(cx * rhs), total(cy * rhs))
     x, y = centroid[:, 0] + px, centroid[:, 1] + py
-    x, y = _gauss_newton(x, y, beacons, heard, localizable, n)
+    sel = localizable[i]
+    x, y = _gauss_newton(x, y, i[sel], (bx[sel], by[sel], z2[sel]), measured[sel], localizable)
     multi = np.where(localizable[:, None], np.column_stack([x, y]), np.nan)
-    return Estimates(count.astype(np.int64), spread, localizable, multi, centroid)
+    return count, spread, localizable, multi, centroid
 
 
-def _gauss_newton(x: np.ndarray, y: np.ndarray, beacons: np.ndarray, heard: Heard,
-                  active: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+def _gauss_newton(x: np.ndarray, y: np.ndarray, i: np.ndarray, at: tuple[np.ndarray, ...],
+                  measured: np.ndarray, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Refine the linear estimate to the least-squares fit of the measured 3-D ranges (the
-    linear one weighs squared ranges: exact without noise, not the best fit with it)."""
-    sel = active[heard.node]
-    i, j, measured = heard.node[sel], heard.beacon[sel], heard.measured_m[sel]
-    z2 = beacons[j, 2] ** 2
+    linear one weighs squared ranges: exact without noise, not the best fit with it). Pairs of
+    active nodes only: i the node, at the beacon's x, y and squared altitude."""
+    bx, by, z2 = at
+    n = len(x)
+
     def total(w: np.ndarray) -> np.ndarray:
         return np.bincount(i, weights=w, minlength=n)
 
     moving = active.copy()
     for _ in range(_GN_ITERATIONS):
-        ex, ey = x[i] - beacons[j, 0], y[i] - beacons[j, 1]
+        ex, ey = x[i] - bx, y[i] - by
         model = np.sqrt(ex * ex + ey * ey + z2)
-        jx, jy = ex / np.maximum(model, 1e-12), ey / np.maximum(model, 1e-12)
+        np.maximum(model, 1e-12, out=model)
+        ex /= model
+        ey /= model  # now the Jacobian of the modelled range
         res = measured - model
-        a, b, c = total(jx * jx), total(jx * jy), total(jy * jy)
-        dx, dy = _solve(a, b, c, total(jx * res), total(jy * res))
+        a, b, c = total(ex * ex), total(ex * ey), total(ey * ey)
+        dx, dy = _solve(a, b, c, total(ex * res), total(ey * res))
         ok = moving & np.isfinite(dx) & np.isfinite(dy) & (a * c - b * b > 1e-12)
         x, y = np.where(ok, x + dx, x), np.where(ok, y + dy, y)
         moving = ok & (np.hypot(dx, dy) > _GN_STEP_M)
@@ -342,8 +376,7 @@ def localize(
     else:
         points, spacing = area_sample(ws, settings.sample_spacing_m, settings.range_m)
         subject, total = "covered area", len(points)
-    heard = hear(points, beacons, settings, ws.obstacles)
-    est = estimate(len(points), beacons, heard, settings)
+    est = estimate(points, beacons, settings, ws.obstacles)
     error = np.hypot(*(est.multilateration - points).T)
     centroid_error = np.hypot(*(est.centroid - points).T)
     localized = est.localizable & (error <= settings.localized_within * settings.range_m)

@@ -31,8 +31,7 @@ RANGES = np.sqrt([1400.0, 1900.0, 1825.0])
 def _estimates(beacons: np.ndarray, settings: LocalizeSettings | None = None,
                nodes: np.ndarray = NODE):  # fmt: skip
     settings = settings or LocalizeSettings()
-    heard = hear(nodes, beacons, settings)
-    return heard, estimate(len(nodes), beacons, heard, settings)
+    return hear(nodes, beacons, settings), estimate(nodes, beacons, settings)
 
 
 def test_three_beacons_at_known_ranges_give_the_position_back():
