@@ -89,6 +89,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"mission-gen localize: note: {note}", file=sys.stderr)
     if not report.beacons:
         print("mission-gen localize: warning: no virtual beacon in the input", file=sys.stderr)
+    elif beacons[:, 2].min() >= args.range:
+        print(f"mission-gen localize: warning: every beacon flies {beacons[:, 2].min():g} m or "
+              f"higher, beyond --range {args.range:g} m of the ground", file=sys.stderr)
     return 0
 
 
