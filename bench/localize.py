@@ -68,7 +68,8 @@ def main() -> int:
         )
         print(f"  baseline: dense numpy count   {base_s:8.3f} s")
         print(f"  neighbour search (KD-tree)    {hear_s:8.3f} s  {hear_s / base_s:6.2f} x baseline")
-        print(f"  whole report                  {total_s:8.3f} s  {total_s / base_s:6.2f} x baseline"
+        ratio = total_s / base_s
+        print(f"  whole report                  {total_s:8.3f} s  {ratio:6.2f} x baseline"
               f"  goal {goal:g} s  ratio {total_s / goal:.2f}")  # fmt: skip
     return 0 if ok else 1
 

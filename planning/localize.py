@@ -7,7 +7,7 @@ altitude); optional log-normal shadowing makes that range random per (node, beac
 optional blocking lets obstacles taller than the flight level cut the line of sight. A node is
 localizable with at least 3 heard beacons that are not collinear: the smallest singular value of
 its heard beacons' centred horizontal positions is at least `min_spread_m` (0 for beacons on one
-line; it also bounds the multilateration's error in its weakest direction). Its position comes
+line; the fit's error in its weakest direction is about the range noise over it). Its position comes
 from range-based multilateration (linear least squares with the known altitude, refined by
 Gauss-Newton on the measured 3-D ranges) and, as the range-free baseline, the centroid of the
 heard beacons. Everything is vectorized over (node, beacon) pairs found with a KD-tree.

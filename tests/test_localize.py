@@ -14,7 +14,7 @@ from shapely.geometry import box
 from geo.scene import load_scene
 from mission.cli import main
 from mission.localize import mission_beacons
-from mission.plan import MissionOptions, PlanOptions, plan_mission
+from mission.plan import BeaconSettings, MissionOptions, PlanOptions, plan_mission
 from planning.localize import LocalizeSettings, estimate, hear, localize
 from planning.workspace import Workspace
 from tests.geojson_util import write_scene
@@ -123,6 +123,16 @@ def test_the_paper_scenario_at_50_m(paper_scene_path):
         assert gap.max() < 1e-6 and 0 <= len(sortie.beacons) - len(predicted) <= 1
 
 
+def test_per_point_beacons_are_predicted_at_their_waypoints(paper_scene_path):
+    options = MissionOptions(planning=PlanOptions(cell_size=50.0),
+                             beacon=BeaconSettings(mode="points", every=10.0))  # fmt: skip
+    plan = plan_mission(paper_scene_path, options)
+    for sortie in plan.sorties:
+        predicted = mission_beacons(sortie.mission, plan.frame)
+        assert predicted.shape == (len(sortie.beacons), 3)
+        assert np.abs(predicted[:, :2] - sortie.beacons).max() < 1e-6
+
+
 def _run(capsys, *argv: str) -> tuple[int, str, str]:
     rc = main(list(argv))
     out, err = capsys.readouterr()
@@ -167,7 +177,9 @@ def test_localize_per_node_with_lat_lon(tmp_path, capsys, paper_scene_path):
     assert len(rows) == r["useful"] == 267
     scene = load_scene(paper_scene_path)
     lat_lon = np.array([row["lat_lon"] for row in rows])
-    assert lat_lon[:, 0].min() >= scene.area.bounds[1] and lat_lon[:, 1].max() <= scene.area.bounds[2]
+    west, south, east, north = scene.area.bounds
+    assert (lat_lon[:, 0] >= south).all() and (lat_lon[:, 0] <= north).all()
+    assert (lat_lon[:, 1] >= west).all() and (lat_lon[:, 1] <= east).all()
     errors = np.array([row["error_m"] for row in rows if row["localizable"]])
     assert errors.mean() == pytest.approx(r["error"]["mean_m"], abs=1e-3)
     assert 0 < r["error"]["mean_m"] < 0.5

@@ -1,9 +1,9 @@
 """`mission-gen compare`: the paper's Tables 1 and 2 for one area at several cell sizes.
 
 All planners run on the same cells; the tables show the paper's units (eqs. 1-5, every move
-counted as l) beside the true metres of the planned polylines; with --paper-reference (the paper's own scenario,
-examples/paper_fig2.geojson) the paper's figures in brackets where the cell size and planner are
-the paper's, never beside a user's own area. Any registered planner runs at any cell size; each
+counted as l) beside the true metres of the planned polylines; with --paper-reference (the
+paper's own scenario, examples/paper_fig2.geojson) the paper's figures in brackets where the cell
+size and planner are the paper's, never beside a user's own area. Any registered planner runs at any cell size; each
 gets the --planner-param values it takes. Then the local patterns side by side, each built into
 its mission as `plan` builds it: length, broadcasts and how well the beacons localize.
 """
@@ -88,7 +88,8 @@ def pattern_rows(scene: Scene, args: argparse.Namespace, base: PlanOptions) -> l
 
     radio = LocalizeSettings(range_m=args.range, range_noise_m=args.range_noise, seed=args.seed)
     size = pick(args.cell_size, PlanOptions().cell_size)
-    options = _with_planner(replace(base, cell_size=size), pick(args.planner, PlanOptions().planner))
+    planner = pick(args.planner, PlanOptions().planner)
+    options = _with_planner(replace(base, cell_size=size), planner)
     rows = []
     for name in progress(PATTERNS, "local patterns"):
         chosen = MissionOptions(
