@@ -36,6 +36,7 @@ from mission.formats.geojson import dumps_paths
 from mission.formats.outputs import output_paths, stale_files, write_all
 from mission.formats.plan import dumps_plan
 from mission.formats.waypoints import dumps_waypoints
+from mission.localize import located, plan_beacons
 from mission.model import Mission
 from mission.report import MissionTiming, PlanningReport, PlanReport, mission_report
 from planning.estimate import (
@@ -46,6 +47,7 @@ from planning.estimate import (
     estimate,
     sci,
 )
+from planning.localize import LocalizeSettings
 from planning.pipeline import PlanOptions, PlanResult, plan
 from planning.trajectory import Trajectory
 from planning.transits import default_home
@@ -56,6 +58,7 @@ __all__ = [
     "BeaconSettings",
     "FlightSettings",
     "Limits",
+    "LocalizeSettings",
     "MissionOptions",
     "MissionPlan",
     "PlanOptions",
@@ -96,10 +99,12 @@ class MissionOptions:
     max_sorties: int = DEFAULT_MAX_SORTIES  # refused when the flight time alone needs more
     allow_high: bool = False  # altitudes above ALTITUDE_CEILING_M
     home_amsl: float | None = None  # m; None: the scene home's 3rd coordinate, else 0 (DEFAULT_HOME_AMSL_M)
+    localization: LocalizeSettings = field(default_factory=LocalizeSettings)  # the report's model
 
     def check(self) -> None:
         """Refuse what no mission can be built with, before any planning."""
         check_settings(self.flight, self.beacon, self.limits, self.firmware)
+        self.localization.check()
         if not (math.isfinite(self.clearance) and self.clearance >= 0):
             raise InputError(f"clearance {self.clearance}: must be a finite number of metres >= 0")
         self.size.check()
@@ -282,8 +287,10 @@ def plan_mission(area: Scene | str | Path, options: MissionOptions | None = None
         for s in build_sorties(ctx)
     ]
     t2 = time.perf_counter()
+    beacons = plan_beacons([s.beacons for s in sorties], options.flight.altitude)
     report = PlanReport(
         PlanningReport.from_pipeline(result.report, frame),
         mission_report(sorties, ctx, MissionTiming(mission=t2 - t1, total=t2 - t0)),
+        located(workspace, frame, beacons, options.localization),
     )
     return MissionPlan(tuple(sorties), result.trajectory, frame, report)
