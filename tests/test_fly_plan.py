@@ -135,16 +135,10 @@ def _nav_positions(path: Path) -> np.ndarray:
 
 @pytest.mark.timeout(240)
 def test_upload_flies_every_sortie_and_the_log_covers_every_sortie(
-    split_plan, tmp_path, capsys, request
+    split_plan, tmp_path, capsys
 ) -> None:
     base, _ = split_plan
     firmware = read_mission(find_sortie_files(str(base))[0]).firmware
-    if firmware == "ardupilot":
-        request.applymarker(pytest.mark.xfail(
-            strict=True,
-            reason="sim-vehicle denies BRAKE (issue 9 item 5), which MAVSDK's arm asks for on "
-                   "ArduPilot in AUTO, the mode the first sortie ends in",
-        ))  # fmt: skip
     files = find_sortie_files(str(base))
     port = free_udp_port()
     tlog = tmp_path / "vehicle.tlog"

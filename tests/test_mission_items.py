@@ -91,7 +91,7 @@ def test_items_frames_and_precision() -> None:
     assert [i.command for i in items] == [22, 178, 16, 16, 203, 20]
     assert items[1].params[:3] == (1.0, 7.0, -1.0)
     for it in items:
-        assert it.frame == (FRAME_MISSION if it.command in (178, 203) else FRAME_GLOBAL_RELATIVE_ALT)
+        assert it.frame == (FRAME_MISSION if it.command in (178, 203, 20) else FRAME_GLOBAL_RELATIVE_ALT)
         assert all(math.isfinite(p) for p in it.params)
     assert items[0].alt == items[2].alt == 42.0 and items[3].params[0] == 1.5
     x, y = FRAME.to_local([items[2].lon, items[0].lon], [items[2].lat, items[0].lat])

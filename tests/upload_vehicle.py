@@ -13,6 +13,7 @@ from contextlib import contextmanager
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from mission.commands import FENCE, MISSION, RALLY
+from mission.firmware import firmware
 from mission.fly.protocol import MissionServer
 from mission.mavlink_env import mavutil
 
@@ -31,12 +32,14 @@ class ScriptedVehicle:
         self.counts_seen: list[int] = []
         self.server = MissionServer(
             self.conn.mav,
-            self.conn.mav.send,
-            lambda kind, _item: mavlink.MAV_MISSION_DENIED
+            lambda msg, _to: self.conn.mav.send(msg),  # udpout: one ground station
+            lambda kind, _item, _count: mavlink.MAV_MISSION_DENIED
             if kind in self.deny
             else mavlink.MAV_MISSION_ACCEPTED,
             {MISSION: 700, FENCE: 200, RALLY: 20},
+            firmware("ardupilot").protocol,
             lambda _kind: None,
+            lambda _severity, _text: None,
         )
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._serve, daemon=True)
@@ -54,7 +57,9 @@ class ScriptedVehicle:
                     continue
                 if msg.get_type() == "MISSION_COUNT":
                     self.counts_seen.append(msg.mission_type)
-                if msg.get_type() == "MISSION_ITEM_INT" and msg.mission_type in self.stall:
+                if msg.get_type() in ("MISSION_ITEM", "MISSION_ITEM_INT") and (
+                    msg.mission_type in self.stall
+                ):
                     continue
                 self.server.handle(msg)
             self.server.poll()

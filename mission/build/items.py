@@ -194,8 +194,9 @@ def _nav(command: int, lat: float, lon: float, alt: float, p1: float = 0.0) -> M
 
 def end_items(end: str, lat: float, lon: float, altitude: float) -> tuple[MissionItem, ...]:
     """The mission's last item: RTL, land or loiter at the last point, or nothing."""
-    if end == "rtl":
-        return (_nav(cmd.NAV_RETURN_TO_LAUNCH, 0.0, 0.0, 0.0),)
+    if end == "rtl":  # no position: frame 2, as QGC writes it and PX4 requires
+        rtl = MissionItem(cmd.NAV_RETURN_TO_LAUNCH, FRAME_MISSION, (0.0,) * 7)
+        return (rtl,)
     if end == "land":
         return (_nav(cmd.NAV_LAND, lat, lon, 0.0),)
     if end == "loiter":
