@@ -39,6 +39,7 @@ from typing import Any
 
 from geo.errors import InputError
 from mission.commands import FENCE, MISSION, RALLY
+from mission.firmware import FIRMWARES
 from mission.model import Mission
 
 _POLL_S = 0.1  # how often follow() looks at the mission progress
@@ -49,6 +50,11 @@ FOLLOW_FACTOR = 1.5  # a flight may take this much longer than estimated (wind, 
 FOLLOW_MARGIN_S = 60.0  # ... plus this
 DISARM_S = 30.0  # after the mission's end, until a vehicle that landed reports disarmed
 _WAKE_S = 1.0  # extra wait for a MAVSDK callback that has its own timeout
+# MAVSDK's own transfer timeout (default 0.5 s) fires before ArduPilot re-requests an item
+# (1 s, libraries/GCS_MAVLink/MissionItemProtocol.cpp update()) and counts against MAVSDK's
+# five retries, so under loss uploads failed that the vehicle would have completed: wait longer
+# than the slowest firmware's re-request, and let the vehicle drive the retries.
+MAVSDK_TIMEOUT_S = max(fw.protocol.rerequest_s for fw in FIRMWARES.values()) + 0.5
 
 
 class LinkError(Exception):
@@ -83,6 +89,17 @@ def load_plan(path: str | Path) -> PlanFile:
     if text.lstrip().startswith("{"):
         return PlanFile(text, mission, True)
     return PlanFile(dumps_plan(mission), mission, False)
+
+
+def _set_mavsdk_timeout(sdk: Any, seconds: float) -> None:
+    """Mavsdk::set_timeout_s, which mavsdk 4's Python binding does not wrap (its C library
+    exports it as mavsdk_set_timeout_s)."""
+    import ctypes
+
+    setter = sdk._lib.mavsdk_set_timeout_s
+    setter.argtypes = [ctypes.c_void_p, ctypes.c_double]
+    setter.restype = None
+    setter(sdk._handle, seconds)
 
 
 def mavsdk_url(url: str) -> str:
@@ -175,6 +192,7 @@ class Session:
         self.timeout_s = timeout_s
         self.deadline = Deadline(timeout_s)
         self.sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+        _set_mavsdk_timeout(self.sdk, MAVSDK_TIMEOUT_S)
         self.system: Any = None
         self.mission_raw: Any = None
         self.telemetry: Any = None
