@@ -102,7 +102,7 @@ def test_a_refused_fence_changes_nothing_and_a_held_fence_is_not_sent_again(plan
         assert {kind: vehicle.held(kind) for kind in (MISSION, FENCE)} == old
 
 
-@pytest.mark.timeout(900)
+@pytest.mark.timeout(400)
 def test_under_30_percent_loss_a_failed_upload_leaves_old_or_new_never_a_mix(
     plans, tmp_path, capsys
 ) -> None:
@@ -120,13 +120,11 @@ def test_under_30_percent_loss_a_failed_upload_leaves_old_or_new_never_a_mix(
     failures = 0
     with sim_vehicle(tmp_path, "--connect", f"udpout:127.0.0.1:{port}", "--loss", "0.3",
                      "--seed", "3"):  # fmt: skip
-        # A, whole, to start from: at 30 % loss about half the item exchanges fail, and each
-        # costs ArduPilot's 1 s re-request (MissionItemProtocol.cpp), some 130 s for A's items.
-        for _ in range(3):
-            if _upload(capsys, a, port, "--timeout", "150")[0] == 0:
+        for _ in range(5):  # A, whole, to start from
+            if _upload(capsys, a, port, "--timeout", "60")[0] == 0:
                 break
         else:
-            pytest.fail("plan A never went up at 30 % loss within 3 x 150 s")
+            pytest.fail("plan A never went up at 30 % loss within 5 x 60 s")
         current = a
         for trial, timeout in enumerate(("4", "6", "3", "8", "5")):
             plan = b if current == a else a
