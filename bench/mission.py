@@ -49,18 +49,26 @@ def main() -> None:
     py = sys.executable
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "paper.plan"
-        full = _wall([py, "-m", "mission", str(SCENE), "--cell-size", "20", "-o", str(out)], args.repeat)
+        full = _wall(
+            [py, "-m", "mission", str(SCENE), "--cell-size", "20", "-o", str(out)], args.repeat
+        )
         written = sorted(p.name for p in Path(tmp).iterdir())
         library = _wall([py, "-c", LIBRARY, str(SCENE), str(Path(tmp) / "lib")], args.repeat)
     numpy_start = _wall([py, "-c", "import numpy"], args.repeat)
     planning = _wall([py, "-c", PLANNING_ONLY, str(SCENE), "--cell-size", "20"], args.repeat)
     print(f"paper scenario at 20 m -> {len(written)} file(s): {', '.join(written)}")
-    print(f"mission-gen process       {full:6.3f} s  (goal < 2 s: {'met' if full < 2 else 'NOT met'})")
+    print(
+        f"mission-gen process       {full:6.3f} s  (goal < 2 s: {'met' if full < 2 else 'NOT met'})"
+    )
     print(f"python -c 'import numpy'  {numpy_start:6.3f} s  ratio {full / numpy_start:5.1f}x")
-    print(f"planning only             {planning:6.3f} s  ratio {full / planning:5.2f}x "
-          f"(mission part {full - planning:+.3f} s)")
-    print(f"library plan_mission      {library:6.3f} s  ratio {full / library:5.2f}x "
-          f"(CLI's own part {full - library:+.3f} s)")
+    print(
+        f"planning only             {planning:6.3f} s  ratio {full / planning:5.2f}x "
+        f"(mission part {full - planning:+.3f} s)"
+    )
+    print(
+        f"library plan_mission      {library:6.3f} s  ratio {full / library:5.2f}x "
+        f"(CLI's own part {full - library:+.3f} s)"
+    )
 
 
 if __name__ == "__main__":

@@ -316,14 +316,20 @@ def run_mumbai(cell: float, fence: bool) -> dict:
 
     t = time.perf_counter()
     scene = load_scene(ROOT / "examples" / "mumbai_buildings.geojson", (), 30.0)
-    options = MissionOptions(planning=PlanOptions(cell_size=cell), clearance=MUMBAI_CLEARANCE_M,
-                             fence=fence)
+    options = MissionOptions(
+        planning=PlanOptions(cell_size=cell), clearance=MUMBAI_CLEARANCE_M, fence=fence
+    )
     result = plan_mission(scene, options)
     with tempfile.TemporaryDirectory() as d:
         written = result.write(Path(d) / "mumbai")
         seconds = time.perf_counter() - t
-        row = {"cell": cell, "fence": fence, "seconds": seconds, "sorties": len(result.sorties),
-               "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
+        row = {
+            "cell": cell,
+            "fence": fence,
+            "seconds": seconds,
+            "sorties": len(result.sorties),
+            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        }
         if fence:
             files = [Path(s.files[0]) for s in written.mission.sorties]
             row["fence_max"] = written.mission.fence.storage_vertices
@@ -350,8 +356,12 @@ def mumbai_rows() -> None:
     for cell in MUMBAI_CELLS:
         rows = {}
         for fence in ("fence", "no-fence"):
-            out = subprocess.run([sys.executable, __file__, "--mumbai", f"{cell:g}", fence],
-                                 check=True, capture_output=True, text=True)
+            out = subprocess.run(
+                [sys.executable, __file__, "--mumbai", f"{cell:g}", fence],
+                check=True,
+                capture_output=True,
+                text=True,
+            )
             rows[fence] = json.loads(out.stdout)
         r, base = rows["fence"], rows["no-fence"]
         print(

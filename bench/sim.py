@@ -53,13 +53,17 @@ def main() -> int:
             reached += r["items_reached"]
             total += r["items"]
             beacons += r["beacon_broadcasts"]
-    print(f"simulated {sim_s:.0f} s of flight ({sim_s / 3600:.2f} h), {reached}/{total} items reached, "
-          f"{beacons} beacon broadcasts")
+    print(
+        f"simulated {sim_s:.0f} s of flight ({sim_s / 3600:.2f} h), {reached}/{total} items reached, "
+        f"{beacons} beacon broadcasts"
+    )
     for label, wall in (("fly (10 Hz track)", wall_s), ("fly + .tlog", wall_tlog_s)):
         ratio = sim_s / wall
         verdict = "meets" if ratio >= GOAL else "MISSES"
-        print(f"{label:18s}: {wall:6.2f} s wall -> {ratio:7.0f}x real time ({ratio / GOAL:.1f}x the {GOAL:.0f}x goal: "
-              f"{verdict})")
+        print(
+            f"{label:18s}: {wall:6.2f} s wall -> {ratio:7.0f}x real time ({ratio / GOAL:.1f}x the {GOAL:.0f}x goal: "
+            f"{verdict})"
+        )
     return 0
 
 

@@ -45,16 +45,23 @@ def main() -> None:
         cases = {
             "baseline": [py, "-c", "import numpy, shapely, pyproj"],
             "--help": [py, "-m", "mission", "--help"],
-            "plan 25 m": [py, "-m", "mission", str(SCENE), "--cell-size", "25",
-                          "-o", str(Path(tmp) / "paper.plan")],
+            "plan 25 m": [
+                py,
+                "-m",
+                "mission",
+                str(SCENE),
+                "--cell-size",
+                "25",
+                "-o",
+                str(Path(tmp) / "paper.plan"),
+            ],
         }
         wall = {name: _wall(cmd, args.repeat) for name, cmd in cases.items()}
     base = wall["baseline"]
     print(f"{'case':<12} {'median s':>9} {'excess s':>9} {'ratio':>6} {'goal':>12}")
     for name, t in wall.items():
         goal = GOALS_S.get(name)
-        verdict = "" if goal is None else (
-            f"+{goal:.2f} {'met' if t - base <= goal else 'MISSED'}")
+        verdict = "" if goal is None else (f"+{goal:.2f} {'met' if t - base <= goal else 'MISSED'}")
         print(f"{name:<12} {t:9.3f} {t - base:9.3f} {t / base:6.2f} {verdict:>12}")
 
 

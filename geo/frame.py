@@ -55,8 +55,12 @@ class LocalFrame:
 
     def geometry_to_local(self, geometry: BaseGeometry) -> BaseGeometry:
         """Project a lon/lat shapely geometry into the frame."""
-        return shapely.transform(geometry, lambda xy: np.column_stack(self.to_local(xy[:, 0], xy[:, 1])))
+        return shapely.transform(
+            geometry, lambda xy: np.column_stack(self.to_local(xy[:, 0], xy[:, 1]))
+        )
 
     def geometry_to_wgs84(self, geometry: BaseGeometry) -> BaseGeometry:
         """Project a local shapely geometry back to lon/lat."""
-        return shapely.transform(geometry, lambda xy: np.column_stack(self.to_wgs84(xy[:, 0], xy[:, 1])))
+        return shapely.transform(
+            geometry, lambda xy: np.column_stack(self.to_wgs84(xy[:, 0], xy[:, 1]))
+        )

@@ -127,7 +127,9 @@ def _position(where: str, p: Any) -> tuple[float, float]:
     if not isinstance(p, (list, tuple)) or len(p) < 2:
         raise _fail(where, f"position {p!r} is not [lon, lat]")
     if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in p[:2]):
-        raise _fail(where, f"position {p!r:.60} is not numeric (JSON numbers, not strings or booleans)")
+        raise _fail(
+            where, f"position {p!r:.60} is not numeric (JSON numbers, not strings or booleans)"
+        )
     try:
         lon, lat = float(p[0]), float(p[1])
     except OverflowError:  # an integer of hundreds of digits
@@ -302,7 +304,9 @@ def _check_home(
     inside = [w for o, w in zip(obstacles, obstacle_where) if o.contains(point)]
     if inside:
         same_file = where.split(": ")[0] + ": "
-        raise _fail(where, f"the home point lies inside {inside[0].removeprefix(same_file)}; move it")
+        raise _fail(
+            where, f"the home point lies inside {inside[0].removeprefix(same_file)}; move it"
+        )
     frame = LocalFrame.centred_on(area)
     gap = float(shapely.distance(frame.geometry_to_local(area), frame.geometry_to_local(point)))
     if gap > MAX_HOME_DISTANCE_M:
@@ -340,8 +344,11 @@ def load_scene(
         repairs += _left_out(p, [f for f in fs if f.kind not in _POLYGONAL])
     # Points with no role are sensor nodes, except in an obstacle export (--area-from-bounds).
     points_used = not labelled and area_from_bounds is None
-    stray = [f for f in main if f.role is None and f.kind not in _POLYGONAL
-             and not (points_used and f.kind == "Point")]
+    stray = [
+        f
+        for f in main
+        if f.role is None and f.kind not in _POLYGONAL and not (points_used and f.kind == "Point")
+    ]
     repairs += _left_out(path, stray)
     obstacles_f = [f for f in main if f.role == "obstacle"] + extra
     outer = None
@@ -423,4 +430,3 @@ def load_scene(
         home_amsl=home_alts[0] if home_alts else None,
         repairs=tuple(repairs),
     )
-

@@ -25,7 +25,9 @@ NAV_VTOL_LAND = 85
 NAV_GUIDED_ENABLE = 92
 NAV_DELAY = 93
 NAV_PAYLOAD_PLACE = 94
-NAV_LAST = 95  # MAVLink: "NOP - This command is only used to mark the upper limit of the NAV commands"
+NAV_LAST = (
+    95  # MAVLink: "NOP - This command is only used to mark the upper limit of the NAV commands"
+)
 DO_SET_MODE = 176
 DO_JUMP = 177
 DO_CHANGE_SPEED = 178

@@ -54,7 +54,9 @@ class MissionProtocol:
     out_of_sequence: int | None  # MISSION_ACK for an item other than the awaited one; None: ignored
     foreign_item: int | None  # MISSION_ACK for an item from another uploader; None: ignored
     busy_count: int  # MISSION_ACK for a MISSION_COUNT from another uploader during an upload
-    busy_download: int | None  # MISSION_ACK for a download asked for during an upload; None: ignored
+    busy_download: (
+        int | None
+    )  # MISSION_ACK for a download asked for during an upload; None: ignored
     jump_target_checked: bool  # DO_JUMP to item 0 or past the end is MAV_MISSION_ERROR
     min_fence_vertices: int  # a polygon vertex whose p1 (vertex count) is lower: MAV_MISSION_ERROR
     done_text: str | None  # STATUSTEXT once an upload is stored
@@ -119,7 +121,9 @@ class Firmware:
         items = list(mission.items)
         if self.first_seq:
             lat, lon, alt = mission.home
-            items.insert(0, MissionItem(cmd.NAV_WAYPOINT, cmd.FRAME_GLOBAL, (0, 0, 0, 0, lat, lon, alt)))
+            items.insert(
+                0, MissionItem(cmd.NAV_WAYPOINT, cmd.FRAME_GLOBAL, (0, 0, 0, 0, lat, lon, alt))
+            )
         return items
 
     def reported_seqs(self, items: Sequence[MissionItem]) -> list[int]:
@@ -129,8 +133,11 @@ class Firmware:
     @property
     def capacity(self) -> dict[int, int]:
         """Items per MAV_MISSION_TYPE, as the mission protocol checks MISSION_COUNT."""
-        return {cmd.MISSION: self.mission_capacity, cmd.FENCE: self.fence_capacity,
-                cmd.RALLY: self.rally_capacity}
+        return {
+            cmd.MISSION: self.mission_capacity,
+            cmd.FENCE: self.fence_capacity,
+            cmd.RALLY: self.rally_capacity,
+        }
 
     def bad_nan_param(self, command: int, params: Sequence[float]) -> int | None:
         """The first of p1..p4 (1-based) that is NaN or infinite where the firmware refuses it."""
@@ -159,7 +166,9 @@ class Firmware:
         """The vehicle mode a DO_SET_MODE asks for (p2 custom mode; PX4: p2 main, p3 sub);
         None for a number no mode has, NaN or out of range included."""
         main, sub = params[1], params[2]
-        if not (_small_whole(main) and (self.mav_autopilot != cmd.AUTOPILOT_PX4 or _small_whole(sub))):
+        if not (
+            _small_whole(main) and (self.mav_autopilot != cmd.AUTOPILOT_PX4 or _small_whole(sub))
+        ):
             return None
         if self.mav_autopilot == cmd.AUTOPILOT_PX4:
             return self.mode_of(_px4_mode(int(main), int(sub)))
@@ -176,41 +185,104 @@ def _small_whole(value: float) -> bool:
 
 
 _CAMERA = (cmd.DO_SET_CAM_TRIGG_DIST, cmd.DO_DIGICAM_CONTROL, cmd.IMAGE_START_CAPTURE)
-_ARDUPILOT_ONLY = frozenset({cmd.DO_SET_RELAY, cmd.DO_REPEAT_RELAY, cmd.DO_SET_SERVO,
-                             cmd.DO_REPEAT_SERVO, cmd.DO_SEND_SCRIPT_MESSAGE})
+_ARDUPILOT_ONLY = frozenset(
+    {
+        cmd.DO_SET_RELAY,
+        cmd.DO_REPEAT_RELAY,
+        cmd.DO_SET_SERVO,
+        cmd.DO_REPEAT_SERVO,
+        cmd.DO_SEND_SCRIPT_MESSAGE,
+    }
+)
 _GUIDED = cmd.MODE_FLAG_GUIDED_ENABLED
-_PX4_AUTO = cmd.MODE_FLAG_AUTO_ENABLED | cmd.MODE_FLAG_GUIDED_ENABLED | cmd.MODE_FLAG_STABILIZE_ENABLED
+_PX4_AUTO = (
+    cmd.MODE_FLAG_AUTO_ENABLED | cmd.MODE_FLAG_GUIDED_ENABLED | cmd.MODE_FLAG_STABILIZE_ENABLED
+)
 
 # libraries/AP_Mission/AP_Mission.cpp stored_in_location(): the commands ArduPilot keeps with a
 # Location; mavlink_int_to_mission_cmd() checks their lat / lon / alt and frame (terrain frames
 # on Copter, built with AP_TERRAIN_AVAILABLE) and leaves the frame of every other command alone.
-_AP_POSITION_COMMANDS = frozenset({
-    cmd.NAV_WAYPOINT, cmd.NAV_LOITER_UNLIM, cmd.NAV_LOITER_TURNS, cmd.NAV_LOITER_TIME,
-    cmd.NAV_LAND, cmd.NAV_TAKEOFF, cmd.NAV_CONTINUE_AND_CHANGE_ALT, cmd.NAV_LOITER_TO_ALT,
-    cmd.NAV_SPLINE_WAYPOINT, cmd.NAV_GUIDED_ENABLE, cmd.DO_SET_HOME, cmd.DO_LAND_START,
-    cmd.DO_GO_AROUND, cmd.DO_SET_ROI, cmd.NAV_VTOL_TAKEOFF, cmd.NAV_VTOL_LAND,
-    cmd.NAV_PAYLOAD_PLACE,
-})
+_AP_POSITION_COMMANDS = frozenset(
+    {
+        cmd.NAV_WAYPOINT,
+        cmd.NAV_LOITER_UNLIM,
+        cmd.NAV_LOITER_TURNS,
+        cmd.NAV_LOITER_TIME,
+        cmd.NAV_LAND,
+        cmd.NAV_TAKEOFF,
+        cmd.NAV_CONTINUE_AND_CHANGE_ALT,
+        cmd.NAV_LOITER_TO_ALT,
+        cmd.NAV_SPLINE_WAYPOINT,
+        cmd.NAV_GUIDED_ENABLE,
+        cmd.DO_SET_HOME,
+        cmd.DO_LAND_START,
+        cmd.DO_GO_AROUND,
+        cmd.DO_SET_ROI,
+        cmd.NAV_VTOL_TAKEOFF,
+        cmd.NAV_VTOL_LAND,
+        cmd.NAV_PAYLOAD_PLACE,
+    }
+)
 _AP_POSITION_FRAMES = cmd.GLOBAL_FRAMES | {cmd.FRAME_MISSION}
 # src/modules/mavlink/mavlink_mission.cpp parse_mavlink_mission_item(): in a global frame (0, 3,
 # and 5 / 6 from MISSION_ITEM_INT) only these commands, else MAV_MISSION_UNSUPPORTED; in
 # MAV_FRAME_MISSION only the second list (RTL and NAV_DELAY included); any other frame, terrain
 # frames too, is MAV_MISSION_UNSUPPORTED_FRAME. No NaN check anywhere.
-_PX4_POSITION_COMMANDS = frozenset({
-    cmd.NAV_WAYPOINT, cmd.NAV_LOITER_UNLIM, cmd.NAV_LOITER_TIME, cmd.NAV_LAND, cmd.NAV_TAKEOFF,
-    cmd.NAV_LOITER_TO_ALT, cmd.NAV_ROI, cmd.DO_SET_ROI, cmd.DO_SET_ROI_LOCATION,
-    cmd.NAV_VTOL_TAKEOFF, cmd.NAV_VTOL_LAND, cmd.CONDITION_GATE, *cmd.FENCE_COMMANDS,
-    cmd.NAV_RALLY_POINT,
-})
-_PX4_POSITIONLESS_COMMANDS = frozenset({
-    cmd.DO_JUMP, cmd.NAV_ROI, cmd.DO_SET_ROI, 42600, 211,  # DO_WINCH, DO_GRIPPER
-    cmd.DO_CHANGE_SPEED, cmd.DO_SET_HOME, cmd.DO_LAND_START, 2003, cmd.DO_DIGICAM_CONTROL,
-    204, 205, 1000, 532, 1001,  # mount configure / control, gimbal pitch-yaw, focus, gimbal config
-    cmd.IMAGE_START_CAPTURE, cmd.IMAGE_STOP_CAPTURE, 2500, 2501, 200,  # video start / stop / control
-    cmd.DO_SET_CAM_TRIGG_DIST, 260, 214, 530, 534, 3000,  # oblique survey, trigger interval,
-    cmd.NAV_DELAY, cmd.NAV_RETURN_TO_LAUNCH, 196, 197,  # camera mode / source, VTOL transition,
-    112, 114, 187,  # ROI next offset / none, CONDITION_DELAY / _DISTANCE, DO_SET_ACTUATOR
-})
+_PX4_POSITION_COMMANDS = frozenset(
+    {
+        cmd.NAV_WAYPOINT,
+        cmd.NAV_LOITER_UNLIM,
+        cmd.NAV_LOITER_TIME,
+        cmd.NAV_LAND,
+        cmd.NAV_TAKEOFF,
+        cmd.NAV_LOITER_TO_ALT,
+        cmd.NAV_ROI,
+        cmd.DO_SET_ROI,
+        cmd.DO_SET_ROI_LOCATION,
+        cmd.NAV_VTOL_TAKEOFF,
+        cmd.NAV_VTOL_LAND,
+        cmd.CONDITION_GATE,
+        *cmd.FENCE_COMMANDS,
+        cmd.NAV_RALLY_POINT,
+    }
+)
+_PX4_POSITIONLESS_COMMANDS = frozenset(
+    {
+        cmd.DO_JUMP,
+        cmd.NAV_ROI,
+        cmd.DO_SET_ROI,
+        42600,
+        211,  # DO_WINCH, DO_GRIPPER
+        cmd.DO_CHANGE_SPEED,
+        cmd.DO_SET_HOME,
+        cmd.DO_LAND_START,
+        2003,
+        cmd.DO_DIGICAM_CONTROL,
+        204,
+        205,
+        1000,
+        532,
+        1001,  # mount configure / control, gimbal pitch-yaw, focus, gimbal config
+        cmd.IMAGE_START_CAPTURE,
+        cmd.IMAGE_STOP_CAPTURE,
+        2500,
+        2501,
+        200,  # video start / stop / control
+        cmd.DO_SET_CAM_TRIGG_DIST,
+        260,
+        214,
+        530,
+        534,
+        3000,  # oblique survey, trigger interval,
+        cmd.NAV_DELAY,
+        cmd.NAV_RETURN_TO_LAUNCH,
+        196,
+        197,  # camera mode / source, VTOL transition,
+        112,
+        114,
+        187,  # ROI next offset / none, CONDITION_DELAY / _DISTANCE, DO_SET_ACTUATOR
+    }
+)
 
 _CM = 100.0  # ArduPilot keeps distances and speeds in cm, cm/s, cm/s/s
 
@@ -278,14 +350,28 @@ FIRMWARES: dict[str, Firmware] = {
         mav_autopilot=cmd.AUTOPILOT_ARDUPILOTMEGA,
         # libraries/AP_Mission/AP_Mission.cpp: write_home_to_storage() keeps home as command 0.
         home_is_item_0=True,
-        modes={"STABILIZE": 0, "AUTO": 3, "GUIDED": 4, "LOITER": 5, "RTL": 6, "LAND": 9,
-               "BRAKE": 17},
+        modes={
+            "STABILIZE": 0,
+            "AUTO": 3,
+            "GUIDED": 4,
+            "LOITER": 5,
+            "RTL": 6,
+            "LAND": 9,
+            "BRAKE": 17,
+        },
         # ArduCopter/GCS_MAVLink_Copter.cpp base_mode(): STABILIZE | MANUAL_INPUT | CUSTOM_MODE
         # always, GUIDED while the position controller runs, never AUTO_ENABLED.
-        base_flags=cmd.MODE_FLAG_STABILIZE_ENABLED | cmd.MODE_FLAG_MANUAL_INPUT_ENABLED
+        base_flags=cmd.MODE_FLAG_STABILIZE_ENABLED
+        | cmd.MODE_FLAG_MANUAL_INPUT_ENABLED
         | cmd.MODE_FLAG_CUSTOM_MODE_ENABLED,
-        mode_flags={"AUTO": _GUIDED, "GUIDED": _GUIDED, "LOITER": _GUIDED, "RTL": _GUIDED,
-                    "LAND": _GUIDED, "BRAKE": _GUIDED},
+        mode_flags={
+            "AUTO": _GUIDED,
+            "GUIDED": _GUIDED,
+            "LOITER": _GUIDED,
+            "RTL": _GUIDED,
+            "LAND": _GUIDED,
+            "BRAKE": _GUIDED,
+        },
         # libraries/StorageManager/StorageManager.cpp, Copter layout on 16 KB boards: mission
         # 2422 + 2132 + 5204 bytes at 15 a command (AP_Mission) = 650 with home; fence
         # 48 + 256 + 256 bytes, AC_PolyFence_loader::max_items() = bytes / 8 = 70; rally
@@ -304,18 +390,25 @@ FIRMWARES: dict[str, Firmware] = {
         positionless_frames=None,
         # AP_Mission::sanity_check_params: NaN only in p4 of these (VTOL_LAND also p3).
         nan_params={
-            cmd.NAV_WAYPOINT: frozenset({4}), cmd.NAV_LAND: frozenset({4}),
-            cmd.NAV_TAKEOFF: frozenset({4}), cmd.NAV_VTOL_TAKEOFF: frozenset({4}),
+            cmd.NAV_WAYPOINT: frozenset({4}),
+            cmd.NAV_LAND: frozenset({4}),
+            cmd.NAV_TAKEOFF: frozenset({4}),
+            cmd.NAV_VTOL_TAKEOFF: frozenset({4}),
             cmd.NAV_VTOL_LAND: frozenset({3, 4}),
         },
         # libraries/GCS_MAVLink/MissionItemProtocol.cpp (and .h: upload_timeout_ms 8000);
         # MissionItemProtocol_Waypoints.cpp: append_item()'s DO_JUMP check, complete()'s text.
         protocol=MissionProtocol(
-            request="MISSION_REQUEST", rerequest_s=1.0, give_up_s=8.0,
+            request="MISSION_REQUEST",
+            rerequest_s=1.0,
+            give_up_s=8.0,
             out_of_sequence=cmd.MISSION_RESULT_INVALID_SEQUENCE,
-            foreign_item=cmd.MISSION_RESULT_DENIED, busy_count=cmd.MISSION_RESULT_DENIED,
-            busy_download=cmd.MISSION_RESULT_DENIED, jump_target_checked=True,
-            min_fence_vertices=0, done_text="Flight plan received",
+            foreign_item=cmd.MISSION_RESULT_DENIED,
+            busy_count=cmd.MISSION_RESULT_DENIED,
+            busy_download=cmd.MISSION_RESULT_DENIED,
+            jump_target_checked=True,
+            min_fence_vertices=0,
+            done_text="Flight plan received",
         ),
         params=_AP_PARAMS,
         int_params_bytewise=False,  # GCS_Param.cpp: vp->cast_to_float(var_type)
@@ -325,8 +418,10 @@ FIRMWARES: dict[str, Firmware] = {
         # RELAY_STATUS and SERVO_OUTPUT_RAW; a script message reaches only the Lua script.
         beacon_message={
             **dict.fromkeys(_CAMERA, "CAMERA_FEEDBACK"),
-            cmd.DO_SET_RELAY: "RELAY_STATUS", cmd.DO_REPEAT_RELAY: "RELAY_STATUS",
-            cmd.DO_SET_SERVO: "SERVO_OUTPUT_RAW", cmd.DO_REPEAT_SERVO: "SERVO_OUTPUT_RAW",
+            cmd.DO_SET_RELAY: "RELAY_STATUS",
+            cmd.DO_REPEAT_RELAY: "RELAY_STATUS",
+            cmd.DO_SET_SERVO: "SERVO_OUTPUT_RAW",
+            cmd.DO_REPEAT_SERVO: "SERVO_OUTPUT_RAW",
             cmd.DO_SEND_SCRIPT_MESSAGE: None,
         },
     ),
@@ -347,8 +442,10 @@ FIRMWARES: dict[str, Firmware] = {
         # always; AUTO | GUIDED | STABILIZE in every AUTO_* state; MANUAL_INPUT | STABILIZE in
         # STABILIZED.
         base_flags=cmd.MODE_FLAG_CUSTOM_MODE_ENABLED,
-        mode_flags={"STABILIZE": cmd.MODE_FLAG_MANUAL_INPUT_ENABLED | cmd.MODE_FLAG_STABILIZE_ENABLED,
-                    **dict.fromkeys(("AUTO", "GUIDED", "LOITER", "RTL", "LAND"), _PX4_AUTO)},
+        mode_flags={
+            "STABILIZE": cmd.MODE_FLAG_MANUAL_INPUT_ENABLED | cmd.MODE_FLAG_STABILIZE_ENABLED,
+            **dict.fromkeys(("AUTO", "GUIDED", "LOITER", "RTL", "LAND"), _PX4_AUTO),
+        },
         # NuttX boards: 2000 mission items; src/lib/dataman/dataman.h DM_KEY_FENCE_POINTS_MAX 64
         # and DM_KEY_SAFE_POINTS_MAX 32, less the first of each that mavlink_mission.h's
         # MAX_COUNT keeps for the stats.
@@ -358,8 +455,14 @@ FIRMWARES: dict[str, Firmware] = {
         rally_capacity=31,
         refused=cmd.USER_COMMANDS | _ARDUPILOT_ONLY,
         position_commands=_PX4_POSITION_COMMANDS,
-        position_frames=frozenset({cmd.FRAME_GLOBAL, cmd.FRAME_GLOBAL_RELATIVE_ALT,
-                                   cmd.FRAME_GLOBAL_INT, cmd.FRAME_GLOBAL_RELATIVE_ALT_INT}),
+        position_frames=frozenset(
+            {
+                cmd.FRAME_GLOBAL,
+                cmd.FRAME_GLOBAL_RELATIVE_ALT,
+                cmd.FRAME_GLOBAL_INT,
+                cmd.FRAME_GLOBAL_RELATIVE_ALT_INT,
+            }
+        ),
         positionless_commands=_PX4_POSITIONLESS_COMMANDS,
         positionless_frames=frozenset({cmd.FRAME_MISSION}),
         nan_params=None,
@@ -369,9 +472,16 @@ FIRMWARES: dict[str, Firmware] = {
         # rejects a foreign item and a download during an upload with a STATUSTEXT only, and
         # refuses a fence polygon vertex whose vertex count is below 3.
         protocol=MissionProtocol(
-            request="MISSION_REQUEST_INT", rerequest_s=0.5, give_up_s=5.0, out_of_sequence=None,
-            foreign_item=None, busy_count=cmd.MISSION_RESULT_ERROR, busy_download=None,
-            jump_target_checked=False, min_fence_vertices=3, done_text=None,
+            request="MISSION_REQUEST_INT",
+            rerequest_s=0.5,
+            give_up_s=5.0,
+            out_of_sequence=None,
+            foreign_item=None,
+            busy_count=cmd.MISSION_RESULT_ERROR,
+            busy_download=None,
+            jump_target_checked=False,
+            min_fence_vertices=3,
+            done_text=None,
         ),
         params=_PX4_PARAMS,
         # src/modules/mavlink/mavlink_parameters.cpp: an INT32 travels as its four bytes.

@@ -98,7 +98,9 @@ class MissionOptions:
     size: SizeLimits = field(default_factory=SizeLimits)  # cells and points one plan may ask for
     max_sorties: int = DEFAULT_MAX_SORTIES  # refused when the flight time alone needs more
     allow_high: bool = False  # altitudes above ALTITUDE_CEILING_M
-    home_amsl: float | None = None  # m; None: the scene home's 3rd coordinate, else 0 (DEFAULT_HOME_AMSL_M)
+    home_amsl: float | None = (
+        None  # m; None: the scene home's 3rd coordinate, else 0 (DEFAULT_HOME_AMSL_M)
+    )
     localization: LocalizeSettings = field(default_factory=LocalizeSettings)  # the report's model
 
     def check(self) -> None:
@@ -114,7 +116,9 @@ class MissionOptions:
         if not low <= self.beacon.script_id <= high:
             raise InputError(f"beacon.script_id {self.beacon.script_id}: expected {low}..{high}")
         fl = self.flight
-        if not math.isfinite(fl.altitude) or (fl.altitude > ALTITUDE_CEILING_M and not self.allow_high):
+        if not math.isfinite(fl.altitude) or (
+            fl.altitude > ALTITUDE_CEILING_M and not self.allow_high
+        ):
             raise InputError(
                 f"flight.altitude {fl.altitude:g}: above the {ALTITUDE_CEILING_M:g} m ceiling of "
                 "most drone rules; set allow_high if you are cleared to fly higher"

@@ -63,7 +63,9 @@ class Grid:
         """(k, 2) centres of the given cells."""
         rows, cols = self.rows_cols(ids)
         l = self.cell_size
-        return np.column_stack([self.origin[0] + (cols + 0.5) * l, self.origin[1] + (rows + 0.5) * l])
+        return np.column_stack(
+            [self.origin[0] + (cols + 0.5) * l, self.origin[1] + (rows + 0.5) * l]
+        )
 
     def bounds(self, ids: np.ndarray) -> np.ndarray:
         """(k, 4) xmin, ymin, xmax, ymax of the given cells."""

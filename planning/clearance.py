@@ -23,8 +23,11 @@ _OUTSIDE_STEP_M = 0.1  # sampling of the parts of a leg outside the area, for th
 def legs(points: np.ndarray) -> np.ndarray:
     """The straight legs of a polyline as shapely segments (zero-length legs as they are)."""
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
-    return shapely.linestrings(np.stack([pts[:-1], pts[1:]], axis=1)) if len(pts) > 1 else \
-        shapely.points(pts)
+    return (
+        shapely.linestrings(np.stack([pts[:-1], pts[1:]], axis=1))
+        if len(pts) > 1
+        else shapely.points(pts)
+    )
 
 
 def leg_clearances(points: np.ndarray, ws: Workspace) -> tuple[np.ndarray, np.ndarray]:

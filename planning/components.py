@@ -44,8 +44,12 @@ def subgraph(graph: ConnectivityGraph, vertices: np.ndarray) -> ConnectivityGrap
     m = graph.matrix[vertices][:, vertices].tocsr()
     m.sort_indices()
     return ConnectivityGraph(
-        graph.grid, graph.adjacency, graph.cells[vertices], m.indptr.astype(np.int64),
-        m.indices.astype(np.int64), m.data,
+        graph.grid,
+        graph.adjacency,
+        graph.cells[vertices],
+        m.indptr.astype(np.int64),
+        m.indices.astype(np.int64),
+        m.data,
     )
 
 
@@ -98,8 +102,12 @@ def join(
             inner = way[1:-1]
             cell = pieces[-1].cells[-1]
             pieces.append(
-                Trajectory(inner, np.zeros(len(inner), bool), np.full(len(inner), cell),
-                           np.zeros((0, 3), np.int64))
+                Trajectory(
+                    inner,
+                    np.zeros(len(inner), bool),
+                    np.full(len(inner), cell),
+                    np.zeros((0, 3), np.int64),
+                )
             )
         pieces.append(t)
         here = t.points[-1]

@@ -53,7 +53,9 @@ class SizeEstimate:
     empty_cells: float  # the free area's share of them
     memory_bytes: float
     points: float  # complete-trajectory vertices: 2 per SCAN lane, ceil(l / r) lanes per cell
-    length_m: float  # the local trajectories' length: l^2 / r + l per empty cell (planning.patterns.scan)
+    length_m: (
+        float  # the local trajectories' length: l^2 / r + l per empty cell (planning.patterns.scan)
+    )
 
 
 def estimate(

@@ -119,8 +119,10 @@ class FreePaths:
         r, c, w = self.edges
         lengths = np.hypot(*(self.nodes[sees] - a).T)
         graph = sparse.csr_matrix(
-            (np.r_[w, lengths, lengths], (np.r_[r, sees, np.full(len(sees), n)],
-                                          np.r_[c, np.full(len(sees), n), sees])),
+            (
+                np.r_[w, lengths, lengths],
+                (np.r_[r, sees, np.full(len(sees), n)], np.r_[c, np.full(len(sees), n), sees]),
+            ),
             shape=(n + 1, n + 1),
         )
         dist, pred = csgraph.dijkstra(graph, indices=n, return_predecessors=True)

@@ -138,7 +138,8 @@ class NodeResults:
                 "spread_m": round(float(self.spread_m[k]), 3),
                 "localizable": bool(self.localizable[k]),
                 "localized": bool(self.localized[k]),
-                "estimate_m": None if math.isnan(self.estimate[k, 0])
+                "estimate_m": None
+                if math.isnan(self.estimate[k, 0])
                 else [num(self.estimate[k, 0]), num(self.estimate[k, 1])],
                 "error_m": num(self.error_m[k]),
                 "centroid_error_m": num(self.centroid_error_m[k]),
@@ -146,9 +147,9 @@ class NodeResults:
             if self.lat_lon is not None and self.estimate_lat_lon is not None:
                 row["lat_lon"] = [round(float(v), 8) for v in self.lat_lon[k]]
                 est = self.estimate_lat_lon[k]
-                row["estimate_lat_lon"] = None if math.isnan(est[0]) else [
-                    round(float(v), 8) for v in est
-                ]
+                row["estimate_lat_lon"] = (
+                    None if math.isnan(est[0]) else [round(float(v), 8) for v in est]
+                )
             rows.append(row)
         return rows
 
@@ -259,8 +260,9 @@ def hear(
     return Heard(*(np.concatenate(p) for p in zip(*parts)))
 
 
-def _solve(a: np.ndarray, b: np.ndarray, c: np.ndarray, u: np.ndarray, v: np.ndarray
-           ) -> tuple[np.ndarray, np.ndarray]:
+def _solve(
+    a: np.ndarray, b: np.ndarray, c: np.ndarray, u: np.ndarray, v: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """[[a, b], [b, c]] (x, y) = (u, v) per node (Cramer's rule; the caller keeps det > 0)."""
     det = a * c - b * b
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -286,8 +288,9 @@ def estimate(
     return Estimates(heard_n, spread, ok, multi, centroid)
 
 
-def _block(n: int, i: np.ndarray, at: np.ndarray, measured: np.ndarray,
-           settings: LocalizeSettings) -> tuple[np.ndarray, ...]:
+def _block(
+    n: int, i: np.ndarray, at: np.ndarray, measured: np.ndarray, settings: LocalizeSettings
+) -> tuple[np.ndarray, ...]:
     """estimate() for n nodes: i each pair's node (0..n-1), at its beacon (x, y, altitude)."""
     bx, by, z2 = at[:, 0], at[:, 1], at[:, 2] ** 2
     count = np.bincount(i, minlength=n)
@@ -314,8 +317,14 @@ def _block(n: int, i: np.ndarray, at: np.ndarray, measured: np.ndarray,
     return count, spread, localizable, multi, centroid
 
 
-def _gauss_newton(x: np.ndarray, y: np.ndarray, i: np.ndarray, at: tuple[np.ndarray, ...],
-                  measured: np.ndarray, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _gauss_newton(
+    x: np.ndarray,
+    y: np.ndarray,
+    i: np.ndarray,
+    at: tuple[np.ndarray, ...],
+    measured: np.ndarray,
+    active: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
     """Refine the linear estimate to the least-squares fit of the measured 3-D ranges (the
     linear one weighs squared ranges: exact without noise, not the best fit with it). Pairs of
     active nodes only: i the node, at the beacon's x, y and squared altitude."""
@@ -402,5 +411,3 @@ def localize(
         sample_spacing_m=spacing,
         per_node=nodes,
     )
-
-

@@ -64,7 +64,9 @@ def certified_lower_bound(graph: ConnectivityGraph, start: int | None = None) ->
     if graph.components()[0] > 1:
         return (n - 1) * l
     shortest = np.minimum.reduceat(graph.weights, graph.indptr[:-1])
-    entry = float(shortest.sum()) - (float(shortest.max()) if start is None else float(shortest[start]))
+    entry = float(shortest.sum()) - (
+        float(shortest.max()) if start is None else float(shortest[start])
+    )
     if graph.adjacency != 4:
         return entry
     rows, cols = graph.grid.rows_cols(graph.cells)

@@ -170,8 +170,9 @@ class Transits:
         v = np.asarray(v)
         ways = list(np.stack([self.centres[v], points], axis=1))
         blind = np.flatnonzero(~self.paths.clear(self.centres[v], points))
-        blind = blind[~shapely.covers(self.free, segments_between(self.centres[v[blind]],
-                                                                  points[blind]))]
+        blind = blind[
+            ~shapely.covers(self.free, segments_between(self.centres[v[blind]], points[blind]))
+        ]
         for u in np.unique(v[blind]):
             ks = blind[v[blind] == u]
             for k, w in zip(ks, self.paths.paths(self.centres[u], points[ks])):

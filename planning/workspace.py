@@ -82,7 +82,8 @@ class Workspace:
             return
         gap = min(
             float(shapely.distance(pt, self.area.boundary)),
-            float(shapely.distance(pt, self.obstacle_union_original)) if len(self.obstacles)
+            float(shapely.distance(pt, self.obstacle_union_original))
+            if len(self.obstacles)
             else math.inf,
         )
         raise InputError(

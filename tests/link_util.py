@@ -185,12 +185,33 @@ class Ground:
         out.source = self.source
         return out
 
-    def item(self, seq: int, command: int = 16, frame: int = 3, lat: float = 36.001,
-             lon: float = 120.121, params: tuple = (0, 0, 0, 0), kind: int = MISSION,
-             alt: float = 20.0):
-        return self(self.mav.mission_item_int_encode(
-            1, 1, seq, frame, command, 0, 1, *params, round(lat * 1e7), round(lon * 1e7), alt, kind,
-        ))
+    def item(
+        self,
+        seq: int,
+        command: int = 16,
+        frame: int = 3,
+        lat: float = 36.001,
+        lon: float = 120.121,
+        params: tuple = (0, 0, 0, 0),
+        kind: int = MISSION,
+        alt: float = 20.0,
+    ):
+        return self(
+            self.mav.mission_item_int_encode(
+                1,
+                1,
+                seq,
+                frame,
+                command,
+                0,
+                1,
+                *params,
+                round(lat * 1e7),
+                round(lon * 1e7),
+                alt,
+                kind,
+            )
+        )
 
 
 def autopilot(name: str = "ardupilot", home=None, loss: float = 0.0):
@@ -222,12 +243,15 @@ def fly_for(ap, seconds: float) -> None:
         ap.missions.poll()
 
 
-def raw_upload(port: int, lats: list[float], timeout: float, ids: tuple[int, int] = GCS) -> int | None:
+def raw_upload(
+    port: int, lats: list[float], timeout: float, ids: tuple[int, int] = GCS
+) -> int | None:
     """Upload waypoints at these latitudes to the vehicle listening on udpin 127.0.0.1:port with
     pymavlink, answering whatever item the vehicle asks for; the MISSION_ACK result (None: none
     within the timeout). Two of these at once are two ground stations on their own sockets."""
-    conn = mavutil().mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=ids[0],
-                                        source_component=ids[1])
+    conn = mavutil().mavlink_connection(
+        f"udpout:127.0.0.1:{port}", source_system=ids[0], source_component=ids[1]
+    )
     deadline = time.monotonic() + timeout
     try:
         while conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.2) is None:
@@ -235,15 +259,33 @@ def raw_upload(port: int, lats: list[float], timeout: float, ids: tuple[int, int
             conn.mav.heartbeat_send(6, 8, 0, 0, 4)  # a ground station: the vehicle learns of us
         conn.mav.mission_count_send(1, 1, len(lats), MISSION)
         while time.monotonic() < deadline:
-            m = conn.recv_match(type=["MISSION_REQUEST", "MISSION_REQUEST_INT", "MISSION_ACK"],
-                                blocking=True, timeout=0.1)
+            m = conn.recv_match(
+                type=["MISSION_REQUEST", "MISSION_REQUEST_INT", "MISSION_ACK"],
+                blocking=True,
+                timeout=0.1,
+            )
             if m is None or (m.target_system, m.target_component) != ids:
                 continue
             if m.get_type() == "MISSION_ACK":
                 return m.type
             if m.seq < len(lats):
-                conn.mav.mission_item_int_send(1, 1, m.seq, 3, 16, 0, 1, 0, 0, 0, 0,
-                                               round(lats[m.seq] * 1e7), 1201200000, 20.0, MISSION)
+                conn.mav.mission_item_int_send(
+                    1,
+                    1,
+                    m.seq,
+                    3,
+                    16,
+                    0,
+                    1,
+                    0,
+                    0,
+                    0,
+                    0,
+                    round(lats[m.seq] * 1e7),
+                    1201200000,
+                    20.0,
+                    MISSION,
+                )
         return None
     finally:
         conn.close()

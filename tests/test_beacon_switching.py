@@ -30,7 +30,16 @@ def test_trigger_legs_bridge_only_gaps_shorter_than_the_spacing() -> None:
     broadcast = np.array([1, 1, 0, 1, 0, 0, 1, 0], dtype=bool)
     legs = np.array([5, 5, 3, 5, 6, 6, 5, 1.0])
     on = trigger_legs(broadcast, legs, 10.0)
-    assert on.tolist() == [True, True, True, True, False, False, True, False]  # 3 m bridged, 12 m not
+    assert on.tolist() == [
+        True,
+        True,
+        True,
+        True,
+        False,
+        False,
+        True,
+        False,
+    ]  # 3 m bridged, 12 m not
     assert trigger_legs(broadcast, legs, 0.0).tolist() == broadcast.tolist()
 
 
@@ -38,8 +47,12 @@ def test_flown_corners_are_arcs_tangent_to_both_legs() -> None:
     pts = np.array([[0.0, 0.0], [20.0, 0.0], [20.0, 20.0], [20.0, 21.0]])
     arcs = flown_corners(pts, 2.0)
     np.testing.assert_allclose(arcs[1, [0, -1]], [[18.0, 0.0], [20.0, 2.0]], atol=1e-9)
-    np.testing.assert_allclose(np.hypot(*(arcs[1] - [18.0, 2.0]).T), 2.0)  # quarter circle, radius 2
-    np.testing.assert_allclose(arcs[2, [0, -1]], [[20.0, 19.5], [20.0, 20.5]], atol=1e-9)  # half the short leg
+    np.testing.assert_allclose(
+        np.hypot(*(arcs[1] - [18.0, 2.0]).T), 2.0
+    )  # quarter circle, radius 2
+    np.testing.assert_allclose(
+        arcs[2, [0, -1]], [[20.0, 19.5], [20.0, 20.5]], atol=1e-9
+    )  # half the short leg
     np.testing.assert_allclose(arcs[[0, 3]], np.repeat(pts[[0, 3], None], arcs.shape[1], axis=1))
 
 
@@ -47,9 +60,19 @@ def test_flown_corners_are_arcs_tangent_to_both_legs() -> None:
 def sorties():
     ws = Workspace(AREA, np.array(OBSTACLES, dtype=object), source="synthetic")
     result = plan(ws, PlanOptions(cell_size=20.0, resolution=EVERY))
-    built = build_sorties(SortieContext(result.trajectory, ws, result.graph, FRAME, HOME,
-                                        FlightSettings(), BeaconSettings(every=EVERY), Limits(120),
-                                        firmware="ardupilot"))
+    built = build_sorties(
+        SortieContext(
+            result.trajectory,
+            ws,
+            result.graph,
+            FRAME,
+            HOME,
+            FlightSettings(),
+            BeaconSettings(every=EVERY),
+            Limits(120),
+            firmware="ardupilot",
+        )
+    )
     return result.trajectory, built
 
 
@@ -103,7 +126,10 @@ def test_reported_broadcasts_are_what_the_vehicle_fires(sorties) -> None:
         # every broadcast is fired on a leg flown with the trigger on (arcs: within 2 m of it)
         legs, on, _ = trigger_legs_of(s.mission)
         on_lines = shapely.multilinestrings([np.array(ab) for ab, o in zip(legs, on) if o])
-        lon, lat = np.array([b.lon for b in flight.beacons]), np.array([b.lat for b in flight.beacons])
+        lon, lat = (
+            np.array([b.lon for b in flight.beacons]),
+            np.array([b.lat for b in flight.beacons]),
+        )
         x, y = FRAME.to_local(lon, lat)
         assert shapely.distance(shapely.points(x, y), on_lines).max() <= 2.0
     assert planned > 50

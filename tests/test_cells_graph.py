@@ -27,7 +27,12 @@ def test_paper_scenario_reference_counts(paper_scene_path):
     for l, (e, m, f, loc) in expected.items():
         grid = decompose(ws, l)
         assert grid.counts() == {"empty": e, "mixed": m, "full": f}
-        assert node_counts(ws, grid) == {"total": 300, "useless": 33, "useful": 267, "localizable": loc}
+        assert node_counts(ws, grid) == {
+            "total": 300,
+            "useless": 33,
+            "useful": 267,
+            "localizable": loc,
+        }
 
 
 def test_tolerance_on_the_area_boundary(tmp_path):
@@ -63,7 +68,9 @@ def test_cells_outside_the_area_are_dropped_and_border_cells_mixed(tmp_path):
 
 def test_node_counts(tmp_path):
     nodes = np.array([[10.0, 10.0], [60.0, 10.0], [37.5, 12.5], [90.0, 40.0]])
-    ws = workspace(tmp_path, box(0, 0, 100, 50), [box(50, 0, 75, 25), Point(37.5, 12.5).buffer(1)], nodes)
+    ws = workspace(
+        tmp_path, box(0, 0, 100, 50), [box(50, 0, 75, 25), Point(37.5, 12.5).buffer(1)], nodes
+    )
     grid = decompose(ws, 25)
     assert node_counts(ws, grid) == {"total": 4, "useless": 2, "useful": 2, "localizable": 2}
 
@@ -122,9 +129,11 @@ def test_diagonal_edges_only_through_corners_clear_of_obstacles_and_fence(tmp_pa
     notch of the area whose tip is the corner."""
     area = box(0, 0, 200, 100).difference(box(175, 75, 200, 100))  # notch tip (175, 75)
     obstacles = [
-        box(48, 48, 50, 50), box(50, 50, 52, 52),  # pinch at (50, 50)
+        box(48, 48, 50, 50),
+        box(50, 50, 52, 52),  # pinch at (50, 50)
         box(148, 48, 150, 50),  # touches (150, 50) from its south-west cell only
-        box(76, 26, 78, 28), box(122, 72, 124, 74),  # mixed cells around (100, 50) and (125, 50)
+        box(76, 26, 78, 28),
+        box(122, 72, 124, 74),  # mixed cells around (100, 50) and (125, 50)
     ]
     ws = workspace(tmp_path, area, obstacles)
     grid = decompose(ws, 25)

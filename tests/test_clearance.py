@@ -281,10 +281,19 @@ def test_random_aligned_scenes_keep_the_clearance_and_cover_every_empty_cell(cas
         raise
     home = result.grid.centres(result.trajectory.cells[:1])[0]
     beacon = BeaconSettings(every=RESOLUTION)
-    sorties = build_sorties(SortieContext(
-        result.trajectory, ws, result.graph, frame, tuple(home), FlightSettings(), beacon,
-        Limits(max_items=650), firmware="ardupilot",
-    ))
+    sorties = build_sorties(
+        SortieContext(
+            result.trajectory,
+            ws,
+            result.graph,
+            frame,
+            tuple(home),
+            FlightSettings(),
+            beacon,
+            Limits(max_items=650),
+            firmware="ardupilot",
+        )
+    )
     obstacles = shapely.union_all(boxes)
     lit = []
     for s in sorties:

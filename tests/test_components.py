@@ -80,8 +80,16 @@ def test_courtyard_is_listed_as_a_pocket(tmp_path: Path, capsys) -> None:
     assert not np.isin(res.trajectory.cells, [44, 45, 54, 55]).any()  # the courtyard's cells
     # The same through `plan`: the pocket's lat/lon, back in metres, is the courtyard's centre.
     path = write_scene(tmp_path / "yard.geojson", box(0, 0, 100, 100), WALLS)
-    report = _plan_cli(capsys, str(path), "--cell-size", "10", "--clearance", "0",
-                       "-o", str(tmp_path / "yard.plan"))
+    report = _plan_cli(
+        capsys,
+        str(path),
+        "--cell-size",
+        "10",
+        "--clearance",
+        "0",
+        "-o",
+        str(tmp_path / "yard.plan"),
+    )
     (p,) = report["components"]["pockets"]
     lat, lon = p["lat_lon"]
     x, y = LocalFrame(36.0, 120.12).to_local(np.array([lon]), np.array([lat]))
@@ -98,8 +106,19 @@ def test_only_an_area_with_nothing_reachable_is_refused(tmp_path: Path, capsys) 
 def test_mumbai_plans_with_pockets_listed(tmp_path: Path, capsys) -> None:
     out = tmp_path / "mumbai.plan"
     report = _plan_cli(
-        capsys, str(MUMBAI), "--area-from-bounds", "30", "--cell-size", "10", "--clearance", "0",
-        "--min-pocket", "500", "--no-fence", "-o", str(out),  # the fence: tests/test_fence.py
+        capsys,
+        str(MUMBAI),
+        "--area-from-bounds",
+        "30",
+        "--cell-size",
+        "10",
+        "--clearance",
+        "0",
+        "--min-pocket",
+        "500",
+        "--no-fence",
+        "-o",
+        str(out),  # the fence: tests/test_fence.py
     )
     comps = report["components"]
     assert comps["planned"] >= 2 and comps["pockets"]
@@ -119,8 +138,11 @@ def test_mumbai_plans_with_pockets_listed(tmp_path: Path, capsys) -> None:
 
 def _scene_with_home(tmp_path: Path, home_xy: tuple[float, float] | None) -> Path:
     """The wall scene of test_mission_sorties, with a home point (metres, area centred at 0)."""
-    path = write_scene(tmp_path / "field.geojson", box(-150, -100, 150, 100),
-                       [box(-45, -100, -35, 55), box(60, -30, 90, 10)])
+    path = write_scene(
+        tmp_path / "field.geojson",
+        box(-150, -100, 150, 100),
+        [box(-45, -100, -35, 55), box(60, -30, 90, 10)],
+    )
     if home_xy is not None:
         doc = json.loads(path.read_text())
         lon, lat = LocalFrame(36.0, 120.12).to_wgs84(np.array([home_xy[0]]), np.array([home_xy[1]]))
@@ -143,8 +165,11 @@ def test_home_outside_the_area_plans_with_the_fence_covering_it(tmp_path: Path, 
     assert len(inclusion) == 1 and inclusion[0].contains(shapely.Point(lon, lat))
     exclusion = [r for inside, r in rings if not inside]
     assert not any(e.contains(shapely.Point(lon, lat)) for e in exclusion)
-    positions = [(it["params"][5], it["params"][4]) for it in doc["mission"]["items"]
-                 if it.get("command") == 16]
+    positions = [
+        (it["params"][5], it["params"][4])
+        for it in doc["mission"]["items"]
+        if it.get("command") == 16
+    ]
     fenced = inclusion[0].buffer(1e-7)  # about a centimetre: the area tolerance of the cells
     assert all(fenced.covers(shapely.Point(p)) for p in positions)
 
@@ -153,8 +178,18 @@ def test_default_home_is_stable_and_inside_the_area(tmp_path: Path, capsys) -> N
     path = _scene_with_home(tmp_path, None)
     homes = set()
     for size, planner in (("25", "greedy"), ("20", "dfs"), ("50", "aca")):
-        report = _plan_cli(capsys, str(path), "--cell-size", size, "--planner", planner,
-                           "-o", str(tmp_path / f"f{size}.plan"), "--max-items", "2000")
+        report = _plan_cli(
+            capsys,
+            str(path),
+            "--cell-size",
+            size,
+            "--planner",
+            planner,
+            "-o",
+            str(tmp_path / f"f{size}.plan"),
+            "--max-items",
+            "2000",
+        )
         homes.add(tuple(round(v, 9) for v in report["mission"]["home"]))
     assert len(homes) == 1
     scene = load_scene(path)

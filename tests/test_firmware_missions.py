@@ -183,7 +183,9 @@ def test_rally_file_reads_back_in_pymavlink(tmp_path: Path) -> None:
 
     lat, lon = 36.0012345, 120.1198765
     mission = plan_mission(EXAMPLE, MissionOptions(PlanOptions(cell_size=50, resolution=50)))
-    one = dataclasses.replace(mission.missions[0], rally=((lat, lon, 25.0), (lat + 1e-3, lon, 30.5)))
+    one = dataclasses.replace(
+        mission.missions[0], rally=((lat, lon, 25.0), (lat + 1e-3, lon, 30.5))
+    )
     path = tmp_path / "r.ral"
     path.write_text(dumps_rally(one))
     legacy = mavwp.MAVRallyLoader()
@@ -234,10 +236,13 @@ def test_home_altitude_comes_from_the_option_then_the_home_point(tmp_path: Path,
     assert "warning" not in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("coords, message", [
-    ([120.1201, 36.0001, "high"], "altitude 'high' is not numeric"),
-    ([120.1201, 36.0001, None], "altitude None is not numeric"),
-])
+@pytest.mark.parametrize(
+    "coords, message",
+    [
+        ([120.1201, 36.0001, "high"], "altitude 'high' is not numeric"),
+        ([120.1201, 36.0001, None], "altitude None is not numeric"),
+    ],
+)
 def test_a_bad_home_altitude_is_bad_input_naming_the_file(tmp_path, coords, message) -> None:
     path = _scene_with_home(tmp_path, coords)
     with pytest.raises(InputError, match=message) as exc:
@@ -257,15 +262,22 @@ def test_a_px4_mission_uploads_to_the_px4_vehicle(written, tmp_path, capsys) -> 
     text = written["px4"].with_suffix(".plan").read_text()
     doc = json.loads(text)
     doc["mission"]["items"][-1] = {  # end with RTL, the item PX4 refused in frame 3
-        **doc["mission"]["items"][-1], "command": 20, "frame": 2, "params": [0.0] * 7}
+        **doc["mission"]["items"][-1],
+        "command": 20,
+        "frame": 2,
+        "params": [0.0] * 7,
+    }
     for key in ("AltitudeMode", "Altitude", "AMSLAltAboveTerrain"):
         doc["mission"]["items"][-1].pop(key, None)
     plan.write_text(json.dumps(doc))
     port = free_udp_port()
     home = "{:.7f},{:.7f},{}".format(*doc["mission"]["plannedHomePosition"])
-    with sim_vehicle(tmp_path, "--connect", f"udpout:127.0.0.1:{port}", "--autopilot", "px4",
-                     "--home", home):
-        rc = main(["upload", str(plan), "--connect", f"udpin://127.0.0.1:{port}", "--timeout", "30"])
+    with sim_vehicle(
+        tmp_path, "--connect", f"udpout:127.0.0.1:{port}", "--autopilot", "px4", "--home", home
+    ):
+        rc = main(
+            ["upload", str(plan), "--connect", f"udpin://127.0.0.1:{port}", "--timeout", "30"]
+        )
         assert rc == 0, capsys.readouterr().err
         held = as_tuples(download(port, 20))
     assert held == expected_items(plan, firmware="px4")

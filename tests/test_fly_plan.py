@@ -95,7 +95,9 @@ def test_the_estimate_follows_the_planner_and_the_simulated_flight(split_plan) -
 # --- simulate BASE --------------------------------------------------------------------------
 
 
-def test_simulate_flies_every_sortie_in_order_and_reports_each(split_plan, tmp_path, capsys) -> None:
+def test_simulate_flies_every_sortie_in_order_and_reports_each(
+    split_plan, tmp_path, capsys
+) -> None:
     base, planned = split_plan
     tlog = tmp_path / "flight.tlog"
     assert main(["simulate", str(base), "--json", "--tlog", str(tlog)]) == 0
@@ -115,9 +117,9 @@ def test_simulate_flies_every_sortie_in_order_and_reports_each(split_plan, tmp_p
     assert result["items_reached"] == result["items"] == sum(s["items"] for s in sorties)
     assert main(["simulate", str(base)]) == 0
     text = capsys.readouterr().out
-    assert [f"sortie {k} of {len(files)}:" in text for k in range(1, len(files) + 1)] == [True] * len(
-        files
-    )
+    assert [f"sortie {k} of {len(files)}:" in text for k in range(1, len(files) + 1)] == [
+        True
+    ] * len(files)
     assert f"all {len(files)} sorties ({len(files) - 1} battery swaps)" in text
 
 
@@ -135,16 +137,10 @@ def _nav_positions(path: Path) -> np.ndarray:
 
 @pytest.mark.timeout(240)
 def test_upload_flies_every_sortie_and_the_log_covers_every_sortie(
-    split_plan, tmp_path, capsys, request
+    split_plan, tmp_path, capsys
 ) -> None:
     base, _ = split_plan
     firmware = read_mission(find_sortie_files(str(base))[0]).firmware
-    if firmware == "ardupilot":
-        request.applymarker(pytest.mark.xfail(
-            strict=True,
-            reason="sim-vehicle denies BRAKE (issue 9 item 5), which MAVSDK's arm asks for on "
-                   "ArduPilot in AUTO, the mode the first sortie ends in",
-        ))  # fmt: skip
     files = find_sortie_files(str(base))
     port = free_udp_port()
     tlog = tmp_path / "vehicle.tlog"

@@ -34,7 +34,10 @@ def _mission(firmware: str = "ardupilot") -> Mission:
     )
     fence = (
         FencePolygon(((lat, lon), (lat + 0.01, lon), (lat + 0.01, lon + 0.01)), True),
-        FencePolygon(((lat + 0.001, lon + 0.001), (lat + 0.002, lon + 0.001), (lat + 0.002, lon + 0.002)), False),
+        FencePolygon(
+            ((lat + 0.001, lon + 0.001), (lat + 0.002, lon + 0.001), (lat + 0.002, lon + 0.002)),
+            False,
+        ),
     )
     return Mission(items, (lat, lon, 12.5), firmware, fence=fence, rally=((lat, lon, 30.0),))
 
@@ -44,11 +47,18 @@ def test_plan_document_has_the_fields_qgc_and_mavsdk_require(tmp_path: Path) -> 
     assert doc["fileType"] == "Plan" and doc["version"] == 1 and type(doc["version"]) is int
     m = doc["mission"]
     assert m["version"] == 2 and type(m["version"]) is int
-    assert m["firmwareType"] == 3 and m["plannedHomePosition"] == [36.001234567891, 120.123456789012, 12.5]
+    assert m["firmwareType"] == 3 and m["plannedHomePosition"] == [
+        36.001234567891,
+        120.123456789012,
+        12.5,
+    ]
     assert [it["doJumpId"] for it in m["items"]] == list(range(1, 8))
     assert all(len(it["params"]) == 7 for it in m["items"])
     assert doc["geoFence"]["version"] == 2 and len(doc["geoFence"]["polygons"]) == 2
-    assert doc["rallyPoints"] == {"version": 2, "points": [[36.001234567891, 120.123456789012, 30.0]]}
+    assert doc["rallyPoints"] == {
+        "version": 2,
+        "points": [[36.001234567891, 120.123456789012, 30.0]],
+    }
     assert json.loads(dumps_plan(_mission("px4")))["mission"]["firmwareType"] == 12
 
 
@@ -121,8 +131,12 @@ def test_read_qgc_survey_complex_item(tmp_path: Path) -> None:
     simple = doc["mission"]["items"]
     doc["mission"]["items"] = [
         simple[0],
-        {"type": "ComplexItem", "complexItemType": "survey", "version": 5,
-         "TransectStyleComplexItem": {"Items": simple[1:4]}},
+        {
+            "type": "ComplexItem",
+            "complexItemType": "survey",
+            "version": 5,
+            "TransectStyleComplexItem": {"Items": simple[1:4]},
+        },
         *simple[4:],
     ]
     (tmp_path / "survey.plan").write_text(json.dumps(doc))
@@ -148,7 +162,9 @@ def test_mavsdk_refusal_is_one_line(tmp_path: Path) -> None:
     doc["version"] = 1.5
     (tmp_path / "bad.plan").write_text(json.dumps(doc))
     with offline_mission_raw() as mission_raw:
-        with pytest.raises(InputError, match=r"bad\.plan: MAVSDK refuses this \.plan: FAILED_TO_PARSE"):
+        with pytest.raises(
+            InputError, match=r"bad\.plan: MAVSDK refuses this \.plan: FAILED_TO_PARSE"
+        ):
             import_plan(mission_raw, tmp_path / "bad.plan")
 
 
@@ -168,12 +184,27 @@ def _plan_with(tmp_path: Path, edit) -> Path:
         (lambda d: d.update(fileType="Survey"), r"fileType is not 'Plan'"),
         (lambda d: d["mission"].update(version=1), r"mission: version 1 is not supported"),
         (lambda d: d["mission"].pop("plannedHomePosition"), r"plannedHomePosition' is missing"),
-        (lambda d: d["mission"]["items"][3]["params"].pop(), r"mission item 3: 'params' has 6 values"),
-        (lambda d: d["mission"]["items"][3]["params"].__setitem__(4, 95.0), r"mission item 3: latitude 95"),
+        (
+            lambda d: d["mission"]["items"][3]["params"].pop(),
+            r"mission item 3: 'params' has 6 values",
+        ),
+        (
+            lambda d: d["mission"]["items"][3]["params"].__setitem__(4, 95.0),
+            r"mission item 3: latitude 95",
+        ),
         (lambda d: d["mission"]["items"][2].update(command="206"), r"mission item 2: 'command'"),
-        (lambda d: d["mission"]["items"][1].update(type="Fancy"), r"mission item 1: item type 'Fancy' is not SimpleItem"),
-        (lambda d: d["mission"]["items"][1]["params"].__setitem__(0, "x"), r"item 1: param 1: 'x' is not"),
-        (lambda d: d["geoFence"]["polygons"][1]["polygon"][2].pop(), r"geoFence polygon 1: vertex 2"),
+        (
+            lambda d: d["mission"]["items"][1].update(type="Fancy"),
+            r"mission item 1: item type 'Fancy' is not SimpleItem",
+        ),
+        (
+            lambda d: d["mission"]["items"][1]["params"].__setitem__(0, "x"),
+            r"item 1: param 1: 'x' is not",
+        ),
+        (
+            lambda d: d["geoFence"]["polygons"][1]["polygon"][2].pop(),
+            r"geoFence polygon 1: vertex 2",
+        ),
     ],
 )
 def test_bad_plan_names_file_and_item(tmp_path: Path, edit, message: str) -> None:
@@ -191,12 +222,22 @@ def test_bad_plan_names_file_and_item(tmp_path: Path, edit, message: str) -> Non
         ("{not json", r"not a \.plan: invalid JSON"),
         ("QGC WPL 100\n", r"not a QGC WPL 110 file"),
         ("QGC WPL 110\n", r"no home line"),
-        ("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t36\t120\t5\t1\n1\t0\t3\t16\t0\t0\t0\n", r"line 3: .*7 values"),
-        ("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t36\t120\t5\t1\n1\t0\t3\t16\t0\t0\t0\t0\tabc\t120\t5\t1\n",
-         r"line 3: could not convert"),
-        ("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t36\t190\t5\t1\n", r"item 0 \(home\): latitude 36.0 / longitude 190"),
-        ("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t36\t120\t5\t1\n1\t0\t3\t16\t0\t0\t0\t0\tnan\t120\t5\t1\n",
-         r"item 1: position .* not finite"),
+        (
+            "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t36\t120\t5\t1\n1\t0\t3\t16\t0\t0\t0\n",
+            r"line 3: .*7 values",
+        ),
+        (
+            "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t36\t120\t5\t1\n1\t0\t3\t16\t0\t0\t0\t0\tabc\t120\t5\t1\n",
+            r"line 3: could not convert",
+        ),
+        (
+            "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t36\t190\t5\t1\n",
+            r"item 0 \(home\): latitude 36.0 / longitude 190",
+        ),
+        (
+            "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t36\t120\t5\t1\n1\t0\t3\t16\t0\t0\t0\t0\tnan\t120\t5\t1\n",
+            r"item 1: position .* not finite",
+        ),
     ],
 )
 def test_bad_mission_text_is_one_line(tmp_path: Path, text: str, message: str) -> None:
@@ -222,14 +263,21 @@ def test_items_with_an_altitude_carry_qgc_altitude_keys() -> None:
     keys = {"AltitudeMode", "Altitude", "AMSLAltAboveTerrain"}
     for it in doc["mission"]["items"]:
         if it["frame"] == FRAME_GLOBAL_RELATIVE_ALT:
-            assert (it["AltitudeMode"], it["Altitude"], it["AMSLAltAboveTerrain"]) == (1, it["params"][6], None)
+            assert (it["AltitudeMode"], it["Altitude"], it["AMSLAltAboveTerrain"]) == (
+                1,
+                it["params"][6],
+                None,
+            )
         else:
             assert not keys & set(it)
     assert doc["mission"]["globalPlanAltitudeMode"] == 1
     mixed = _mission()
     amsl = MissionItem(16, 0, (0, 0, 0, 0, 36.0, 120.0, 80.0))
     doc = json.loads(dumps_plan(Mission((*mixed.items, amsl), mixed.home)))
-    assert doc["mission"]["items"][-1]["AltitudeMode"] == 2 and doc["mission"]["globalPlanAltitudeMode"] == 0
+    assert (
+        doc["mission"]["items"][-1]["AltitudeMode"] == 2
+        and doc["mission"]["globalPlanAltitudeMode"] == 0
+    )
 
 
 def test_nan_yaw_is_written_as_dotnet_spells_it_and_reads_back(tmp_path: Path) -> None:
@@ -247,6 +295,10 @@ def test_fence_file_has_the_return_point_then_every_vertex() -> None:
     mission = _mission()
     rows = [line.split("\t") for line in dumps_fence(mission).splitlines()[1:]]
     assert all(len(r) == 12 for r in rows) and [int(r[0]) for r in rows] == list(range(len(rows)))
-    assert rows[0][3] == "5000" and (float(rows[0][8]), float(rows[0][9])) == pytest.approx(mission.home[:2])
-    assert [(r[3], r[4]) for r in rows[1:]] == [("5001", "3.00000000")] * 3 + [("5002", "3.00000000")] * 3
+    assert rows[0][3] == "5000" and (float(rows[0][8]), float(rows[0][9])) == pytest.approx(
+        mission.home[:2]
+    )
+    assert [(r[3], r[4]) for r in rows[1:]] == [("5001", "3.00000000")] * 3 + [
+        ("5002", "3.00000000")
+    ] * 3
     assert dumps_fence(Mission(mission.items, mission.home)) is None

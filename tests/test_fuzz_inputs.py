@@ -33,7 +33,9 @@ OLD = "old output\n"
 
 
 def bad(ext: str) -> list[Path]:
-    return sorted(p for p in BAD_INPUTS.glob(f"*.{ext}") if not p.name.startswith(("base", "clean")))
+    return sorted(
+        p for p in BAD_INPUTS.glob(f"*.{ext}") if not p.name.startswith(("base", "clean"))
+    )
 
 
 def refused(capsys, *argv: str) -> str:
@@ -58,14 +60,26 @@ def outputs(tmp_path: Path) -> Path:
 
 def kept(out: Path) -> None:
     assert sorted(p.name for p in out.iterdir()) == [
-        "area.plan", "area.waypoints", "area_1.plan", "area_2.plan"
+        "area.plan",
+        "area.waypoints",
+        "area_1.plan",
+        "area_2.plan",
     ]
     assert all(p.read_text() == OLD for p in out.iterdir())
 
 
 def plan_refused(capsys, outputs: Path, scene: Path | str, *options: str) -> str:
-    line = refused(capsys, "plan", str(scene), "-o", str(outputs / "area.plan"),
-                   "--format", "plan", "waypoints", *options)
+    line = refused(
+        capsys,
+        "plan",
+        str(scene),
+        "-o",
+        str(outputs / "area.plan"),
+        "--format",
+        "plan",
+        "waypoints",
+        *options,
+    )
     kept(outputs)
     return line
 
@@ -107,8 +121,10 @@ def test_a_mission_over_65535_items_is_refused_when_read(fmt: str, capsys, tmp_p
         path.write_text(json.dumps(doc))
     else:
         line = "1\t0\t3\t16\t0\t0\t0\t0\t36.0001\t120.12\t20\t1"
-        path.write_text("\n".join(["QGC WPL 110", "0\t1\t0\t16\t0\t0\t0\t0\t36\t120.12\t0\t1",
-                                   *[line] * n]) + "\n")
+        path.write_text(
+            "\n".join(["QGC WPL 110", "0\t1\t0\t16\t0\t0\t0\t0\t36\t120.12\t0\t1", *[line] * n])
+            + "\n"
+        )
     assert "65535" in refused(capsys, "simulate", str(path))
 
 
@@ -127,8 +143,10 @@ def replay_json(capsys, *argv: str) -> dict:
     return json.loads(out)
 
 
-@pytest.mark.parametrize("name, counter", [("timestamp_max.tlog", "ignored_bad_time"),
-                                           ("latitude_200.tlog", "ignored_bad_position")])
+@pytest.mark.parametrize(
+    "name, counter",
+    [("timestamp_max.tlog", "ignored_bad_time"), ("latitude_200.tlog", "ignored_bad_position")],
+)
 def test_a_corrupt_record_is_left_out_of_a_clean_audit(name: str, counter: str, capsys) -> None:
     clean = replay_json(capsys, str(CLEAN_LOG))
     r = replay_json(capsys, str(BAD_INPUTS / name))
@@ -137,8 +155,9 @@ def test_a_corrupt_record_is_left_out_of_a_clean_audit(name: str, counter: str, 
 
 
 @pytest.mark.parametrize("cut", [1, 2, 3, 5, 7, 8, 11, 13, 17, 19])
-def test_a_log_cut_at_its_front_is_read_from_its_next_whole_record(cut: int, capsys,
-                                                                   tmp_path: Path) -> None:
+def test_a_log_cut_at_its_front_is_read_from_its_next_whole_record(
+    cut: int, capsys, tmp_path: Path
+) -> None:
     """300 kB from the middle of the real flight, starting `cut` bytes into a record."""
     data = ARDUPILOT_TLOG.read_bytes()[1_000_000:1_300_000]
     whole = tmp_path / "whole.tlog"
@@ -146,7 +165,9 @@ def test_a_log_cut_at_its_front_is_read_from_its_next_whole_record(cut: int, cap
     r0 = replay_json(capsys, str(whole))
     start = 1_000_000
     cut_log = tmp_path / "cut.tlog"
-    cut_log.write_bytes(ARDUPILOT_TLOG.read_bytes()[start + r0["skipped_bytes"] + cut: start + 300_000])
+    cut_log.write_bytes(
+        ARDUPILOT_TLOG.read_bytes()[start + r0["skipped_bytes"] + cut : start + 300_000]
+    )
     r = replay_json(capsys, str(cut_log))
     assert r["skipped_bytes"] > 0 and r["clean"]
     assert r0["messages"] - 2 <= r["messages"] < r0["messages"]  # the torn record, at most
@@ -184,8 +205,12 @@ def _number_options() -> list[tuple[str, str, str]]:
 
 
 NUMBER_OPTIONS = _number_options()
-FIRST_ARGUMENT = {"plan": [str(BASE_SCENE)], "simulate": [str(BASE_PLAN)],
-                  "replay": [str(CLEAN_LOG)], "sim-vehicle": []}
+FIRST_ARGUMENT = {
+    "plan": [str(BASE_SCENE)],
+    "simulate": [str(BASE_PLAN)],
+    "replay": [str(CLEAN_LOG)],
+    "sim-vehicle": [],
+}
 
 
 def _not_numbers(kind: str) -> list[str]:
@@ -193,14 +218,17 @@ def _not_numbers(kind: str) -> list[str]:
         return ["iter_max=nan", "iter_max=inf"]
     if kind in ("int", "non_negative_int") or "id" in kind:
         return ["nan", "1.5", "1e999"]
-    return ["nan", "inf", "-inf", "1e999", "nan,0", "0,inf"][: 6 if "," in kind or kind in
-                                                            ("wind_vector", "numbers") else 4]
+    return ["nan", "inf", "-inf", "1e999", "nan,0", "0,inf"][
+        : 6 if "," in kind or kind in ("wind_vector", "numbers") else 4
+    ]
 
 
-@pytest.mark.parametrize("command, option, kind", NUMBER_OPTIONS,
-                         ids=[f"{c} {o}" for c, o, _ in NUMBER_OPTIONS])
-def test_nan_and_infinity_are_refused_by_every_number_option(command: str, option: str, kind: str,
-                                                              capsys, outputs: Path) -> None:
+@pytest.mark.parametrize(
+    "command, option, kind", NUMBER_OPTIONS, ids=[f"{c} {o}" for c, o, _ in NUMBER_OPTIONS]
+)
+def test_nan_and_infinity_are_refused_by_every_number_option(
+    command: str, option: str, kind: str, capsys, outputs: Path
+) -> None:
     for text in _not_numbers(kind):
         extra = ["-o", str(outputs / "area.plan")] if command == "plan" else []
         if command == "plan" and option == "--planner-param":
@@ -210,27 +238,32 @@ def test_nan_and_infinity_are_refused_by_every_number_option(command: str, optio
         kept(outputs)
 
 
-@pytest.mark.parametrize("options, said", [
-    (["--tolerance", "1e6"], "tolerance 1e+06 m is more than 0.1 of the 25 m cell size"),
-    (["--altitude", "100000"], "--allow-high"),
-    (["--altitude", "121"], "above the 120 m ceiling"),
-    (["--speed", "1000"], "above the 20 m/s"),
-    (["--script-id", "-1"], "--script-id"),
-    (["--cell-size", "1e-3"], "cells at 0.001 m"),
-    (["--cell-size", "1e-300"], "inf cells at 1e-300 m"),
-    (["--resolution", "0.01"], "beacon broadcasts, one every 0.01 m"),
-    (["--max-cells", "10"], "(limit 10, --max-cells)"),
-    (["--endurance", "0.01", "--max-sorties", "3"], "(limit 3, --max-sorties)"),
-    (["--resolution", "0.05", "--beacon-every", "0.01", "--max-points", "1e5"], "broadcasts"),
-    (["--max-points", "0.5"], "--max-points"),
-])
-def test_out_of_range_plan_options_are_refused(options: list[str], said: str, capsys,
-                                               outputs: Path) -> None:
+@pytest.mark.parametrize(
+    "options, said",
+    [
+        (["--tolerance", "1e6"], "tolerance 1e+06 m is more than 0.1 of the 25 m cell size"),
+        (["--altitude", "100000"], "--allow-high"),
+        (["--altitude", "121"], "above the 120 m ceiling"),
+        (["--speed", "1000"], "above the 20 m/s"),
+        (["--script-id", "-1"], "--script-id"),
+        (["--cell-size", "1e-3"], "cells at 0.001 m"),
+        (["--cell-size", "1e-300"], "inf cells at 1e-300 m"),
+        (["--resolution", "0.01"], "beacon broadcasts, one every 0.01 m"),
+        (["--max-cells", "10"], "(limit 10, --max-cells)"),
+        (["--endurance", "0.01", "--max-sorties", "3"], "(limit 3, --max-sorties)"),
+        (["--resolution", "0.05", "--beacon-every", "0.01", "--max-points", "1e5"], "broadcasts"),
+        (["--max-points", "0.5"], "--max-points"),
+    ],
+)
+def test_out_of_range_plan_options_are_refused(
+    options: list[str], said: str, capsys, outputs: Path
+) -> None:
     assert said in plan_refused(capsys, outputs, BASE_SCENE, *options)
 
 
-def test_a_50_km_square_at_5_m_is_refused_with_its_estimate(capsys, outputs: Path,
-                                                            tmp_path: Path) -> None:
+def test_a_50_km_square_at_5_m_is_refused_with_its_estimate(
+    capsys, outputs: Path, tmp_path: Path
+) -> None:
     square = write_scene(tmp_path / "square.geojson", shapely.box(0, 0, 50_000, 50_000))
     line = plan_refused(capsys, outputs, square, "--cell-size", "5")
     assert "1e8 cells at 5 m" in line and "GB" in line and "--max-cells" in line
@@ -266,28 +299,41 @@ def test_altitude_above_the_ceiling_plans_with_allow_high(capsys, tmp_path: Path
     assert max(it["params"][6] for it in items if it["frame"] == 3) == 150
 
 
-@pytest.mark.parametrize("command, options", [
-    ("sim-vehicle", ["--wind", "nan,0"]),
-    ("sim-vehicle", ["--gps-noise", "nan"]),
-    ("sim-vehicle", ["--speed", "1e9"]),
-    ("sim-vehicle", ["--home", "1,2,1e308"]),
-    ("sim-vehicle", ["--connect", "udpout:no-such-host.invalid:14550"]),
-    ("simulate", [str(BASE_PLAN), "--speed", "1e9"]),
-    ("simulate", [str(BASE_PLAN), "--wind", "1e9,0"]),
-])
-def test_vehicle_options_are_refused_before_any_flight(command: str, options: list[str],
-                                                       capsys) -> None:
+@pytest.mark.parametrize(
+    "command, options",
+    [
+        ("sim-vehicle", ["--wind", "nan,0"]),
+        ("sim-vehicle", ["--gps-noise", "nan"]),
+        ("sim-vehicle", ["--speed", "1e9"]),
+        ("sim-vehicle", ["--home", "1,2,1e308"]),
+        ("sim-vehicle", ["--connect", "udpout:no-such-host.invalid:14550"]),
+        ("simulate", [str(BASE_PLAN), "--speed", "1e9"]),
+        ("simulate", [str(BASE_PLAN), "--wind", "1e9,0"]),
+    ],
+)
+def test_vehicle_options_are_refused_before_any_flight(
+    command: str, options: list[str], capsys
+) -> None:
     refused(capsys, command, *options)
 
 
 # --- mutations ---------------------------------------------------------------------------------
 
 _LEAVES = st.one_of(
-    st.none(), st.booleans(), st.integers(-10**30, 10**30), st.text(max_size=8),
-    st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([10**400, -1e308, 200.0]),
+    st.none(),
+    st.booleans(),
+    st.integers(-(10**30), 10**30),
+    st.text(max_size=8),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from([10**400, -1e308, 200.0]),
 )
-_VALUES = st.recursive(_LEAVES, lambda inner: st.lists(inner, max_size=3)
-                       | st.dictionaries(st.text(max_size=5), inner, max_size=3), max_leaves=6)
+_VALUES = st.recursive(
+    _LEAVES,
+    lambda inner: (
+        st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=5), inner, max_size=3)
+    ),
+    max_leaves=6,
+)
 
 
 def _paths(doc: object, at: tuple = ()) -> list[tuple]:
@@ -322,9 +368,12 @@ def _dumps(doc: object) -> str:
 
 SCENE_DOC = json.loads(BASE_SCENE.read_text())
 PLAN_DOC = json.loads(BASE_PLAN.read_text())
-FUZZ = settings(max_examples=120, deadline=None, derandomize=True,
-                suppress_health_check=[HealthCheck.function_scoped_fixture,
-                                       HealthCheck.too_slow])
+FUZZ = settings(
+    max_examples=120,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
 
 
 def _one_line_or_read(read, text: str) -> None:
@@ -364,5 +413,7 @@ WAYPOINTS = (BAD_INPUTS / "altitude_1e308.waypoints").read_text().replace("1e308
 @FUZZ
 @given(st.integers(0, len(WAYPOINTS) - 1), st.text(max_size=12))
 def test_mutated_waypoints_read_or_are_refused_in_one_line(at: int, text: str) -> None:
-    _one_line_or_read(lambda t: parse_waypoints(t, "mutated.waypoints"),
-                      WAYPOINTS[:at] + text + WAYPOINTS[at + 1:])
+    _one_line_or_read(
+        lambda t: parse_waypoints(t, "mutated.waypoints"),
+        WAYPOINTS[:at] + text + WAYPOINTS[at + 1 :],
+    )

@@ -30,7 +30,9 @@ def write(tmp_path, doc, name="s.geojson"):
 
 
 def test_roles_area_obstacles_nodes_home(tmp_path):
-    inner = [[[0.0002, 0.0002], [0.0004, 0.0002], [0.0004, 0.0004], [0.0002, 0.0004], [0.0002, 0.0002]]]
+    inner = [
+        [[0.0002, 0.0002], [0.0004, 0.0002], [0.0004, 0.0004], [0.0002, 0.0004], [0.0002, 0.0002]]
+    ]
     doc = fc(
         poly(SQUARE, role="area"),
         poly(inner, role="obstacle"),
@@ -51,7 +53,13 @@ def test_single_unlabelled_polygon_is_the_area(tmp_path):
 
 
 def test_area_holes_become_obstacles(tmp_path):
-    hole = [[0.0002, 0.0002], [0.0002, 0.0004], [0.0004, 0.0004], [0.0004, 0.0002], [0.0002, 0.0002]]
+    hole = [
+        [0.0002, 0.0002],
+        [0.0002, 0.0004],
+        [0.0004, 0.0004],
+        [0.0004, 0.0002],
+        [0.0002, 0.0002],
+    ]
     s = load_scene(write(tmp_path, fc(poly(SQUARE + [hole], role="area"))))
     assert len(s.area.interiors) == 0
     assert len(s.obstacles) == 1
@@ -91,7 +99,9 @@ def test_nan_literal_refused(tmp_path):
 
 
 def test_fix_geometry_repairs_a_bowtie_and_says_so(tmp_path):
-    bowtie = [[[0.0002, 0.0002], [0.0004, 0.0004], [0.0004, 0.0002], [0.0002, 0.0004], [0.0002, 0.0002]]]
+    bowtie = [
+        [[0.0002, 0.0002], [0.0004, 0.0004], [0.0004, 0.0002], [0.0002, 0.0004], [0.0002, 0.0002]]
+    ]
     p = write(tmp_path, fc(poly(SQUARE, role="area"), poly(bowtie, role="obstacle")))
     s = load_scene(p, fix_geometry=True)
     assert len(s.obstacles) == 2  # the bow tie becomes its two triangles
@@ -131,7 +141,11 @@ def test_area_from_bounds_and_obstacle_files(tmp_path):
     ux0, uy0, ux1, uy1 = union.bounds
     ax0, ay0, ax1, ay1 = area.bounds
     assert (ux0 - ax0, uy0 - ay0, ax1 - ux1, ay1 - uy1) == pytest.approx((30, 30, 30, 30), abs=1e-3)
-    area_file = write(tmp_path, fc(poly([[[-1e-3, -1e-3], [3e-3, -1e-3], [3e-3, 3e-3], [-1e-3, 3e-3], [-1e-3, -1e-3]]])), "a.geojson")
+    area_file = write(
+        tmp_path,
+        fc(poly([[[-1e-3, -1e-3], [3e-3, -1e-3], [3e-3, 3e-3], [-1e-3, 3e-3], [-1e-3, -1e-3]]])),
+        "a.geojson",
+    )
     s2 = load_scene(area_file, obstacle_files=[buildings])
     assert len(s2.obstacles) == 2
 
@@ -143,8 +157,13 @@ def test_mumbai_buildings_load_as_obstacles():
 
 
 def test_antimeridian_area_is_small_and_contiguous(tmp_path):
-    p = write_scene(tmp_path / "am.geojson", box(-300, -200, 300, 200), [box(-20, -20, 20, 20)],
-                    lat0=-16.0, lon0=180.0)
+    p = write_scene(
+        tmp_path / "am.geojson",
+        box(-300, -200, 300, 200),
+        [box(-20, -20, 20, 20)],
+        lat0=-16.0,
+        lon0=180.0,
+    )
     s = load_scene(p)
     frame = s.frame()
     area = frame.geometry_to_local(s.area)
@@ -155,8 +174,28 @@ def test_antimeridian_area_is_small_and_contiguous(tmp_path):
 def test_area_from_bounds_across_the_antimeridian_stays_small(tmp_path):
     """The bounding-box area must be unwrapped like its obstacles, not span the whole globe."""
     d = 5e-4
-    west = poly([[[179.998 - d, 10 - d], [179.998 + d, 10 - d], [179.998 + d, 10 + d], [179.998 - d, 10 + d], [179.998 - d, 10 - d]]])
-    east = poly([[[-179.998 - d, 10 - d], [-179.998 + d, 10 - d], [-179.998 + d, 10 + d], [-179.998 - d, 10 + d], [-179.998 - d, 10 - d]]])
+    west = poly(
+        [
+            [
+                [179.998 - d, 10 - d],
+                [179.998 + d, 10 - d],
+                [179.998 + d, 10 + d],
+                [179.998 - d, 10 + d],
+                [179.998 - d, 10 - d],
+            ]
+        ]
+    )
+    east = poly(
+        [
+            [
+                [-179.998 - d, 10 - d],
+                [-179.998 + d, 10 - d],
+                [-179.998 + d, 10 + d],
+                [-179.998 - d, 10 + d],
+                [-179.998 - d, 10 - d],
+            ]
+        ]
+    )
     s = load_scene(write(tmp_path, fc(west, east), "am.geojson"), area_from_bounds=30.0)
     assert all(s.area.contains(o) for o in s.obstacles)
     frame = s.frame()

@@ -203,8 +203,11 @@ def test_clear_all_empties_every_list(server):
     ):
         srv.handle(gcs(gcs.mav.mission_count_encode(1, 1, 1, kind)))
         vertices = (3, 0, 0, 0)  # PX4 refuses a polygon vertex of fewer than 3
-        srv.handle(gcs.item(0, command=number, frame=3 if kind == MISSION else 0, kind=kind,
-                            params=vertices))
+        srv.handle(
+            gcs.item(
+                0, command=number, frame=3 if kind == MISSION else 0, kind=kind, params=vertices
+            )
+        )
     assert len(srv.stored[MISSION]) == len(srv.stored[FENCE]) == 1
     srv.handle(gcs(gcs.mav.mission_clear_all_encode(1, 1, mavlink.MAV_MISSION_TYPE_ALL)))
     assert srv.stored[MISSION] == srv.stored[FENCE] == ()
@@ -228,9 +231,7 @@ def test_a_vehicle_without_a_position_cannot_arm_and_reports_no_fix():
 
 def test_arm_mode_and_start_follow_ardupilot():
     ap, conn = autopilot("ardupilot", home=HOME)
-    assert (
-        command(ap, conn, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mavlink.MAV_RESULT_ACCEPTED
-    )
+    assert command(ap, conn, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mavlink.MAV_RESULT_ACCEPTED
     assert ap.vehicle.armed
     beat = ap.stream("HEARTBEAT")
     assert beat.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED
@@ -260,9 +261,7 @@ def test_px4_modes_are_main_and_sub_modes():
 def test_autopilot_version_and_requested_messages():
     ap, conn = autopilot(home=HOME)
     assert (
-        command(
-            ap, conn, mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION
-        )
+        command(ap, conn, mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
         == 0
     )
     (version,) = conn.take("AUTOPILOT_VERSION")
@@ -274,9 +273,7 @@ def test_autopilot_version_and_requested_messages():
     )
     (home,) = conn.take("HOME_POSITION")
     assert (home.latitude, home.longitude, home.altitude) == (360000000, 1201200000, 10000)
-    assert (
-        command(ap, conn, mavlink.MAV_CMD_REQUEST_MESSAGE, 397) == mavlink.MAV_RESULT_UNSUPPORTED
-    )
+    assert command(ap, conn, mavlink.MAV_CMD_REQUEST_MESSAGE, 397) == mavlink.MAV_RESULT_UNSUPPORTED
 
 
 def test_message_intervals_are_in_simulated_time():
@@ -292,9 +289,7 @@ def test_message_intervals_are_in_simulated_time():
         == mavlink.MAV_RESULT_ACCEPTED
     )
     assert (
-        command(
-            ap, conn, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAVLINK_MSG_ID_ATTITUDE, -1
-        )
+        command(ap, conn, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAVLINK_MSG_ID_ATTITUDE, -1)
         == 0
     )
     conn.out.clear()

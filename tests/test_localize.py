@@ -85,8 +85,9 @@ def test_range_noise_and_shadowing_are_seeded_and_change_the_result():
 
 
 def test_tall_obstacles_block_only_with_blocking():
-    ws = Workspace(box(-100, -100, 100, 100), np.array([box(20, -5, 30, 45)], dtype=object),
-                   nodes=NODE)  # fmt: skip  (between the node and the beacon at (40, 10))
+    ws = Workspace(
+        box(-100, -100, 100, 100), np.array([box(20, -5, 30, 45)], dtype=object), nodes=NODE
+    )  # fmt: skip  (between the node and the beacon at (40, 10))
     assert localize(ws, AROUND).localizable == 1
     blocked = localize(ws, AROUND, LocalizeSettings(blocking=True), per_node=True)
     assert blocked.localizable == 0 and blocked.per_node.heard.tolist() == [2]

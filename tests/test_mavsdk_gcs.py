@@ -12,7 +12,7 @@ import pytest
 
 from tests.link_util import ROOT, free_udp_port, output, sim_vehicle
 
-SCRIPT = r'''
+SCRIPT = r"""
 import json, math, sys, time
 from mavsdk import ComponentType, Configuration, Mavsdk
 from mavsdk.plugins.action import Action
@@ -80,18 +80,31 @@ wait("landed", lambda: not tel.in_air(), timeout=90.0)
 act.disarm()
 done.append("disarmed")
 print(json.dumps(done))
-'''
+"""
 
 
 @pytest.mark.timeout(200)
 @pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
 def test_every_mavsdk_call_succeeds(tmp_path, flavour):
     port = free_udp_port()
-    args = ("--connect", f"udpout:127.0.0.1:{port}", "--autopilot", flavour, "--speedup", "5",
-            "--home", "36.0,120.12,10")
+    args = (
+        "--connect",
+        f"udpout:127.0.0.1:{port}",
+        "--autopilot",
+        flavour,
+        "--speedup",
+        "5",
+        "--home",
+        "36.0,120.12,10",
+    )
     with sim_vehicle(tmp_path, *args) as vehicle:
-        gcs = subprocess.run([sys.executable, "-c", SCRIPT, str(port)], capture_output=True,
-                             text=True, timeout=150, cwd=ROOT)
+        gcs = subprocess.run(
+            [sys.executable, "-c", SCRIPT, str(port)],
+            capture_output=True,
+            text=True,
+            timeout=150,
+            cwd=ROOT,
+        )
         _, vehicle_err = output(vehicle)
     assert gcs.returncode == 0, gcs.stderr[-3000:] + vehicle_err[-2000:]
     steps = json.loads(gcs.stdout.strip().splitlines()[-1])

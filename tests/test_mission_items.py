@@ -29,7 +29,12 @@ FREE = shapely.box(-100, -100, 100, 100)
 def traj(points, broadcast=None, cells=None) -> Trajectory:
     pts = np.asarray(points, dtype=float)
     bc = np.ones(len(pts) - 1, bool) if broadcast is None else np.asarray(broadcast, bool)
-    return Trajectory(pts, bc, np.zeros(len(pts), np.int64) if cells is None else np.asarray(cells), np.zeros((0, 3)))
+    return Trajectory(
+        pts,
+        bc,
+        np.zeros(len(pts), np.int64) if cells is None else np.asarray(cells),
+        np.zeros((0, 3)),
+    )
 
 
 def test_collinear_points_merge_and_near_collinear_within_tolerance() -> None:
@@ -63,19 +68,31 @@ def test_a_merge_that_would_cut_an_obstacle_is_undone() -> None:
 
 
 def test_zero_length_legs_are_dropped_keeping_the_broadcast_flag() -> None:
-    r = build_route(traj([(0, 0), (0, 0), (0, 10), (10, 10)], [False, True, False]), BeaconSettings(mode="none"), 0.5, FREE)
-    assert r.points.tolist() == [[0, 0], [0, 10], [10, 10]] and r.broadcast.tolist() == [True, False]
+    r = build_route(
+        traj([(0, 0), (0, 0), (0, 10), (10, 10)], [False, True, False]),
+        BeaconSettings(mode="none"),
+        0.5,
+        FREE,
+    )
+    assert r.points.tolist() == [[0, 0], [0, 10], [10, 10]] and r.broadcast.tolist() == [
+        True,
+        False,
+    ]
 
 
 def test_points_mode_marks_every_local_trajectory_vertex() -> None:
     pts = [(0, 0), (10, 0), (10, 5), (0, 5), (0, 20), (10, 20)]
-    r = build_route(traj(pts, [True, True, True, False, True]), BeaconSettings(mode="points"), 0.5, FREE)
+    r = build_route(
+        traj(pts, [True, True, True, False, True]), BeaconSettings(mode="points"), 0.5, FREE
+    )
     assert r.beacon.tolist() == [True] * 6
 
 
 def test_beacons_every_metres_along_each_run() -> None:
     pts = [(0, 0), (12, 0), (12, 3), (30, 3), (30, 50)]
-    r = build_route(traj(pts, [True, True, False, True]), BeaconSettings(mode="points", every=5.0), 0.0, FREE)
+    r = build_route(
+        traj(pts, [True, True, False, True]), BeaconSettings(mode="points", every=5.0), 0.0, FREE
+    )
     beacons = r.points[r.beacon]
     # run 1: 15 m long from (0, 0); run 2: 47 m long from (30, 3)
     expected = [(0, 0), (5, 0), (10, 0), (12, 3), (30, 3)] + [(30, 3 + k) for k in range(5, 50, 5)]
@@ -88,7 +105,10 @@ def test_beacons_every_metres_along_each_run() -> None:
 @pytest.mark.parametrize("firmware", ["ardupilot", "px4"])
 def test_items_frames_and_precision(firmware: str) -> None:
     flight = FlightSettings(altitude=42.0, speed=7.0)
-    stops = [Stop((10.123456, -20.5)), Stop((30.0, 40.0), 1.5, (beacon_item(BeaconSettings(mode="points"), 0),))]
+    stops = [
+        Stop((10.123456, -20.5)),
+        Stop((30.0, 40.0), 1.5, (beacon_item(BeaconSettings(mode="points"), 0),)),
+    ]
     items = mission_items(stops, (1.0, 2.0), FRAME, flight, "rtl", firmware)
     assert [i.command for i in items] == [22, 178, 16, 16, 203, 20]
     assert items[1].params[:3] == (1.0, 7.0, -1.0)
@@ -111,13 +131,17 @@ def test_end_actions(end: str, last: int) -> None:
         assert (items[-1].lat, items[-1].lon) == (items[-2].lat, items[-2].lon)
 
 
-@pytest.mark.parametrize("firmware, nan_yaw", [("ardupilot", {16, 21, 22}), ("px4", {16, 17, 21, 22})])
+@pytest.mark.parametrize(
+    "firmware, nan_yaw", [("ardupilot", {16, 21, 22}), ("px4", {16, 17, 21, 22})]
+)
 def test_yaw_is_nan_exactly_where_the_firmware_takes_it(firmware: str, nan_yaw: set[int]) -> None:
     """ArduPilot's AP_Mission::sanity_check_params refuses NaN in p4 of LOITER_UNLIM; PX4 reads
     the p4 of all four as a heading."""
     fw = FIRMWARES[firmware]
     for end in ("land", "loiter", "rtl"):
-        for it in mission_items([Stop((5.0, 5.0))], (0.0, 0.0), FRAME, FlightSettings(), end, firmware):
+        for it in mission_items(
+            [Stop((5.0, 5.0))], (0.0, 0.0), FRAME, FlightSettings(), end, firmware
+        ):
             assert math.isnan(it.params[3]) == (it.command in nan_yaw)
             assert fw.bad_nan_param(it.command, it.params) is None
 
@@ -165,7 +189,10 @@ def test_beacon_commands(name: str, command: int, p: tuple) -> None:
 
 def test_firmware_refusals_name_the_alternative() -> None:
     for name in ("relay", "servo", "script"):
-        with pytest.raises(InputError, match="^beacon.command .*: px4 does not execute .*use beacon.command digicam or image$"):
+        with pytest.raises(
+            InputError,
+            match="^beacon.command .*: px4 does not execute .*use beacon.command digicam or image$",
+        ):
             check_beacon(BeaconSettings(mode="points", command=name), "px4")
         check_beacon(BeaconSettings(mode="points", command=name), "ardupilot")
     for name in ("digicam", "image"):
@@ -178,8 +205,11 @@ def test_firmware_refusals_name_the_alternative() -> None:
 
 
 def test_trigger_positions_use_straight_line_distance() -> None:
-    np.testing.assert_allclose(trigger_positions(np.array([[0, 0], [12, 0]]), 5.0), [(0, 0), (5, 0), (10, 0)])
+    np.testing.assert_allclose(
+        trigger_positions(np.array([[0, 0], [12, 0]]), 5.0), [(0, 0), (5, 0), (10, 0)]
+    )
     # Around a corner the autopilot measures from the last trigger, not along the path.
-    np.testing.assert_allclose(trigger_positions(np.array([[0, 0], [4, 0], [4, 4]]), 5.0), [(0, 0), (4, 3)])
+    np.testing.assert_allclose(
+        trigger_positions(np.array([[0, 0], [4, 0], [4, 4]]), 5.0), [(0, 0), (4, 3)]
+    )
     assert len(trigger_positions(np.array([[0, 0], [4, 0]]), 5.0)) == 1
-

@@ -34,7 +34,9 @@ class Scene:
         self._fwd = Transformer.from_crs("EPSG:4326", crs, always_xy=True)
         self.area = self.local_geometry(area)
         self.obstacles = [
-            self.local_geometry(shape(f["geometry"])) for f in feats if f["properties"].get("role") == "obstacle"
+            self.local_geometry(shape(f["geometry"]))
+            for f in feats
+            if f["properties"].get("role") == "obstacle"
         ]
 
     def local(self, lat: np.ndarray, lon: np.ndarray) -> np.ndarray:
@@ -84,10 +86,21 @@ def paper_runs(tmp_path_factory, paper_scene_path: Path) -> dict[float, tuple[Pa
     runs = {}
     for size in (50.0, 25.0, 20.0):
         out = tmp_path_factory.mktemp(f"paper{size:g}")
-        code = main([
-            str(paper_scene_path), "-o", str(out / "paper.plan"), "--cell-size", str(size),
-            "--format", "plan", "waypoints", "geojson", "--report", str(out / "report.json"),
-        ])
+        code = main(
+            [
+                str(paper_scene_path),
+                "-o",
+                str(out / "paper.plan"),
+                "--cell-size",
+                str(size),
+                "--format",
+                "plan",
+                "waypoints",
+                "geojson",
+                "--report",
+                str(out / "report.json"),
+            ]
+        )
         assert code == 0
         runs[size] = (out, json.loads((out / "report.json").read_text()))
     return runs
@@ -96,8 +109,12 @@ def paper_runs(tmp_path_factory, paper_scene_path: Path) -> dict[float, tuple[Pa
 def _files(report: dict, ext: str) -> list[Path]:
     """Each sortie's own file of a format (not the fence and rally files every sortie shares)."""
     shared = tuple(e for kinds in COMPANIONS.values() for e in kinds.values())
-    return [Path(f) for s in report["mission"]["sorties"] for f in s["files"]
-            if f.endswith(ext) and not f.endswith(shared)]
+    return [
+        Path(f)
+        for s in report["mission"]["sorties"]
+        for f in s["files"]
+        if f.endswith(ext) and not f.endswith(shared)
+    ]
 
 
 def test_paper_plans_are_accepted_by_mavsdk_with_the_reported_counts(paper_runs) -> None:
@@ -184,8 +201,11 @@ def test_distance_beacons_are_where_the_report_says(tmp_path: Path, paper_scene_
         assert len(b) == sortie["beacons"] > 10
         starts = [0]
         for flown in runs[1:]:  # each run starts where its trigger-on waypoint is reached
-            starts.append(next(k for k in range(starts[-1] + 1, len(b))
-                               if np.hypot(*(b[k] - flown[0])) < 0.01))
+            starts.append(
+                next(
+                    k for k in range(starts[-1] + 1, len(b)) if np.hypot(*(b[k] - flown[0])) < 0.01
+                )
+            )
         for flown, k0, k1 in zip(runs, starts, starts[1:] + [len(b)]):
             run = b[k0:k1]
             np.testing.assert_allclose(run[0], flown[0], atol=0.01)
@@ -210,7 +230,9 @@ def assert_every_empty_cell_has_a_beacon(
     frame = scene.frame()
     grid = decompose(Workspace.from_scene(scene, frame, clearance), cell_size)
     lat, lon = np.concatenate([np.array(s["beacon_positions"]) for s in sorties]).T
-    assert set(grid.ids_with(EMPTY)) <= set(grid.cell_of(np.column_stack(frame.to_local(lon, lat))).tolist())
+    assert set(grid.ids_with(EMPTY)) <= set(
+        grid.cell_of(np.column_stack(frame.to_local(lon, lat))).tolist()
+    )
 
 
 def test_every_empty_cell_gets_a_virtual_beacon(paper_runs) -> None:
@@ -224,11 +246,27 @@ def test_every_empty_cell_gets_a_virtual_beacon(paper_runs) -> None:
 
 def test_points_mode_beacons_follow_their_waypoints(tmp_path: Path, paper_scene_path: Path) -> None:
     out = tmp_path / "p.plan"
-    code = main([
-        str(paper_scene_path), "-o", str(out), "--cell-size", "50", "--beacon", "points",
-        "--beacon-command", "image", "--beacon-hold", "2", "--firmware", "px4",
-        "--clearance", "0", "--report", str(tmp_path / "r.json"),
-    ])
+    code = main(
+        [
+            str(paper_scene_path),
+            "-o",
+            str(out),
+            "--cell-size",
+            "50",
+            "--beacon",
+            "points",
+            "--beacon-command",
+            "image",
+            "--beacon-hold",
+            "2",
+            "--firmware",
+            "px4",
+            "--clearance",
+            "0",
+            "--report",
+            str(tmp_path / "r.json"),
+        ]
+    )
     assert code == 0
     report = json.loads((tmp_path / "r.json").read_text())
     assert len(report["mission"]["sorties"]) == 2  # px4: 2000 items each
@@ -237,14 +275,20 @@ def test_points_mode_beacons_follow_their_waypoints(tmp_path: Path, paper_scene_
     for sortie, path in zip(report["mission"]["sorties"], _files(report, ".plan")):
         plan = json.loads(path.read_text())
         items = plan["mission"]["items"]
-        fired = [(a["params"][4], a["params"][5], a["params"][0]) for a, b in zip(items, items[1:]) if b["command"] == 2000]
+        fired = [
+            (a["params"][4], a["params"][5], a["params"][0])
+            for a, b in zip(items, items[1:])
+            if b["command"] == 2000
+        ]
         assert len(fired) == sortie["beacons"] > 100
         np.testing.assert_allclose(np.array(fired)[:, :2], sortie["beacon_positions"], atol=1e-9)
         assert {f[2] for f in fired} == {2.0}  # the hold time on every beacon waypoint
         shots = [it for it in items if it["command"] == 2000]
         assert all(it["frame"] == 2 and it["params"][2] == 1 for it in shots)
         # the capture sequence number keeps growing across sorties
-        assert [it["params"][3] for it in shots] == list(range(captures + 1, captures + len(shots) + 1))
+        assert [it["params"][3] for it in shots] == list(
+            range(captures + 1, captures + len(shots) + 1)
+        )
         captures += len(shots)
         assert len(items) <= 2000
         check_legs_free(scene, plan)
@@ -261,11 +305,25 @@ def test_geojson_output_has_paths_and_beacons(paper_runs) -> None:
     assert all(s.is_valid and not s.is_empty for s in shapes)
 
 
-def test_px4_refuses_relay_naming_the_alternative(tmp_path: Path, paper_scene_path: Path, capsys) -> None:
-    args = [str(paper_scene_path), "-o", str(tmp_path / "x.plan"), "--firmware", "px4", "--beacon", "points"]
+def test_px4_refuses_relay_naming_the_alternative(
+    tmp_path: Path, paper_scene_path: Path, capsys
+) -> None:
+    args = [
+        str(paper_scene_path),
+        "-o",
+        str(tmp_path / "x.plan"),
+        "--firmware",
+        "px4",
+        "--beacon",
+        "points",
+    ]
     assert main(args + ["--beacon-command", "relay"]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and ("image" in err or "digicam" in err) and "relay" in err.lower()
+    assert (
+        len(err.splitlines()) == 1
+        and ("image" in err or "digicam" in err)
+        and "relay" in err.lower()
+    )
     assert main(args + ["--beacon-command", "script"]) == 2
     assert main(args + ["--beacon-command", "servo"]) == 2
     assert list(tmp_path.iterdir()) == []
@@ -291,7 +349,9 @@ def test_px4_refuses_relay_naming_the_alternative(tmp_path: Path, paper_scene_pa
         (["--end", "crash"], "invalid choice: 'crash'"),
     ],
 )
-def test_bad_options_exit_2_with_one_line_and_no_file(tmp_path, paper_scene_path, capsys, extra, message) -> None:
+def test_bad_options_exit_2_with_one_line_and_no_file(
+    tmp_path, paper_scene_path, capsys, extra, message
+) -> None:
     assert exit_code([str(paper_scene_path), "-o", str(tmp_path / "x.plan"), *extra]) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
@@ -319,7 +379,9 @@ def test_every_field_the_library_names_maps_to_a_flag_of_plan() -> None:
 
 def test_bad_area_files_exit_2(tmp_path: Path, capsys) -> None:
     (tmp_path / "notjson.geojson").write_text("{oops")
-    (tmp_path / "noarea.geojson").write_text(json.dumps({"type": "FeatureCollection", "features": []}))
+    (tmp_path / "noarea.geojson").write_text(
+        json.dumps({"type": "FeatureCollection", "features": []})
+    )
     for name in ("notjson.geojson", "noarea.geojson", "missing.geojson"):
         assert main([str(tmp_path / name)]) == 2
         err = capsys.readouterr().err.strip()
@@ -331,11 +393,36 @@ def test_unwritable_output_exits_2(tmp_path: Path, paper_scene_path: Path, capsy
     assert main([str(paper_scene_path), "-o", str(tmp_path / "no" / "such" / "x.plan")]) == 2
     assert "cannot write" in capsys.readouterr().err
     (tmp_path / "taken.plan").mkdir()  # a directory where the file should go
-    assert main([str(paper_scene_path), "-o", str(tmp_path / "taken.plan"), "--cell-size", "50", "--max-items", "2000"]) == 2
+    assert (
+        main(
+            [
+                str(paper_scene_path),
+                "-o",
+                str(tmp_path / "taken.plan"),
+                "--cell-size",
+                "50",
+                "--max-items",
+                "2000",
+            ]
+        )
+        == 2
+    )
     assert "it is a directory" in capsys.readouterr().err
     (tmp_path / "taken_3.plan").mkdir()  # the third sortie's name: nothing may be written at all
-    assert main([str(paper_scene_path), "-o", str(tmp_path / "taken.plan"), "--cell-size", "50",
-                 "--clearance", "0"]) == 2
+    assert (
+        main(
+            [
+                str(paper_scene_path),
+                "-o",
+                str(tmp_path / "taken.plan"),
+                "--cell-size",
+                "50",
+                "--clearance",
+                "0",
+            ]
+        )
+        == 2
+    )
     assert "taken_3.plan: cannot write: it is a directory" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["taken.plan", "taken_3.plan"]
 
@@ -360,10 +447,24 @@ def test_default_output_beside_the_input(tmp_path: Path, paper_scene_path: Path,
     assert plan["mission"]["items"][-1]["command"] == 21  # land where the trajectory ends
 
 
-def test_json_report_is_compare_report_plus_mission(tmp_path: Path, paper_scene_path: Path, capsys) -> None:
-    assert main([str(paper_scene_path), "-o", str(tmp_path / "m.plan"), "--cell-size", "50", "--json"]) == 0
+def test_json_report_is_compare_report_plus_mission(
+    tmp_path: Path, paper_scene_path: Path, capsys
+) -> None:
+    assert (
+        main([str(paper_scene_path), "-o", str(tmp_path / "m.plan"), "--cell-size", "50", "--json"])
+        == 0
+    )
     report = json.loads(capsys.readouterr().out)
-    for key in ("cell_size_m", "planner", "cells", "nodes", "global", "complete", "grid", "timing_s"):
+    for key in (
+        "cell_size_m",
+        "planner",
+        "cells",
+        "nodes",
+        "global",
+        "complete",
+        "grid",
+        "timing_s",
+    ):
         assert key in report
     m = report["mission"]
     assert m["items"] == sum(s["items"] for s in m["sorties"])
@@ -381,8 +482,13 @@ def test_home_point_from_the_scene(tmp_path: Path, paper_scene_path: Path) -> No
     x, y = shapely.get_coordinates(ring)[0]
     inverse = Transformer.from_crs(scene._fwd.target_crs, "EPSG:4326", always_xy=True)
     lon, lat = inverse.transform(x, y)
-    doc["features"].append({"type": "Feature", "properties": {"role": "home"},
-                            "geometry": {"type": "Point", "coordinates": [lon, lat]}})
+    doc["features"].append(
+        {
+            "type": "Feature",
+            "properties": {"role": "home"},
+            "geometry": {"type": "Point", "coordinates": [lon, lat]},
+        }
+    )
     area = tmp_path / "homed.geojson"
     area.write_text(json.dumps(doc))
     assert main([str(area), "--cell-size", "50", "--max-items", "2000", "--clearance", "0"]) == 0
@@ -395,8 +501,26 @@ def test_home_point_from_the_scene(tmp_path: Path, paper_scene_path: Path) -> No
 
 def test_endurance_splits_the_paper_mission(tmp_path: Path, paper_scene_path: Path) -> None:
     out, rep = tmp_path / "e.plan", tmp_path / "r.json"
-    assert main([str(paper_scene_path), "-o", str(out), "--cell-size", "50", "--max-items", "2000",
-                 "--endurance", "25", "--clearance", "0", "--report", str(rep)]) == 0
+    assert (
+        main(
+            [
+                str(paper_scene_path),
+                "-o",
+                str(out),
+                "--cell-size",
+                "50",
+                "--max-items",
+                "2000",
+                "--endurance",
+                "25",
+                "--clearance",
+                "0",
+                "--report",
+                str(rep),
+            ]
+        )
+        == 0
+    )
     report = json.loads(rep.read_text())
     sorties = report["mission"]["sorties"]
     assert len(sorties) >= 7 and all(s["time_s"] <= 25 * 60 for s in sorties)
@@ -406,9 +530,25 @@ def test_endurance_splits_the_paper_mission(tmp_path: Path, paper_scene_path: Pa
     assert_every_empty_cell_has_a_beacon(report["source"], 50.0, sorties)
 
 
-def test_no_fence_keeps_empty_fence_and_rally_sections(tmp_path: Path, paper_scene_path: Path) -> None:
+def test_no_fence_keeps_empty_fence_and_rally_sections(
+    tmp_path: Path, paper_scene_path: Path
+) -> None:
     out = tmp_path / "nf.plan"
-    assert main([str(paper_scene_path), "-o", str(out), "--cell-size", "50", "--no-fence", "--max-items", "2000"]) == 0
+    assert (
+        main(
+            [
+                str(paper_scene_path),
+                "-o",
+                str(out),
+                "--cell-size",
+                "50",
+                "--no-fence",
+                "--max-items",
+                "2000",
+            ]
+        )
+        == 0
+    )
     plan = json.loads(out.read_text())
     assert plan["geoFence"] == {"version": 2, "circles": [], "polygons": []}
     assert plan["rallyPoints"] == {"version": 2, "points": []}

@@ -34,15 +34,29 @@ def scene():
 def sorties(scene, limits: Limits, flight: FlightSettings | None = None, fence: bool = True):
     """build_sorties on the synthetic scene, beacon every 10 m, ArduPilot."""
     ws, result = scene
-    return build_sorties(SortieContext(
-        result.trajectory, ws, result.graph, FRAME, HOME, flight or FlightSettings(), BeaconSettings(every=10.0), limits,
-        "ardupilot", fence,
-    ))
+    return build_sorties(
+        SortieContext(
+            result.trajectory,
+            ws,
+            result.graph,
+            FRAME,
+            HOME,
+            flight or FlightSettings(),
+            BeaconSettings(every=10.0),
+            limits,
+            "ardupilot",
+            fence,
+        )
+    )
 
 
 def test_path_time_trapezoid_and_stops() -> None:
-    assert path_time(np.array([[0, 0], [100, 0]]), np.zeros(2), 5.0, 2.0) == pytest.approx(100 / 5 + 5 / 2)
-    assert path_time(np.array([[0, 0], [4, 0]]), np.zeros(2), 5.0, 2.0) == pytest.approx(2 * math.sqrt(2))
+    assert path_time(np.array([[0, 0], [100, 0]]), np.zeros(2), 5.0, 2.0) == pytest.approx(
+        100 / 5 + 5 / 2
+    )
+    assert path_time(np.array([[0, 0], [4, 0]]), np.zeros(2), 5.0, 2.0) == pytest.approx(
+        2 * math.sqrt(2)
+    )
     square = np.array([[0, 0], [100, 0], [100, 100]])
     assert path_time(square, np.zeros(3), 5.0, 2.0) == pytest.approx(2 * (20 + 2.5))
     gentle = np.array([[0, 0], [100, 0], [100 + 100 * math.cos(0.1), 100 * math.sin(0.1)]])
@@ -72,7 +86,9 @@ def test_home_outside_the_area(scene) -> None:
     """Home beside the area: the way in avoids obstacles, the fence corridor covers it."""
     ws, result = scene
     transits = Transits(result.graph, ws, (-200.0, 0.0))
-    path = transits.path_from_home(np.array([100.0, 50.0]), int(result.grid.cell_of(np.array([[100.0, 50.0]]))[0]))
+    path = transits.path_from_home(
+        np.array([100.0, 50.0]), int(result.grid.cell_of(np.array([[100.0, 50.0]]))[0])
+    )
     legs = shapely.linestrings(np.stack([path[:-1], path[1:]], axis=1))
     assert not shapely.intersects(shapely.union_all(OBSTACLES).buffer(-1e-6), legs).any()
     assert shapely.covers(ws.free, legs[1:]).all()
@@ -136,7 +152,9 @@ def test_split_by_endurance_counts_transits(scene) -> None:
 
 
 def test_limits_too_small_for_one_leg(scene) -> None:
-    with pytest.raises(InputError, match="limits.max_items 650 / limits.endurance_min 0.5: no sortie can fly"):
+    with pytest.raises(
+        InputError, match="limits.max_items 650 / limits.endurance_min 0.5: no sortie can fly"
+    ):
         sorties(scene, Limits(max_items=650, endurance_min=0.5))
     with pytest.raises(InputError, match=r"^limits.max_items 5: a sortie needs at least 8 items$"):
         Limits(max_items=5).check()
@@ -168,9 +186,21 @@ def test_split_works_however_many_cells_lie_on_the_way_home() -> None:
     ws = Workspace(area, np.array([], dtype=object), home=home, source="corridor")
     result = plan(ws, PlanOptions(cell_size=2.0, resolution=2.0))
     limits = Limits(max_items=30)
-    ctx = SortieContext(result.trajectory, ws, result.graph, FRAME, home, FlightSettings(),
-                        BeaconSettings(mode="none"), limits, "ardupilot", False)
-    hops = Transits(result.graph, ws, home).bounds(result.trajectory.cells, result.trajectory.points)[1]
+    ctx = SortieContext(
+        result.trajectory,
+        ws,
+        result.graph,
+        FRAME,
+        home,
+        FlightSettings(),
+        BeaconSettings(mode="none"),
+        limits,
+        "ardupilot",
+        False,
+    )
+    hops = Transits(result.graph, ws, home).bounds(
+        result.trajectory.cells, result.trajectory.points
+    )[1]
     assert hops.max() > 5 * limits.max_items  # the graph's bound alone could split nothing
     split = build_sorties(ctx)
     assert len(split) > 1

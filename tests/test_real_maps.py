@@ -39,7 +39,9 @@ class Frame:
     """An azimuthal equidistant frame on the buildings' lon/lat bounding box centre."""
 
     def __init__(self, lon0: float, lat0: float) -> None:
-        aeqd = pyproj.CRS.from_proj4(f"+proj=aeqd +lat_0={lat0} +lon_0={lon0} +datum=WGS84 +units=m")
+        aeqd = pyproj.CRS.from_proj4(
+            f"+proj=aeqd +lat_0={lat0} +lon_0={lon0} +datum=WGS84 +units=m"
+        )
         self.fwd = pyproj.Transformer.from_crs("EPSG:4326", aeqd, always_xy=True)
 
     def xy(self, lon_lat: np.ndarray) -> np.ndarray:
@@ -56,9 +58,7 @@ def city() -> tuple[Frame, np.ndarray, shapely.Polygon]:
     lonlat = [shape(f["geometry"]) for f in doc["features"]]
     x0, y0, x1, y1 = shapely.union_all([g.envelope for g in lonlat]).bounds
     frame = Frame((x0 + x1) / 2, (y0 + y1) / 2)
-    buildings = np.array(
-        [shapely.transform(g, frame.xy) for g in lonlat], dtype=object
-    )
+    buildings = np.array([shapely.transform(g, frame.xy) for g in lonlat], dtype=object)
     bx0, by0, bx1, by1 = shapely.union_all(buildings).bounds
     area = shapely.box(bx0 - MARGIN, by0 - MARGIN, bx1 + MARGIN, by1 + MARGIN)
     return frame, buildings, area
@@ -79,9 +79,20 @@ def plan_mumbai(cell: str, tmp_path_factory) -> tuple[Path, dict]:
     """The Mumbai quarter planned at `cell` m cells, --clearance 3, once per module."""
     if cell not in _PLANNED:
         out = tmp_path_factory.mktemp(f"mumbai{cell}") / "mumbai.plan"
-        _PLANNED[cell] = out, plan_json(str(MUMBAI), "--area-from-bounds", f"{MARGIN:g}",
-                                        "--cell-size", cell, "--clearance", f"{CLEARANCE:g}",
-                                        "-o", str(out))
+        _PLANNED[cell] = (
+            out,
+            plan_json(
+                str(MUMBAI),
+                "--area-from-bounds",
+                f"{MARGIN:g}",
+                "--cell-size",
+                cell,
+                "--clearance",
+                f"{CLEARANCE:g}",
+                "-o",
+                str(out),
+            ),
+        )
     return _PLANNED[cell]
 
 
@@ -96,8 +107,11 @@ def sortie_file(path: Path, frame: Frame) -> tuple[np.ndarray, shapely.Polygon |
     doc = json.loads(path.read_text())
     home = doc["mission"]["plannedHomePosition"][1::-1]
     items = doc["mission"]["items"]
-    flown = [it["params"][5:3:-1] for it in items if it["command"] in (TAKEOFF, WAYPOINT)
-             and it["params"][4] != 0]
+    flown = [
+        it["params"][5:3:-1]
+        for it in items
+        if it["command"] in (TAKEOFF, WAYPOINT) and it["params"][4] != 0
+    ]
     lon_lat = np.array([home, *flown, *([home] if items[-1]["command"] == RTL else [])])
     polygons = doc["geoFence"]["polygons"]
     inclusion = [frame.polygon(p["polygon"]) for p in polygons if p["inclusion"]]
@@ -140,7 +154,9 @@ def test_mumbai_pockets_are_listed_where_c_free_cannot_reach(mumbai, city) -> No
     buildings grown by 3 m) than home, and no written leg comes near it."""
     _, report = mumbai
     frame, buildings, area = city
-    free = shapely.difference(area.buffer(-CLEARANCE), shapely.union_all(buildings).buffer(CLEARANCE))
+    free = shapely.difference(
+        area.buffer(-CLEARANCE), shapely.union_all(buildings).buffer(CLEARANCE)
+    )
     files = [Path(s["files"][0]) for s in report["mission"]["sorties"]]
     flown = [sortie_file(f, frame)[0] for f in files]
     home = shapely.Point(flown[0][0])
@@ -171,7 +187,9 @@ def _assert_clean(r: dict) -> None:
     assert r["area"]["min_obstacle_distance_m"] >= CLEARANCE - 0.5  # corner cutting included
 
 
-def test_flown_mumbai_sorties_replay_without_touching_a_building(tmp_path_factory, tmp_path) -> None:
+def test_flown_mumbai_sorties_replay_without_touching_a_building(
+    tmp_path_factory, tmp_path
+) -> None:
     """Three sorties of the 10 m plan (all of them take minutes): the first, the one whose fence
     has the most exclusion polygons, the last."""
     _, report = plan_mumbai("10", tmp_path_factory)
@@ -184,8 +202,9 @@ def test_flown_mumbai_sorties_replay_without_touching_a_building(tmp_path_factor
 
 def test_flown_paper_mission_replays_without_touching_an_obstacle(tmp_path: Path) -> None:
     out = tmp_path / "paper.plan"
-    report = plan_json(str(EXAMPLE), "--cell-size", "25", "--clearance", f"{CLEARANCE:g}",
-                       "-o", str(out))
+    report = plan_json(
+        str(EXAMPLE), "--cell-size", "25", "--clearance", f"{CLEARANCE:g}", "-o", str(out)
+    )
     scene = load_scene(EXAMPLE)
     for sortie in report["mission"]["sorties"]:
         _assert_clean(_fly_and_audit(Path(sortie["files"][0]), scene, tmp_path))
@@ -193,8 +212,11 @@ def test_flown_paper_mission_replays_without_touching_an_obstacle(tmp_path: Path
 
 def test_a_home_kilometres_away_is_refused_in_one_line(tmp_path: Path, capsys) -> None:
     """A home 5 km from the field: almost surely a wrong file."""
-    path = write_scene(tmp_path / "field.geojson", shapely.box(-150, -100, 150, 100),
-                       [shapely.box(-45, -100, -35, 55)])
+    path = write_scene(
+        tmp_path / "field.geojson",
+        shapely.box(-150, -100, 150, 100),
+        [shapely.box(-45, -100, -35, 55)],
+    )
     doc = json.loads(path.read_text())
     lon, lat = pyproj.Geod(ellps="WGS84").fwd(120.12, 36.0, 90.0, 5000.0)[:2]
     doc["features"].append(feature({"type": "Point", "coordinates": [lon, lat]}, role="home"))

@@ -100,8 +100,18 @@ def test_a_registered_planner_plans_and_compares_at_the_papers_cell_sizes(
 ):
     area = tmp_path / "paper.geojson"
     area.write_text(paper_scene_path.read_text())
-    rc, out, err = run(capsys, "plan", str(area), "--planner", "toy", "--cell-size", "50",
-                       "--clearance", "0", "--json")  # fmt: skip  (the paper's grid)
+    rc, out, err = run(
+        capsys,
+        "plan",
+        str(area),
+        "--planner",
+        "toy",
+        "--cell-size",
+        "50",
+        "--clearance",
+        "0",
+        "--json",
+    )  # fmt: skip  (the paper's grid)
     assert rc == 0, err
     report = json.loads(out)
     grid = paper_grids(paper_scene_path, (50.0,))[50.0]

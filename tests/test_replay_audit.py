@@ -42,24 +42,52 @@ def paper_flight(tmp_path_factory, scene_path) -> tuple[Path, Path]:
     """The paper scenario planned at 50 m (one sortie), flown offline into a .tlog."""
     d = tmp_path_factory.mktemp("paper")
     plan = d / "paper.plan"
-    assert main(["plan", str(scene_path), "--cell-size", "50", "--resolution", "25", "--max-items", "2000",
-                 "-o", str(plan)]) == 0
+    assert (
+        main(
+            [
+                "plan",
+                str(scene_path),
+                "--cell-size",
+                "50",
+                "--resolution",
+                "25",
+                "--max-items",
+                "2000",
+                "-o",
+                str(plan),
+            ]
+        )
+        == 0
+    )
     tlog = d / "paper.tlog"
     assert main(["simulate", str(plan), "--tlog", str(tlog)]) == 0
     return plan, tlog
 
 
-def scene_mission(scene_path: Path, start: tuple[float, float], end: tuple[float, float], firmware: str = "ardupilot",
-                  beacons: bool = False) -> Mission:
+def scene_mission(
+    scene_path: Path,
+    start: tuple[float, float],
+    end: tuple[float, float],
+    firmware: str = "ardupilot",
+    beacons: bool = False,
+) -> Mission:
     """Home at `start` (scene metres), take off, fly to `end`, land: a straight track."""
     frame = load_scene(scene_path).frame()
-    (lon0, lon1), (lat0, lat1) = frame.to_wgs84(np.array([start[0], end[0]]), np.array([start[1], end[1]]))
+    (lon0, lon1), (lat0, lat1) = frame.to_wgs84(
+        np.array([start[0], end[0]]), np.array([start[1], end[1]])
+    )
     items = [MissionItem(TAKEOFF, FRAME_GLOBAL_RELATIVE_ALT, (0, 0, 0, 0, 0, 0, 20.0))]
     if beacons:
         items.append(do(TRIGG_DIST, 10.0, 0, 1))
-    items += [MissionItem(WAYPOINT, FRAME_GLOBAL_RELATIVE_ALT, (0, 0, 0, 0, float(lat1), float(lon1), 20.0)),
-              MissionItem(LAND, FRAME_GLOBAL_RELATIVE_ALT, (0,) * 7)]
-    return Mission(tuple(items), (float(lat0), float(lon0), 10.0), firmware=firmware, source="straight")
+    items += [
+        MissionItem(
+            WAYPOINT, FRAME_GLOBAL_RELATIVE_ALT, (0, 0, 0, 0, float(lat1), float(lon1), 20.0)
+        ),
+        MissionItem(LAND, FRAME_GLOBAL_RELATIVE_ALT, (0,) * 7),
+    ]
+    return Mission(
+        tuple(items), (float(lat0), float(lon0), 10.0), firmware=firmware, source="straight"
+    )
 
 
 def fly_to_tlog(m: Mission, d: Path, name: str, capsys) -> tuple[Path, Path, dict]:
@@ -74,11 +102,15 @@ def test_simulated_paper_flight_replays_clean(paper_flight, scene_path, capsys) 
     plan, tlog = paper_flight
     code, r, _ = replay(capsys, str(tlog), "--area", str(scene_path), "--plan", str(plan))
     assert code == 0 and r["clean"] and r["violations"] == []
-    assert r["area"]["inside_obstacles"]["time_s"] == 0 and r["area"]["outside_area"]["episodes"] == 0
+    assert (
+        r["area"]["inside_obstacles"]["time_s"] == 0 and r["area"]["outside_area"]["episodes"] == 0
+    )
     assert r["area"]["min_obstacle_distance_m"] > 0
     mission = read_mission(plan)
     assert r["plan"]["items_not_reached"] == [] and r["plan"]["items"] == len(mission.items)
-    assert r["plan"]["cross_track_m"]["max"] < 2.0  # within the acceptance radius of the planned path
+    assert (
+        r["plan"]["cross_track_m"]["max"] < 2.0
+    )  # within the acceptance radius of the planned path
     assert r["samples"]["ignored_no_fix"] == 0 and r["vehicle"]["sysid"] == 1
     assert r["beacons"]["count"] > 0 and set(r["beacons"]["by_message"]) == {"CAMERA_FEEDBACK"}
 
@@ -95,7 +127,9 @@ def test_track_through_an_obstacle_breaks_the_rule(tmp_path: Path, scene_path, c
             break
     else:
         pytest.fail("no obstacle crossable alone in the paper scene")
-    plan, tlog, _ = fly_to_tlog(scene_mission(scene_path, (x0 - 15, cy), (x1 + 15, cy)), tmp_path, "through", capsys)
+    plan, tlog, _ = fly_to_tlog(
+        scene_mission(scene_path, (x0 - 15, cy), (x1 + 15, cy)), tmp_path, "through", capsys
+    )
     code, r, _ = replay(capsys, str(tlog), "--area", str(scene_path), "--plan", str(plan))
     assert code == 1 and not r["clean"] and "inside an obstacle" in r["violations"][0]
     inside = r["area"]["inside_obstacles"]
@@ -110,9 +144,14 @@ def test_leaving_the_area_is_a_geofence_breach(tmp_path: Path, scene_path, capsy
     scene = load_scene(scene_path)
     ws = Workspace.from_scene(scene, scene.frame())
     x0, y0, x1, y1 = ws.area.bounds
-    y = next(v for v in np.linspace(y0 + 10, y1 - 10, 50)
-             if not any(LineString([(x1 - 60, v), (x1 + 40, v)]).intersects(o) for o in ws.obstacles))
-    plan, tlog, _ = fly_to_tlog(scene_mission(scene_path, (x1 - 60, y), (x1 + 40, y)), tmp_path, "out", capsys)
+    y = next(
+        v
+        for v in np.linspace(y0 + 10, y1 - 10, 50)
+        if not any(LineString([(x1 - 60, v), (x1 + 40, v)]).intersects(o) for o in ws.obstacles)
+    )
+    plan, tlog, _ = fly_to_tlog(
+        scene_mission(scene_path, (x1 - 60, y), (x1 + 40, y)), tmp_path, "out", capsys
+    )
     code, r, _ = replay(capsys, str(tlog), "--area", str(scene_path))
     assert code == 1 and r["area"]["outside_area"]["episodes"] == 1
     assert r["area"]["outside_area"]["time_s"] > (40 - 0.5) / 5.0
@@ -152,12 +191,22 @@ def test_real_arducopter_log_matches_its_own_positions(capsys) -> None:
     path = ARDUPILOT_TLOG
     code, r, _ = replay(capsys, str(path))
     assert code == 0
-    assert r["vehicle"]["sysid"] == 1 and r["vehicle"]["mav_type"] == 2  # a quadrotor, not the GCS (255)
+    assert (
+        r["vehicle"]["sysid"] == 1 and r["vehicle"]["mav_type"] == 2
+    )  # a quadrotor, not the GCS (255)
     assert any(s["sysid"] == 255 and s.get("mav_type") == 6 for s in r["systems"])
     assert r["bad_data"] > 0
     t, lat, lon, no_fix = independent_track(path)
-    assert r["samples"] == {"used": len(t), "ignored_no_fix": no_fix, "ignored_bad_position": 0,
-                            "ignored_bad_time": 0} and no_fix > 0
+    assert (
+        r["samples"]
+        == {
+            "used": len(t),
+            "ignored_no_fix": no_fix,
+            "ignored_bad_position": 0,
+            "ignored_bad_time": 0,
+        }
+        and no_fix > 0
+    )
     assert r["duration_s"] == pytest.approx(t[-1] - t[0], abs=0.01)
     assert r["distance_m"] == pytest.approx(geodesic_length(lat, lon), rel=0.002)
     assert r["altitude_m"]["rel_max"] > 5.0
@@ -169,7 +218,9 @@ def test_truncated_log_is_audited_up_to_the_cut(paper_flight, tmp_path: Path, ca
     cut = tmp_path / "cut.tlog"
     cut.write_bytes(data[: len(data) - 3])  # the last record loses its checksum
     code, r, err = replay(capsys, str(cut))
-    assert code == 0 and r["truncated"] and "truncated" in err and len(err.strip().splitlines()) == 1
+    assert (
+        code == 0 and r["truncated"] and "truncated" in err and len(err.strip().splitlines()) == 1
+    )
     _, whole, _ = replay(capsys, str(tlog))
     assert not whole["truncated"] and r["messages"] == whole["messages"] - 1
 
@@ -185,7 +236,11 @@ def test_unreadable_logs_exit_2_in_one_line(paper_flight, tmp_path: Path, capsys
     code = main(["replay", str(bad)])
     out = capsys.readouterr()
     assert code == 2 and out.out == ""
-    assert len(out.err.strip().splitlines()) == 1 and "bad.tlog" in out.err and "Traceback" not in out.err
+    assert (
+        len(out.err.strip().splitlines()) == 1
+        and "bad.tlog" in out.err
+        and "Traceback" not in out.err
+    )
 
 
 def test_a_log_without_a_vehicle_exits_2(tmp_path: Path, capsys) -> None:
@@ -222,12 +277,26 @@ def track_tlog(path: Path, frame: LocalFrame, xy: np.ndarray, rate: float = 10.0
             t = 1000.0 + k / rate
             if k % int(rate) == 0:
                 w.write(w.mav.heartbeat_encode(2, 3, 0, 0, 0), t)
-            w.write(w.mav.global_position_int_encode(int(k * 1000 / rate), round(float(la) * 1e7),
-                                                     round(float(lo) * 1e7), 30000, 20000, 0, 0, 0, 0), t)
+            w.write(
+                w.mav.global_position_int_encode(
+                    int(k * 1000 / rate),
+                    round(float(la) * 1e7),
+                    round(float(lo) * 1e7),
+                    30000,
+                    20000,
+                    0,
+                    0,
+                    0,
+                    0,
+                ),
+                t,
+            )
     return path
 
 
-def straight(a: tuple[float, float], b: tuple[float, float], speed: float = 5.0, rate: float = 10.0) -> np.ndarray:
+def straight(
+    a: tuple[float, float], b: tuple[float, float], speed: float = 5.0, rate: float = 10.0
+) -> np.ndarray:
     n = int(np.hypot(b[0] - a[0], b[1] - a[1]) / speed * rate) + 1
     return np.linspace(a, b, n)
 
@@ -241,12 +310,16 @@ def mast_scene(tmp_path: Path) -> tuple[Path, LocalFrame]:
     return path, load_scene(path).frame()
 
 
-def test_a_straight_flight_through_a_thin_mast_is_an_entry(tmp_path: Path, mast_scene, capsys) -> None:
+def test_a_straight_flight_through_a_thin_mast_is_an_entry(
+    tmp_path: Path, mast_scene, capsys
+) -> None:
     scene, frame = mast_scene
     ws = Workspace.from_scene(load_scene(scene), frame)
     mast = min(ws.obstacles, key=lambda o: o.area)
     c = mast.centroid
-    tlog = track_tlog(tmp_path / "mast.tlog", frame, straight((c.x - 30, c.y + 0.05), (c.x + 30, c.y + 0.05)))
+    tlog = track_tlog(
+        tmp_path / "mast.tlog", frame, straight((c.x - 30, c.y + 0.05), (c.x + 30, c.y + 0.05))
+    )
     code, r, _ = replay(capsys, str(tlog), "--area", str(scene))
     inside = r["area"]["inside_obstacles"]
     assert code == 1 and "inside an obstacle" in r["violations"][0]
@@ -258,7 +331,8 @@ def test_a_straight_flight_through_a_thin_mast_is_an_entry(tmp_path: Path, mast_
 
 
 def test_along_a_wall_and_near_it_is_not_an_entry_but_closer_than_the_clearance(
-        tmp_path: Path, mast_scene, capsys) -> None:
+    tmp_path: Path, mast_scene, capsys
+) -> None:
     scene, frame = mast_scene
     ws = Workspace.from_scene(load_scene(scene), frame)
     wall = max(ws.obstacles, key=lambda o: o.area)
@@ -272,7 +346,9 @@ def test_along_a_wall_and_near_it_is_not_an_entry_but_closer_than_the_clearance(
         assert close["min_distance_m"] == pytest.approx(dy, abs=0.02)
         independent = shapely.distance(shapely.points(track), wall)
         assert close["min_distance_m"] == pytest.approx(independent.min(), abs=0.01)
-        assert close["episodes"] == 1 and close["time_s"] == pytest.approx((len(track) - 1) / 10.0, abs=0.01)
+        assert close["episodes"] == 1 and close["time_s"] == pytest.approx(
+            (len(track) - 1) / 10.0, abs=0.01
+        )
     assert main(["replay", str(tlog), "--area", str(scene), "--clearance", "3"]) == 0
     assert "clearance 3 m:" in capsys.readouterr().out
     _, r, _ = replay(capsys, str(tlog), "--area", str(scene))

@@ -2,8 +2,9 @@
 rally points and mission (or all the new ones), never a mix, and the one error line says which.
 
 A vehicle that refuses the mission with MAV_MISSION_DENIED, as ArduPilot does to a second
-uploader, is tests.upload_vehicle.ScriptedVehicle; the lossy case runs `sim-vehicle
---loss 0.3`. 127.0.0.1 only, every wait bounded, every process and thread stopped.
+uploader, is tests.upload_vehicle.ScriptedVehicle; the lossy case runs `sim-vehicle --loss 0.2`
+(at 30 % ArduPilot's 1 s re-request leaves even a whole upload of plan A out of reach).
+127.0.0.1 only, every wait bounded, every process and thread stopped.
 """
 
 from __future__ import annotations
@@ -36,7 +37,9 @@ def plans(tmp_path_factory) -> tuple[Path, Path]:
     assert main([str(EXAMPLE), *options, "-o", str(other)]) == 0
     m = read_mission(other)
     b = tmp / "b.plan"
-    b.write_text(dumps_plan(dataclasses.replace(m, fence=m.fence[:1] + m.fence[2:], rally=RALLY_POINTS)))
+    b.write_text(
+        dumps_plan(dataclasses.replace(m, fence=m.fence[:1] + m.fence[2:], rally=RALLY_POINTS))
+    )
     assert read_mission(a).items != m.items and read_mission(a).fence != read_mission(b).fence
     return a, b
 
@@ -81,7 +84,9 @@ def test_a_vehicle_without_a_fence_gets_none_back(plans, capsys) -> None:
         rc, report, err = _upload(capsys, b, port, "--timeout", "20")
         assert rc == 1 and len(err) == 1 and "not uploaded" in err[0]
         assert report["sorties"][-1]["vehicle_holds"] == {
-            "fence": "old", "rally points": "old", "mission": "old"
+            "fence": "old",
+            "rally points": "old",
+            "mission": "old",
         }
         assert vehicle.held(FENCE) == vehicle.held(RALLY) == vehicle.held(MISSION) == []
 
@@ -102,8 +107,8 @@ def test_a_refused_fence_changes_nothing_and_a_held_fence_is_not_sent_again(plan
         assert {kind: vehicle.held(kind) for kind in (MISSION, FENCE)} == old
 
 
-@pytest.mark.timeout(400)
-def test_under_30_percent_loss_a_failed_upload_leaves_old_or_new_never_a_mix(
+@pytest.mark.timeout(700)  # about 350 s alone: ArduPilot re-requests every lost item after 1 s
+def test_under_20_percent_loss_a_failed_upload_leaves_old_or_new_never_a_mix(
     plans, tmp_path, capsys
 ) -> None:
     """Short budgets make uploads fail under loss; each time, what the vehicle holds (downloaded
@@ -118,13 +123,13 @@ def test_under_30_percent_loss_a_failed_upload_leaves_old_or_new_never_a_mix(
     }
     port = free_udp_port()
     failures = 0
-    with sim_vehicle(tmp_path, "--connect", f"udpout:127.0.0.1:{port}", "--loss", "0.3",
+    with sim_vehicle(tmp_path, "--connect", f"udpout:127.0.0.1:{port}", "--loss", "0.2",
                      "--seed", "3"):  # fmt: skip
         for _ in range(5):  # A, whole, to start from
             if _upload(capsys, a, port, "--timeout", "60")[0] == 0:
                 break
         else:
-            pytest.fail("plan A never went up at 30 % loss within 5 x 60 s")
+            pytest.fail("plan A never went up at 20 % loss within 5 x 60 s")
         current = a
         for trial, timeout in enumerate(("4", "6", "3", "8", "5")):
             plan = b if current == a else a

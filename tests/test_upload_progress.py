@@ -30,14 +30,29 @@ def _plan(tmp_path: Path) -> Path:
     """Ten items that take about 3 s of wall time at --speedup 40."""
     corners = [(60, 0), (60, 60), (0, 60), (0, 0)] * 2
     path = tmp_path / "square.plan"
-    path.write_text(dumps_plan(mission(nav(TAKEOFF), *[nav(WAYPOINT, x, y) for x, y in corners], nav(LAND, here=True))))
+    path.write_text(
+        dumps_plan(
+            mission(nav(TAKEOFF), *[nav(WAYPOINT, x, y) for x, y in corners], nav(LAND, here=True))
+        )
+    )
     return path
 
 
 def _upload_argv(plan: Path, port: int) -> list[str]:
     connect = f"udpin://127.0.0.1:{port}"
-    return [sys.executable, "-m", "mission", "upload", str(plan), "--connect", connect, "--start", "--wait",
-            "--timeout", "40"]
+    return [
+        sys.executable,
+        "-m",
+        "mission",
+        "upload",
+        str(plan),
+        "--connect",
+        connect,
+        "--start",
+        "--wait",
+        "--timeout",
+        "40",
+    ]
 
 
 def _run_on_pty(argv: list[str], timeout: float) -> tuple[int, str]:
@@ -70,7 +85,13 @@ def _run_on_pty(argv: list[str], timeout: float) -> tuple[int, str]:
 @pytest.mark.timeout(60)
 def test_a_terminal_shows_a_live_bar(tmp_path: Path) -> None:
     port = free_udp_port()
-    vehicle_args = ("--connect", f"udpout:127.0.0.1:{port}", "--speedup", "40", "--exit-after-mission")
+    vehicle_args = (
+        "--connect",
+        f"udpout:127.0.0.1:{port}",
+        "--speedup",
+        "40",
+        "--exit-after-mission",
+    )
     with sim_vehicle(tmp_path, *vehicle_args):
         rc, text = _run_on_pty(_upload_argv(_plan(tmp_path), port), timeout=45)
     assert rc == 0, text[-2000:]
@@ -79,7 +100,9 @@ def test_a_terminal_shows_a_live_bar(tmp_path: Path) -> None:
     assert counts, f"no progress bar drawn: {text[-2000:]!r}"
     total = counts[-1][1]
     assert counts[-1] == (total, total) and total >= 10
-    assert len({done for done, _ in counts if 0 < done < total}) >= 3  # redrawn as the mission went on
+    assert (
+        len({done for done, _ in counts if 0 < done < total}) >= 3
+    )  # redrawn as the mission went on
     assert "item 1 of" not in text  # no plain lines on a terminal
     assert text.strip().splitlines()[-1].strip(" \r").endswith("mission finished")
 
@@ -87,11 +110,22 @@ def test_a_terminal_shows_a_live_bar(tmp_path: Path) -> None:
 @pytest.mark.timeout(90)
 def test_a_non_terminal_gets_a_plain_line_every_few_seconds(tmp_path: Path) -> None:
     port = free_udp_port()
-    vehicle_args = ("--connect", f"udpout:127.0.0.1:{port}", "--speedup", "10", "--exit-after-mission")
+    vehicle_args = (
+        "--connect",
+        f"udpout:127.0.0.1:{port}",
+        "--speedup",
+        "10",
+        "--exit-after-mission",
+    )
     with sim_vehicle(tmp_path, *vehicle_args):
         t0 = time.monotonic()
-        done = subprocess.run(_upload_argv(_plan(tmp_path), port), capture_output=True, text=True, timeout=75,
-                              cwd=ROOT)
+        done = subprocess.run(
+            _upload_argv(_plan(tmp_path), port),
+            capture_output=True,
+            text=True,
+            timeout=75,
+            cwd=ROOT,
+        )
         wall = time.monotonic() - t0
     assert done.returncode == 0, done.stderr
     lines = done.stderr.splitlines()

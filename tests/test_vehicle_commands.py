@@ -10,15 +10,23 @@ import pytest
 
 from tests.link_util import HOME, Ground, autopilot, command, fly_for, mavlink
 
-ARM, MODE, START = (mavlink.MAV_CMD_COMPONENT_ARM_DISARM, mavlink.MAV_CMD_DO_SET_MODE,
-                    mavlink.MAV_CMD_MISSION_START)
+ARM, MODE, START = (
+    mavlink.MAV_CMD_COMPONENT_ARM_DISARM,
+    mavlink.MAV_CMD_DO_SET_MODE,
+    mavlink.MAV_CMD_MISSION_START,
+)
 
 
 def _mission(ap, conn, n_waypoints: int = 3) -> None:
     """Home (ArduPilot item 0), takeoff, waypoints 200 m apart going north, land."""
     gcs = Ground()
-    items = [gcs.item(0, frame=0, lat=HOME[0], lon=HOME[1]), gcs.item(1, 22, lat=HOME[0], lon=HOME[1])]
-    items += [gcs.item(2 + k, lat=HOME[0] + 0.0018 * (k + 1), lon=HOME[1]) for k in range(n_waypoints)]
+    items = [
+        gcs.item(0, frame=0, lat=HOME[0], lon=HOME[1]),
+        gcs.item(1, 22, lat=HOME[0], lon=HOME[1]),
+    ]
+    items += [
+        gcs.item(2 + k, lat=HOME[0] + 0.0018 * (k + 1), lon=HOME[1]) for k in range(n_waypoints)
+    ]
     items.append(gcs.item(len(items), 21, lat=0.0, lon=0.0, alt=0.0))
     ap._dispatch(gcs(gcs.mav.mission_count_encode(1, 1, len(items), 0)))
     for it in items:
@@ -56,7 +64,9 @@ def test_pause_and_continue(flavour):
     assert command(ap, conn, mavlink.MAV_CMD_DO_PAUSE_CONTINUE, 1) == 0
     fly_for(ap, 5.0)
     assert ap.vehicle.mission_state == 3 and ap.vehicle.state.ground_speed > 1.0
-    assert command(ap, conn, mavlink.MAV_CMD_DO_PAUSE_CONTINUE, math.nan) == mavlink.MAV_RESULT_DENIED
+    assert (
+        command(ap, conn, mavlink.MAV_CMD_DO_PAUSE_CONTINUE, math.nan) == mavlink.MAV_RESULT_DENIED
+    )
 
 
 def test_change_speed_as_a_command():
@@ -65,7 +75,9 @@ def test_change_speed_as_a_command():
     assert command(ap, conn, mavlink.MAV_CMD_DO_CHANGE_SPEED, 1, 9.0, -1, 0) == 0
     fly_for(ap, 10.0)
     assert ap.vehicle.state.ground_speed > 7.0
-    assert command(ap, conn, mavlink.MAV_CMD_DO_CHANGE_SPEED, 1, math.nan) == mavlink.MAV_RESULT_FAILED
+    assert (
+        command(ap, conn, mavlink.MAV_CMD_DO_CHANGE_SPEED, 1, math.nan) == mavlink.MAV_RESULT_FAILED
+    )
 
 
 def test_legacy_set_mode_is_acknowledged():
@@ -115,8 +127,12 @@ def test_takeoff_flight_and_landing_states_battery_and_attitude():
         if ap.vehicle.landed and len(states) > 2:
             break
     L = mavlink
-    assert {L.MAV_LANDED_STATE_TAKEOFF, L.MAV_LANDED_STATE_IN_AIR, L.MAV_LANDED_STATE_LANDING,
-            L.MAV_LANDED_STATE_ON_GROUND} <= states
+    assert {
+        L.MAV_LANDED_STATE_TAKEOFF,
+        L.MAV_LANDED_STATE_IN_AIR,
+        L.MAV_LANDED_STATE_LANDING,
+        L.MAV_LANDED_STATE_ON_GROUND,
+    } <= states
     assert min(pitches) < -0.05 and max(pitches) > 0.05  # nose down to speed up, up to brake
     assert max(hud) > 4.0
     assert battery[0] > battery[-1] and all(a >= b for a, b in zip(battery, battery[1:]))

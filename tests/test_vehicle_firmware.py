@@ -16,8 +16,14 @@ from mission.logs.tlog import write_flight_tlog
 from mission.mavlink_env import mavutil
 from tests.vehicle_util import TAKEOFF, WAYPOINT, mission, nav
 
-_PREFIXES = {"FRAME_": "MAV_FRAME_", "MODE_FLAG_": "MAV_MODE_FLAG_", "AUTOPILOT_": "MAV_AUTOPILOT_",
-             "TYPE_": "MAV_TYPE_", "MISSION_RESULT_": "MAV_MISSION_", "PARAM_TYPE_": "MAV_PARAM_TYPE_"}
+_PREFIXES = {
+    "FRAME_": "MAV_FRAME_",
+    "MODE_FLAG_": "MAV_MODE_FLAG_",
+    "AUTOPILOT_": "MAV_AUTOPILOT_",
+    "TYPE_": "MAV_TYPE_",
+    "MISSION_RESULT_": "MAV_MISSION_",
+    "PARAM_TYPE_": "MAV_PARAM_TYPE_",
+}
 
 
 def test_every_mavlink_number_is_pymavlinks() -> None:
@@ -85,7 +91,12 @@ def test_px4_refuses_ardupilot_only_commands_and_positionless_items_outside_fram
     assert ap.positionless_frames is None  # ArduPilot checks the frame of positions only
     assert cmd.NAV_WAYPOINT in ap.position_commands
     assert cmd.FRAME_LOCAL_NED not in ap.position_frames
-    assert BEACON_MESSAGES == {"CAMERA_FEEDBACK", "CAMERA_TRIGGER", "RELAY_STATUS", "SERVO_OUTPUT_RAW"}
+    assert BEACON_MESSAGES == {
+        "CAMERA_FEEDBACK",
+        "CAMERA_TRIGGER",
+        "RELAY_STATUS",
+        "SERVO_OUTPUT_RAW",
+    }
 
 
 @pytest.mark.parametrize("name", ["ardupilot", "px4"])
@@ -99,7 +110,9 @@ def test_a_simulated_log_heartbeats_as_the_firmware_does(name: str, tmp_path: Pa
     beats, currents = [], []
     while (msg := conn.recv_match(type=["HEARTBEAT", "MISSION_CURRENT"])) is not None:
         (beats if msg.get_type() == "HEARTBEAT" else currents).append(msg)
-    flying = [b for b in beats if b.custom_mode == auto and b.base_mode & cmd.MODE_FLAG_SAFETY_ARMED]
+    flying = [
+        b for b in beats if b.custom_mode == auto and b.base_mode & cmd.MODE_FLAG_SAFETY_ARMED
+    ]
     assert flying and all(b.base_mode & cmd.MODE_FLAG_GUIDED_ENABLED for b in flying)
     assert all(bool(b.base_mode & cmd.MODE_FLAG_AUTO_ENABLED) == (name == "px4") for b in flying)
     assert {c.total for c in currents} == {len(m.items)}  # home is not counted

@@ -32,32 +32,55 @@ def _message(rng: random.Random, gcs: Ground, names: list[str]):
         number = rng.choice([*COMMANDS, rng.randrange(65536)])
         if kind == 0:
             return m.command_long_encode(1, 1, number, 0, *(_f(rng) for _ in range(7)))
-        xy = [rng.choice((0, 2**31 - 1, -2**31, rng.randrange(-2**31, 2**31))) for _ in range(2)]
-        return m.command_int_encode(1, 1, rng.randrange(20), number, 0, 0,
-                                    *(_f(rng) for _ in range(4)), *xy, _f(rng))
+        xy = [
+            rng.choice((0, 2**31 - 1, -(2**31), rng.randrange(-(2**31), 2**31))) for _ in range(2)
+        ]
+        return m.command_int_encode(
+            1, 1, rng.randrange(20), number, 0, 0, *(_f(rng) for _ in range(4)), *xy, _f(rng)
+        )
     if kind == 2:
         return m.mission_count_encode(1, 1, u16(), mtype)
     if kind == 3:
-        xy = [rng.choice((0, 900000000, -900000000, 2**31 - 1, rng.randrange(-2**31, 2**31)))
-              for _ in range(2)]
+        xy = [
+            rng.choice((0, 900000000, -900000000, 2**31 - 1, rng.randrange(-(2**31), 2**31)))
+            for _ in range(2)
+        ]
         return m.mission_item_int_encode(
-            1, 1, u16() % 8, rng.randrange(20), rng.choice([16, 17, 19, 20, 21, 22, 177, 178, 206,
-                                                            203, 2000, 5001, 5100, u16()]),
-            rng.randrange(2), rng.randrange(2), *(_f(rng) for _ in range(4)), *xy, _f(rng), mtype)
+            1,
+            1,
+            u16() % 8,
+            rng.randrange(20),
+            rng.choice([16, 17, 19, 20, 21, 22, 177, 178, 206, 203, 2000, 5001, 5100, u16()]),
+            rng.randrange(2),
+            rng.randrange(2),
+            *(_f(rng) for _ in range(4)),
+            *xy,
+            _f(rng),
+            mtype,
+        )
     if kind == 4:
-        return rng.choice((m.mission_request_int_encode, m.mission_request_encode))(1, 1, u16(), mtype)
+        return rng.choice((m.mission_request_int_encode, m.mission_request_encode))(
+            1, 1, u16(), mtype
+        )
     if kind == 5:
-        return rng.choice((m.mission_clear_all_encode(1, 1, mtype),
-                           m.mission_set_current_encode(1, 1, u16()),
-                           m.mission_request_list_encode(1, 1, mtype),
-                           m.mission_ack_encode(1, 1, rng.randrange(16), mtype)))
+        return rng.choice(
+            (
+                m.mission_clear_all_encode(1, 1, mtype),
+                m.mission_set_current_encode(1, 1, u16()),
+                m.mission_request_list_encode(1, 1, mtype),
+                m.mission_ack_encode(1, 1, rng.randrange(16), mtype),
+            )
+        )
     if kind == 6:
-        return m.set_mode_encode(1, rng.randrange(256), rng.choice((0, 3, 4, 5, 6, 9, 17, 2**32 - 1)))
+        return m.set_mode_encode(
+            1, rng.randrange(256), rng.choice((0, 3, 4, 5, 6, 9, 17, 2**32 - 1))
+        )
     if kind == 7:
         name = rng.choice([*names, "NOPE"]).encode()
         return m.param_set_encode(1, 1, name, _f(rng), rng.choice((2, 4, 6, 9)))
-    return m.param_request_read_encode(1, 1, rng.choice([*names, ""]).encode(),
-                                       rng.choice((-1, 0, 5, 19, 30, 32767)))
+    return m.param_request_read_encode(
+        1, 1, rng.choice([*names, ""]).encode(), rng.choice((-1, 0, 5, 19, 30, 32767))
+    )
 
 
 def _random_mission(ap, rng: random.Random, gcs: Ground) -> bool:
@@ -68,10 +91,19 @@ def _random_mission(ap, rng: random.Random, gcs: Ground) -> bool:
         lat = rng.choice((HOME[0] + rng.uniform(-0.01, 0.01), 89.999, -89.999, 0.0))
         lon = rng.choice((HOME[1] + rng.uniform(-0.01, 0.01), 179.999, -179.999, 0.0))
         params = tuple(_f(rng) if rng.random() < 0.3 else 0.0 for _ in range(4))
-        ap._dispatch(gcs.item(seq, rng.choice((16, 16, 17, 18, 19, 20, 21, 22, 82, 93, 177, 178,
-                                               183, 203, 206, 2000, 2001)),
-                              rng.choice((0, 2, 3, 3, 6, 10)), lat=lat, lon=lon, params=params,
-                              alt=rng.choice((10.0, 0.0, -5.0, 500.0, 82000.0, _f(rng)))))
+        ap._dispatch(
+            gcs.item(
+                seq,
+                rng.choice(
+                    (16, 16, 17, 18, 19, 20, 21, 22, 82, 93, 177, 178, 183, 203, 206, 2000, 2001)
+                ),
+                rng.choice((0, 2, 3, 3, 6, 10)),
+                lat=lat,
+                lon=lon,
+                params=params,
+                alt=rng.choice((10.0, 0.0, -5.0, 500.0, 82000.0, _f(rng))),
+            )
+        )
     ap._dispatch(gcs(gcs.mav.command_long_encode(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)))
     ap._dispatch(gcs(gcs.mav.command_long_encode(1, 1, 300, 0, 0, 0, 0, 0, 0, 0, 0)))
     return len(ap.missions.stored[0]) == n

@@ -20,24 +20,46 @@ from mission.formats.plan import dumps_plan
 from tests.link_util import free_udp_port, raw_upload, sim_vehicle
 from tests.vehicle_util import LAND, TAKEOFF, WAYPOINT, mission, nav
 
-TELEMETRY = {"HEARTBEAT", "GLOBAL_POSITION_INT", "ATTITUDE", "MISSION_CURRENT", "GPS_RAW_INT",
-             "SYS_STATUS", "EXTENDED_SYS_STATE", "VFR_HUD", "BATTERY_STATUS", "HOME_POSITION"}
+TELEMETRY = {
+    "HEARTBEAT",
+    "GLOBAL_POSITION_INT",
+    "ATTITUDE",
+    "MISSION_CURRENT",
+    "GPS_RAW_INT",
+    "SYS_STATUS",
+    "EXTENDED_SYS_STATE",
+    "VFR_HUD",
+    "BATTERY_STATUS",
+    "HOME_POSITION",
+}
 _LINE = re.compile(r"^(\S+ \S+): (\w+) .* srcSystem=(\d+) srcComponent=(\d+) seq=(\d+)$")
 
 
 def mavlogdump(path: Path) -> list[tuple[float, str, int, int, int]]:
     """(seconds of the day, type, system, component, seq) of every message, by mavlogdump.py."""
     tool = Path(sys.executable).parent / "mavlogdump.py"
-    out = subprocess.run([str(tool), "--show-seq", "--show-source", str(path)], capture_output=True,
-                         text=True, timeout=120, check=True).stdout
+    out = subprocess.run(
+        [str(tool), "--show-seq", "--show-source", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+    ).stdout
     rows = []
     for line in out.splitlines():
         m = _LINE.match(line)
         if m:
             clock = m.group(1).split()[1]
             h, mi, s = clock.split(":")
-            rows.append((int(h) * 3600 + int(mi) * 60 + float(s), m.group(2), int(m.group(3)),
-                         int(m.group(4)), int(m.group(5))))
+            rows.append(
+                (
+                    int(h) * 3600 + int(mi) * 60 + float(s),
+                    m.group(2),
+                    int(m.group(3)),
+                    int(m.group(4)),
+                    int(m.group(5)),
+                )
+            )
     return rows
 
 
@@ -74,8 +96,17 @@ def test_simulate_tlog_is_sequenced_with_the_vehicle_telemetry(tmp_path, capsys,
 def test_sim_vehicle_tlog_at_speedup_200_heartbeats_in_simulated_time(tmp_path):
     port = free_udp_port()
     tlog = tmp_path / "vehicle.tlog"
-    args = ("--connect", f"udpout:127.0.0.1:{port}", "--speedup", "200", "--tlog", str(tlog),
-            "--home", "36.0,120.12,10", "--json")
+    args = (
+        "--connect",
+        f"udpout:127.0.0.1:{port}",
+        "--speedup",
+        "200",
+        "--tlog",
+        str(tlog),
+        "--home",
+        "36.0,120.12,10",
+        "--json",
+    )
     with sim_vehicle(tmp_path, *args) as vehicle:
         time.sleep(3.0)  # about 600 simulated seconds
         vehicle.send_signal(signal.SIGTERM)
@@ -90,17 +121,27 @@ def test_a_killed_vehicle_leaves_a_log_replay_reads(tmp_path, capsys):
 
     port = free_udp_port()
     tlog = tmp_path / "killed.tlog"
-    args = ("--connect", f"udpin:127.0.0.1:{port}", "--speedup", "20", "--tlog", str(tlog),
-            "--home", "36.0,120.12,10")
+    args = (
+        "--connect",
+        f"udpin:127.0.0.1:{port}",
+        "--speedup",
+        "20",
+        "--tlog",
+        str(tlog),
+        "--home",
+        "36.0,120.12,10",
+    )
     with sim_vehicle(tmp_path, *args) as vehicle:
         # home (ArduPilot item 0), then waypoints northwards: a takeoff and a long leg
         assert raw_upload(port, [36.0] + [36.0 + k * 1e-3 for k in range(1, 6)], 20.0) == 0
-        gcs = mavutil().mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=245,
-                                           source_component=190)
+        gcs = mavutil().mavlink_connection(
+            f"udpout:127.0.0.1:{port}", source_system=245, source_component=190
+        )
         for command in (400, 300):  # arm, MISSION_START
             for _ in range(20):
-                gcs.mav.command_long_send(1, 1, command, 0, 1 if command == 400 else 0,
-                                          0, 0, 0, 0, 0, 0)
+                gcs.mav.command_long_send(
+                    1, 1, command, 0, 1 if command == 400 else 0, 0, 0, 0, 0, 0, 0
+                )
                 ack = gcs.recv_match(type="COMMAND_ACK", blocking=True, timeout=0.5)
                 if ack is not None and ack.command == command:
                     assert ack.result == 0

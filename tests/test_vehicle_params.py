@@ -13,16 +13,42 @@ from tests.link_util import HOME, Ground, autopilot, command, fly_for, mavlink
 
 
 def _values(conn) -> dict[str, tuple[float, int, int, int]]:
-    return {m.param_id: (m.param_value, m.param_type, m.param_count, m.param_index)
-            for m in conn.take("PARAM_VALUE")}
+    return {
+        m.param_id: (m.param_value, m.param_type, m.param_count, m.param_index)
+        for m in conn.take("PARAM_VALUE")
+    }
 
 
-@pytest.mark.parametrize("flavour, names", [
-    ("ardupilot", {"WPNAV_SPEED", "WPNAV_ACCEL", "WPNAV_SPEED_UP", "WPNAV_SPEED_DN", "RTL_ALT",
-                   "FENCE_ENABLE", "CAM1_TRIGG_DIST", "BATT_CAPACITY"}),
-    ("px4", {"MPC_XY_CRUISE", "MPC_ACC_HOR", "RTL_RETURN_ALT", "MIS_TAKEOFF_ALT", "GF_ACTION",
-             "BAT1_CAPACITY", "TRIG_DISTANCE"}),
-])
+@pytest.mark.parametrize(
+    "flavour, names",
+    [
+        (
+            "ardupilot",
+            {
+                "WPNAV_SPEED",
+                "WPNAV_ACCEL",
+                "WPNAV_SPEED_UP",
+                "WPNAV_SPEED_DN",
+                "RTL_ALT",
+                "FENCE_ENABLE",
+                "CAM1_TRIGG_DIST",
+                "BATT_CAPACITY",
+            },
+        ),
+        (
+            "px4",
+            {
+                "MPC_XY_CRUISE",
+                "MPC_ACC_HOR",
+                "RTL_RETURN_ALT",
+                "MIS_TAKEOFF_ALT",
+                "GF_ACTION",
+                "BAT1_CAPACITY",
+                "TRIG_DISTANCE",
+            },
+        ),
+    ],
+)
 def test_the_list_holds_the_firmware_names_each_once_with_count_and_index(flavour, names):
     ap, conn = autopilot(flavour, home=HOME)
     gcs = Ground()
@@ -58,14 +84,17 @@ def _distance_after(flavour: str, speed_param: str | None, value: float) -> floa
     assert command(ap, conn, mavlink.MAV_CMD_NAV_TAKEOFF, *[math.nan] * 6, 10.0) == 0
     fly_for(ap, 15.0)
     far = (HOME[0] + 0.01, HOME[1])
-    assert command(ap, conn, mavlink.MAV_CMD_DO_REPOSITION, -1, 0, 0, math.nan, *far,
-                   HOME[2] + 10.0) == 0
+    assert (
+        command(ap, conn, mavlink.MAV_CMD_DO_REPOSITION, -1, 0, 0, math.nan, *far, HOME[2] + 10.0)
+        == 0
+    )
     fly_for(ap, 30.0)
     return ap.vehicle.distance_m
 
 
-@pytest.mark.parametrize("flavour, name, fast", [("ardupilot", "WPNAV_SPEED", 1000.0),
-                                                 ("px4", "MPC_XY_CRUISE", 10.0)])
+@pytest.mark.parametrize(
+    "flavour, name, fast", [("ardupilot", "WPNAV_SPEED", 1000.0), ("px4", "MPC_XY_CRUISE", 10.0)]
+)
 def test_setting_the_cruise_speed_changes_the_flight(flavour, name, fast):
     slow = _distance_after(flavour, None, 0.0)
     assert _distance_after(flavour, name, fast) > 1.6 * slow

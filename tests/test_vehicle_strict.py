@@ -33,30 +33,57 @@ def one(command_: int, frame: int, params=(0, 0, 0, 0), alt: float = 20.0, lat: 
     return lambda g: [g.item(0, command_, frame, lat=lat, params=params, alt=alt)]
 
 
-@pytest.mark.parametrize("flavour, items, expected", [
-    # PX4: commands without a position only in frame 2; RTL in frame 3 is UNSUPPORTED
-    ("px4", one(cmd.NAV_RETURN_TO_LAUNCH, 3, alt=0.0), R.MAV_MISSION_UNSUPPORTED),
-    ("px4", one(cmd.NAV_RETURN_TO_LAUNCH, 2, alt=0.0), R.MAV_MISSION_ACCEPTED),
-    ("px4", one(cmd.NAV_WAYPOINT, 2), R.MAV_MISSION_UNSUPPORTED),
-    ("px4", one(cmd.NAV_WAYPOINT, cmd.FRAME_GLOBAL_TERRAIN_ALT_INT), R.MAV_MISSION_UNSUPPORTED_FRAME),
-    ("px4", one(cmd.NAV_LOITER_TURNS, 3), R.MAV_MISSION_UNSUPPORTED),
-    ("px4", one(cmd.DO_SET_RELAY, 2), R.MAV_MISSION_UNSUPPORTED),
-    ("px4", one(cmd.NAV_WAYPOINT, 3, params=(math.nan, 0, 0, math.nan)), R.MAV_MISSION_ACCEPTED),
-    # ArduPilot: frames are checked for commands with a position only; terrain frames are fine
-    ("ardupilot", one(cmd.NAV_RETURN_TO_LAUNCH, 3, alt=0.0), R.MAV_MISSION_ACCEPTED),
-    ("ardupilot", one(cmd.NAV_WAYPOINT, cmd.FRAME_GLOBAL_TERRAIN_ALT_INT), R.MAV_MISSION_ACCEPTED),
-    ("ardupilot", one(cmd.NAV_WAYPOINT, cmd.FRAME_LOCAL_NED), R.MAV_MISSION_UNSUPPORTED_FRAME),
-    # ArduPilot's NaN rule: only p4 of WAYPOINT / TAKEOFF / LAND; infinity nowhere
-    ("ardupilot", one(cmd.NAV_WAYPOINT, 3, params=(math.nan, 0, 0, 0)), R.MAV_MISSION_INVALID_PARAM1),
-    ("ardupilot", one(cmd.NAV_WAYPOINT, 3, params=(0, 0, 0, math.nan)), R.MAV_MISSION_ACCEPTED),
-    ("ardupilot", one(cmd.NAV_LOITER_TIME, 3, params=(0, 0, 0, math.nan)), R.MAV_MISSION_INVALID_PARAM4),
-    ("ardupilot", one(cmd.DO_CHANGE_SPEED, 2, params=(1, math.inf, 0, 0)), R.MAV_MISSION_INVALID_PARAM2),
-    ("ardupilot", one(cmd.NAV_WAYPOINT, 3, alt=math.nan), R.MAV_MISSION_INVALID_PARAM7),
-    ("ardupilot", one(cmd.NAV_WAYPOINT, 3, alt=1e30), R.MAV_MISSION_INVALID_PARAM7),
-    ("ardupilot", one(cmd.USER_1, 2), R.MAV_MISSION_UNSUPPORTED),
-    ("ardupilot", one(cmd.DO_JUMP, 2, params=(0, 1, 0, 0)), R.MAV_MISSION_ERROR),  # to item 0
-    ("px4", one(cmd.DO_JUMP, 2, params=(0, 1, 0, 0)), R.MAV_MISSION_ACCEPTED),
-])
+@pytest.mark.parametrize(
+    "flavour, items, expected",
+    [
+        # PX4: commands without a position only in frame 2; RTL in frame 3 is UNSUPPORTED
+        ("px4", one(cmd.NAV_RETURN_TO_LAUNCH, 3, alt=0.0), R.MAV_MISSION_UNSUPPORTED),
+        ("px4", one(cmd.NAV_RETURN_TO_LAUNCH, 2, alt=0.0), R.MAV_MISSION_ACCEPTED),
+        ("px4", one(cmd.NAV_WAYPOINT, 2), R.MAV_MISSION_UNSUPPORTED),
+        (
+            "px4",
+            one(cmd.NAV_WAYPOINT, cmd.FRAME_GLOBAL_TERRAIN_ALT_INT),
+            R.MAV_MISSION_UNSUPPORTED_FRAME,
+        ),
+        ("px4", one(cmd.NAV_LOITER_TURNS, 3), R.MAV_MISSION_UNSUPPORTED),
+        ("px4", one(cmd.DO_SET_RELAY, 2), R.MAV_MISSION_UNSUPPORTED),
+        (
+            "px4",
+            one(cmd.NAV_WAYPOINT, 3, params=(math.nan, 0, 0, math.nan)),
+            R.MAV_MISSION_ACCEPTED,
+        ),
+        # ArduPilot: frames are checked for commands with a position only; terrain frames are fine
+        ("ardupilot", one(cmd.NAV_RETURN_TO_LAUNCH, 3, alt=0.0), R.MAV_MISSION_ACCEPTED),
+        (
+            "ardupilot",
+            one(cmd.NAV_WAYPOINT, cmd.FRAME_GLOBAL_TERRAIN_ALT_INT),
+            R.MAV_MISSION_ACCEPTED,
+        ),
+        ("ardupilot", one(cmd.NAV_WAYPOINT, cmd.FRAME_LOCAL_NED), R.MAV_MISSION_UNSUPPORTED_FRAME),
+        # ArduPilot's NaN rule: only p4 of WAYPOINT / TAKEOFF / LAND; infinity nowhere
+        (
+            "ardupilot",
+            one(cmd.NAV_WAYPOINT, 3, params=(math.nan, 0, 0, 0)),
+            R.MAV_MISSION_INVALID_PARAM1,
+        ),
+        ("ardupilot", one(cmd.NAV_WAYPOINT, 3, params=(0, 0, 0, math.nan)), R.MAV_MISSION_ACCEPTED),
+        (
+            "ardupilot",
+            one(cmd.NAV_LOITER_TIME, 3, params=(0, 0, 0, math.nan)),
+            R.MAV_MISSION_INVALID_PARAM4,
+        ),
+        (
+            "ardupilot",
+            one(cmd.DO_CHANGE_SPEED, 2, params=(1, math.inf, 0, 0)),
+            R.MAV_MISSION_INVALID_PARAM2,
+        ),
+        ("ardupilot", one(cmd.NAV_WAYPOINT, 3, alt=math.nan), R.MAV_MISSION_INVALID_PARAM7),
+        ("ardupilot", one(cmd.NAV_WAYPOINT, 3, alt=1e30), R.MAV_MISSION_INVALID_PARAM7),
+        ("ardupilot", one(cmd.USER_1, 2), R.MAV_MISSION_UNSUPPORTED),
+        ("ardupilot", one(cmd.DO_JUMP, 2, params=(0, 1, 0, 0)), R.MAV_MISSION_ERROR),  # to item 0
+        ("px4", one(cmd.DO_JUMP, 2, params=(0, 1, 0, 0)), R.MAV_MISSION_ACCEPTED),
+    ],
+)
 def test_items_are_refused_as_the_firmware_refuses_them(flavour, items, expected):
     ap, conn = autopilot(flavour, home=HOME)
     assert upload(ap, conn, items) == [expected]
@@ -82,8 +109,10 @@ def test_a_count_beyond_storage_is_no_space(flavour, capacity):
         assert acks == ([] if result is None else [result])
 
 
-@pytest.mark.parametrize("flavour, asks_with, retry_s", [("ardupilot", "MISSION_REQUEST", 1.0),
-                                                      ("px4", "MISSION_REQUEST_INT", 0.5)])
+@pytest.mark.parametrize(
+    "flavour, asks_with, retry_s",
+    [("ardupilot", "MISSION_REQUEST", 1.0), ("px4", "MISSION_REQUEST_INT", 0.5)],
+)
 def test_items_are_asked_for_with_the_firmware_message_and_retry_time(flavour, asks_with, retry_s):
     ap, conn = autopilot(flavour, home=HOME)
     gcs = Ground()
@@ -112,8 +141,9 @@ def test_a_stalled_upload_is_cancelled_after_the_firmware_timeout(flavour, give_
     assert [a.type for a in conn.take("MISSION_ACK")] == [R.MAV_MISSION_OPERATION_CANCELLED]
 
 
-@pytest.mark.parametrize("flavour, reply", [("ardupilot", [R.MAV_MISSION_INVALID_SEQUENCE]),
-                                           ("px4", [])])
+@pytest.mark.parametrize(
+    "flavour, reply", [("ardupilot", [R.MAV_MISSION_INVALID_SEQUENCE]), ("px4", [])]
+)
 def test_an_item_out_of_sequence_is_answered_as_the_firmware_does(flavour, reply):
     ap, conn = autopilot(flavour, home=HOME)
     gcs = Ground()
@@ -125,10 +155,13 @@ def test_an_item_out_of_sequence_is_answered_as_the_firmware_does(flavour, reply
     assert [a.type for a in conn.take("MISSION_ACK")] == [R.MAV_MISSION_ACCEPTED]
 
 
-@pytest.mark.parametrize("flavour, foreign, second_count", [
-    ("ardupilot", [R.MAV_MISSION_DENIED], R.MAV_MISSION_DENIED),
-    ("px4", [], R.MAV_MISSION_ERROR),
-])
+@pytest.mark.parametrize(
+    "flavour, foreign, second_count",
+    [
+        ("ardupilot", [R.MAV_MISSION_DENIED], R.MAV_MISSION_DENIED),
+        ("px4", [], R.MAV_MISSION_ERROR),
+    ],
+)
 @pytest.mark.parametrize("other", [Ground(246, 190), Ground(source=("127.0.0.1", 40002))])
 def test_a_second_uploader_never_feeds_the_upload(flavour, foreign, second_count, other):
     """Another system, or MAVSDK's same ids from another address (two `upload` runs): its
@@ -181,16 +214,22 @@ def test_two_concurrent_uploads_never_splice_one_mission(tmp_path):
     from tests.link_util import download, free_udp_port, raw_upload, sim_vehicle
 
     port = free_udp_port()
-    missions = {"a": [36.0 + k * 1e-5 for k in range(60)], "b": [35.5 + k * 1e-5 for k in range(60)]}
+    missions = {
+        "a": [36.0 + k * 1e-5 for k in range(60)],
+        "b": [35.5 + k * 1e-5 for k in range(60)],
+    }
     with sim_vehicle(tmp_path, "--connect", f"udpin:127.0.0.1:{port}", "--home", "36.0,120.12,10"):
         for _ in range(10):
             with ThreadPoolExecutor(2) as pool:
-                results = dict(zip(missions, pool.map(lambda lats: raw_upload(port, lats, 15.0),
-                                                      missions.values())))
+                results = dict(
+                    zip(
+                        missions,
+                        pool.map(lambda lats: raw_upload(port, lats, 15.0), missions.values()),
+                    )
+                )
             winners = [k for k, r in results.items() if r == R.MAV_MISSION_ACCEPTED]
             assert len(winners) == 1, results
             loser = next(r for k, r in results.items() if k not in winners)
             assert loser == R.MAV_MISSION_DENIED  # ArduPilot: one uploader at a time
             held = [m.x / 1e7 for m in download(port, 15.0, scheme="udpout")]
             assert held == pytest.approx(missions[winners[0]], abs=1e-7)
-

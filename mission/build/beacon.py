@@ -52,8 +52,6 @@ class BeaconCommand:
     label: str
 
 
-
-
 def _runs(command: int) -> frozenset[str]:
     """The firmwares that execute a command (mission.firmware)."""
     return frozenset(name for name, fw in FIRMWARES.items() if command not in fw.refused)
@@ -210,9 +208,10 @@ def flown_corners(points: np.ndarray, radius: float, samples: int = 8) -> np.nda
         [c * rel[:, :1] - s_ * rel[:, 1:], s_ * rel[:, :1] + c * rel[:, 1:]], axis=2
     )
     # Nearly straight on (or a turn on the spot): the straight line through the point.
-    line = start[:, None, :] + np.linspace(0.0, 1.0, samples + 1)[None, :, None] * (end - start)[
-        :, None, :
-    ]
+    line = (
+        start[:, None, :]
+        + np.linspace(0.0, 1.0, samples + 1)[None, :, None] * (end - start)[:, None, :]
+    )
     flat = (half < math.radians(0.5)) | (turn[:, 0] < 1e-9)
     out[1:-1] = np.where(flat[:, None, None], line, arc)
     return out

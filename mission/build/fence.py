@@ -59,8 +59,9 @@ def _parts(geometry: BaseGeometry) -> list[Polygon]:
     return [Polygon(p.exterior) for p in polys if isinstance(p, Polygon) and not p.is_empty]
 
 
-def _outlines(obstacles: list[Polygon], grow: float, keep_clear: BaseGeometry | None,
-              gap: float) -> list[Polygon]:
+def _outlines(
+    obstacles: list[Polygon], grow: float, keep_clear: BaseGeometry | None, gap: float
+) -> list[Polygon]:
     """Obstacles merged where their buffers by grow / 3 meet, each merged outline simplified by
     up to grow / 3: with mitred corners (at most twice the buffer) it stays within `grow` of its
     obstacles and, the tolerance being below the buffer, still covers them (checked). Then its
@@ -82,15 +83,19 @@ def _outlines(obstacles: list[Polygon], grow: float, keep_clear: BaseGeometry | 
         return ~bad
 
     def clear(polys: np.ndarray) -> np.ndarray:
-        return np.ones(len(polys), bool) if keep_clear is None else ~shapely.dwithin(
-            polys, keep_clear, gap)
+        return (
+            np.ones(len(polys), bool)
+            if keep_clear is None
+            else ~shapely.dwithin(polys, keep_clear, gap)
+        )
 
     simple = shapely.simplify(merged, 0.99 * third, preserve_topology=True)
     candidate = np.where(covering(simple), simple, merged)
     if grow > 0:  # fewer vertices still: the oriented bounding box or hull, if within `grow`
         reach = shapely.get_parts(shapely.union_all(shapely.buffer(obs, grow * (1 + 1e-9))))
         inside, part = shapely.STRtree(reach).query(
-            shapely.point_on_surface(candidate), predicate="within")
+            shapely.point_on_surface(candidate), predicate="within"
+        )
         near = np.zeros(len(candidate), dtype=np.int64)
         near[inside] = part
         for shape in (shapely.convex_hull, shapely.minimum_rotated_rectangle):
@@ -114,7 +119,9 @@ def _hulls(polygons: tuple[Polygon, ...], keep_clear: BaseGeometry, gap: float) 
         label = np.empty(len(polys), dtype=np.int64)
         label[at] = part
         step = np.concatenate([hulls[clear], polys[~clear[label]]])
-        if len(step) == len(polys) and shapely.area(step).sum() <= shapely.area(polys).sum() * (1 + 1e-12):
+        if len(step) == len(polys) and shapely.area(step).sum() <= shapely.area(polys).sum() * (
+            1 + 1e-12
+        ):
             return list(step)  # nothing merged, no hull added
         polys = step
 
@@ -144,13 +151,19 @@ def fit_fence(
     if fence.cost(capacity) <= capacity.vertices:
         return fence
     for share in _GROWTH if near else ():
-        fence = min(fence, Fence(inclusion, tuple(_outlines(near, share * margin, keep_clear, margin))),
-                    key=lambda f: f.cost(capacity))
+        fence = min(
+            fence,
+            Fence(inclusion, tuple(_outlines(near, share * margin, keep_clear, margin))),
+            key=lambda f: f.cost(capacity),
+        )
         if fence.cost(capacity) <= capacity.vertices:
             return fence
     if keep_clear is not None and near:  # the flown path bounds the fence, not the obstacles
-        fence = min(fence, Fence(inclusion, tuple(_hulls(fence.exclusion, keep_clear, margin))),
-                    key=lambda f: f.cost(capacity))
+        fence = min(
+            fence,
+            Fence(inclusion, tuple(_hulls(fence.exclusion, keep_clear, margin))),
+            key=lambda f: f.cost(capacity),
+        )
         if fence.cost(capacity) <= capacity.vertices:
             return fence
     name = f"{source}: " if source else ""
@@ -169,7 +182,9 @@ def fence_polygons(fence: Fence, frame: LocalFrame) -> tuple[FencePolygon, ...]:
         lon, lat = frame.to_wgs84(*np.asarray(polygon.exterior.coords)[:-1].T)
         return FencePolygon(tuple(zip(lat.tolist(), lon.tolist())), inclusion)
 
-    return tuple([ring(p, True) for p in fence.inclusion] + [ring(p, False) for p in fence.exclusion])
+    return tuple(
+        [ring(p, True) for p in fence.inclusion] + [ring(p, False) for p in fence.exclusion]
+    )
 
 
 # How far a merged exclusion polygon may reach beyond its obstacles, and how far any changed one
@@ -183,7 +198,9 @@ _CHORD = 1.0 / math.cos(math.pi / (4 * _ARC_SEGS))
 
 def _ccw_ring(polygon: Polygon) -> np.ndarray:
     """The exterior ring of a polygon, open and counter-clockwise."""
-    return np.asarray(shapely.geometry.polygon.orient(Polygon(polygon.exterior)).exterior.coords)[:-1]
+    return np.asarray(shapely.geometry.polygon.orient(Polygon(polygon.exterior)).exterior.coords)[
+        :-1
+    ]
 
 
 def simplify_between(ring: np.ndarray, inner: BaseGeometry, outer: BaseGeometry) -> np.ndarray:
@@ -287,8 +304,15 @@ def whole_fence(
     without coming onto the flown `paths` (local metres). Raises InputError when it cannot fit."""
     flown = shapely.multilinestrings([shapely.linestrings(p) for p in paths if len(p) > 1])
     capacity = FIRMWARES[firmware].fence_storage
-    return fit_fence(_inside(ws, corridor), list(ws.obstacles), capacity.vertices, FENCE_MARGIN_M,
-                     flown, capacity.per_polygon, ws.source)
+    return fit_fence(
+        _inside(ws, corridor),
+        list(ws.obstacles),
+        capacity.vertices,
+        FENCE_MARGIN_M,
+        flown,
+        capacity.per_polygon,
+        ws.source,
+    )
 
 
 def _inside(ws: Workspace, corridor: BaseGeometry | None) -> BaseGeometry:

@@ -286,7 +286,9 @@ class _Builder:
         beacons = np.array([s.xy for s in stops if s.then]).reshape(-1, 2)
         if beacon.mode == "distance":
             # On at the start of each run of the slice, off at its end: never on a transit.
-            runs = true_runs(self.trigger_on[sl.first : sl.last]) + sl.first + offset  # stop indices
+            runs = (
+                true_runs(self.trigger_on[sl.first : sl.last]) + sl.first + offset
+            )  # stop indices
             for first, last in runs:
                 stops[first] = Stop(stops[first].xy, 0.0, (trigger_distance(beacon.every, True),))
                 stops[last + 1] = Stop(stops[last + 1].xy, 0.0, (trigger_distance(0.0),))
@@ -344,9 +346,12 @@ def build_sorties(ctx: SortieContext) -> list[Sortie]:
         on = trigger_legs(route.broadcast, route.leg_lengths, beacon.every)
     switches = np.diff(np.r_[0, on.astype(np.int8), 0]) != 0  # a trigger on / off item here
     slices = split(  # a slice cut inside a run needs its own on / off: count the trigger's legs
-        replace(route, broadcast=on), transits, ctx,
+        replace(route, broadcast=on),
+        transits,
+        ctx,
         point_items=1 + fires.astype(int) + switches,
-        holds=holds, fixed_items=ctx.uploaded_count(3),
+        holds=holds,
+        fixed_items=ctx.uploaded_count(3),
         broadcast_items=2 if beacon.mode == "distance" else 0,  # on / off where a cut ends a run
     )
     builder = _Builder(ctx, route, transits, fires, on, ())
@@ -392,13 +397,17 @@ def _fenced_apart(builder: _Builder, built: dict[Slice, Sortie]) -> list[Sortie]
 def _unfit(source: str, k: int, fence: Fence | None, firmware: str) -> str:
     """One line: why sortie k has no fence that fits."""
     if fence is None:
-        return (f"{source}: sortie {k} flies within the clearance of an obstacle or the area "
-                f"boundary, so no geofence keeps a margin from it; use --no-fence")
+        return (
+            f"{source}: sortie {k} flies within the clearance of an obstacle or the area "
+            f"boundary, so no geofence keeps a margin from it; use --no-fence"
+        )
     capacity = FIRMWARES[firmware].fence_storage
     polygons = len(fence.inclusion) + len(fence.exclusion)
-    return (f"{source}: the geofence of sortie {k} needs {fence.vertices} vertices in {polygons} "
-            f"polygons (storage for {fence.cost(capacity):g}) but the autopilot stores "
-            f"{capacity.vertices:g}; use --no-fence")
+    return (
+        f"{source}: the geofence of sortie {k} needs {fence.vertices} vertices in {polygons} "
+        f"polygons (storage for {fence.cost(capacity):g}) but the autopilot stores "
+        f"{capacity.vertices:g}; use --no-fence"
+    )
 
 
 def _length(points: np.ndarray) -> float:

@@ -18,27 +18,55 @@ DEFAULTS = LocalizeSettings()
 
 def add_radio_arguments(parser: argparse.ArgumentParser) -> None:
     """--range, --range-noise, --seed: what `compare` shares with this command."""
-    parser.add_argument("--range", type=positive, default=DEFAULTS.range_m, metavar="M",
-                        help=f"radio range R in 3-D, metres (default {DEFAULTS.range_m:g})")
-    parser.add_argument("--range-noise", type=non_negative, default=0.0, metavar="M",
-                        help="standard deviation of each measured range, metres (default 0)")
+    parser.add_argument(
+        "--range",
+        type=positive,
+        default=DEFAULTS.range_m,
+        metavar="M",
+        help=f"radio range R in 3-D, metres (default {DEFAULTS.range_m:g})",
+    )
+    parser.add_argument(
+        "--range-noise",
+        type=non_negative,
+        default=0.0,
+        metavar="M",
+        help="standard deviation of each measured range, metres (default 0)",
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed of shadowing and range noise")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("area", metavar="AREA", help="GeoJSON scene: area, obstacles, nodes")
     source = parser.add_mutually_exclusive_group(required=True)
-    source.add_argument("--mission", nargs="+", metavar="PLAN",
-                        help="mission files (.plan, .waypoints): the sorties of one plan")
+    source.add_argument(
+        "--mission",
+        nargs="+",
+        metavar="PLAN",
+        help="mission files (.plan, .waypoints): the sorties of one plan",
+    )
     source.add_argument("--tlog", nargs="+", metavar="LOG", help="flight logs (.tlog)")
-    parser.add_argument("--obstacles", action="append", default=[], metavar="FILE",
-                        help="GeoJSON whose polygons are all obstacles (repeatable)")
+    parser.add_argument(
+        "--obstacles",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="GeoJSON whose polygons are all obstacles (repeatable)",
+    )
     add_radio_arguments(parser)
-    parser.add_argument("--shadowing-db", type=non_negative, default=0.0, metavar="DB",
-                        help="log-normal shadowing, standard deviation in dB (default 0: none)")
-    parser.add_argument("--path-loss-exponent", type=positive,
-                        default=DEFAULTS.path_loss_exponent, metavar="N",
-                        help="path-loss exponent with --shadowing-db (default 2, free space)")
+    parser.add_argument(
+        "--shadowing-db",
+        type=non_negative,
+        default=0.0,
+        metavar="DB",
+        help="log-normal shadowing, standard deviation in dB (default 0: none)",
+    )
+    parser.add_argument(
+        "--path-loss-exponent",
+        type=positive,
+        default=DEFAULTS.path_loss_exponent,
+        metavar="N",
+        help="path-loss exponent with --shadowing-db (default 2, free space)",
+    )
     parser.add_argument("--min-spread", type=non_negative, default=DEFAULTS.min_spread_m,
                         metavar="M", help="collinearity threshold: the heard beacons' smallest "
                         "singular value (centred positions) must reach M metres (default "
@@ -47,13 +75,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         default=DEFAULTS.localized_within, metavar="F",
                         help="an estimate within F x R of the node counts as localized "
                         f"(default {DEFAULTS.localized_within:g})")  # fmt: skip
-    parser.add_argument("--blocking", action="store_true",
-                        help="obstacles are taller than the flight level: they block the radio")
-    parser.add_argument("--sample-spacing", type=positive, metavar="M",
-                        help="spacing of the free-area samples when the area has no nodes "
-                        "(default R / 10, coarser on large areas)")
-    parser.add_argument("--per-node", action="store_true",
-                        help="every node's result in the JSON report")
+    parser.add_argument(
+        "--blocking",
+        action="store_true",
+        help="obstacles are taller than the flight level: they block the radio",
+    )
+    parser.add_argument(
+        "--sample-spacing",
+        type=positive,
+        metavar="M",
+        help="spacing of the free-area samples when the area has no nodes "
+        "(default R / 10, coarser on large areas)",
+    )
+    parser.add_argument(
+        "--per-node", action="store_true", help="every node's result in the JSON report"
+    )
     parser.add_argument("--json", action="store_true", help="the report as JSON on stdout")
 
 
@@ -90,8 +126,11 @@ def run(args: argparse.Namespace) -> int:
     if not report.beacons:
         print("mission-gen localize: warning: no virtual beacon in the input", file=sys.stderr)
     elif beacons[:, 2].min() >= args.range:
-        print(f"mission-gen localize: warning: every beacon flies {beacons[:, 2].min():g} m or "
-              f"higher, beyond --range {args.range:g} m of the ground", file=sys.stderr)
+        print(
+            f"mission-gen localize: warning: every beacon flies {beacons[:, 2].min():g} m or "
+            f"higher, beyond --range {args.range:g} m of the ground",
+            file=sys.stderr,
+        )
     return 0
 
 

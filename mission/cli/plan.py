@@ -39,70 +39,165 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     fl, bc, lim = DEFAULTS.flight, DEFAULTS.beacon, DEFAULTS.limits
     add_planning_arguments(parser)
     out = parser.add_argument_group("output")
-    out.add_argument("-o", "--output", metavar="OUT",
-                     help="output file (default: AREA with the format's extension)")
-    out.add_argument("--format", nargs="+", choices=list(FORMATS), default=["plan"],
-                     help="plan (QGroundControl, default), waypoints (QGC WPL 110), geojson")
-    out.add_argument("--json", action="store_true",
-                     help="the full report (compare's plus a mission section) on stdout")
+    out.add_argument(
+        "-o",
+        "--output",
+        metavar="OUT",
+        help="output file (default: AREA with the format's extension)",
+    )
+    out.add_argument(
+        "--format",
+        nargs="+",
+        choices=list(FORMATS),
+        default=["plan"],
+        help="plan (QGroundControl, default), waypoints (QGC WPL 110), geojson",
+    )
+    out.add_argument(
+        "--json",
+        action="store_true",
+        help="the full report (compare's plus a mission section) on stdout",
+    )
     out.add_argument("--report", metavar="FILE", help="write the full report to FILE")
     fly = parser.add_argument_group("flight")
-    fly.add_argument("--altitude", type=finite, default=fl.altitude, metavar="M",
-                     help=f"altitude above home (default {fl.altitude:g}; above "
-                          f"{ALTITUDE_CEILING_M:g} needs --allow-high)")
-    fly.add_argument("--allow-high", action="store_true",
-                     help=f"allow altitudes above {ALTITUDE_CEILING_M:g} m, the common legal limit")
-    fly.add_argument("--speed", type=finite, default=fl.speed, metavar="M/S",
-                     help=f"cruise speed (default {fl.speed:g}, at most {MAX_SPEED_M_S:g})")
-    fly.add_argument("--acceleration", type=finite, default=lim.acceleration, metavar="M/S2",
-                     help="acceleration for the flight-time estimate "
-                          f"(default {lim.acceleration:g})")
-    fly.add_argument("--simplify-tolerance", type=finite, default=fl.simplify_tolerance,
-                     metavar="M", help="merge near-collinear waypoints within this distance "
-                                       f"(default {fl.simplify_tolerance:g})")
-    fly.add_argument("--end", choices=END_ACTIONS, default=fl.end,
-                     help=f"rtl (home along an obstacle-free way), land or loiter at the last "
-                          f"waypoint, none (default {fl.end})")
-    fly.add_argument("--home-amsl", type=finite, default=DEFAULTS.home_amsl, metavar="M",
-                     help="home altitude above mean sea level, for plannedHomePosition and line 0 "
-                          "of .waypoints (default: the home point's 3rd coordinate, else "
-                          f"{DEFAULT_HOME_AMSL_M:g} with a warning)")
-    fly.add_argument("--firmware", choices=list(DEFAULT_MAX_ITEMS), default=DEFAULTS.firmware,
-                     help=f"autopilot (default {DEFAULTS.firmware})")
-    fly.add_argument("--no-fence", action="store_false", dest="fence",
-                     help="leave the geofence empty")
+    fly.add_argument(
+        "--altitude",
+        type=finite,
+        default=fl.altitude,
+        metavar="M",
+        help=f"altitude above home (default {fl.altitude:g}; above "
+        f"{ALTITUDE_CEILING_M:g} needs --allow-high)",
+    )
+    fly.add_argument(
+        "--allow-high",
+        action="store_true",
+        help=f"allow altitudes above {ALTITUDE_CEILING_M:g} m, the common legal limit",
+    )
+    fly.add_argument(
+        "--speed",
+        type=finite,
+        default=fl.speed,
+        metavar="M/S",
+        help=f"cruise speed (default {fl.speed:g}, at most {MAX_SPEED_M_S:g})",
+    )
+    fly.add_argument(
+        "--acceleration",
+        type=finite,
+        default=lim.acceleration,
+        metavar="M/S2",
+        help=f"acceleration for the flight-time estimate (default {lim.acceleration:g})",
+    )
+    fly.add_argument(
+        "--simplify-tolerance",
+        type=finite,
+        default=fl.simplify_tolerance,
+        metavar="M",
+        help="merge near-collinear waypoints within this distance "
+        f"(default {fl.simplify_tolerance:g})",
+    )
+    fly.add_argument(
+        "--end",
+        choices=END_ACTIONS,
+        default=fl.end,
+        help=f"rtl (home along an obstacle-free way), land or loiter at the last "
+        f"waypoint, none (default {fl.end})",
+    )
+    fly.add_argument(
+        "--home-amsl",
+        type=finite,
+        default=DEFAULTS.home_amsl,
+        metavar="M",
+        help="home altitude above mean sea level, for plannedHomePosition and line 0 "
+        "of .waypoints (default: the home point's 3rd coordinate, else "
+        f"{DEFAULT_HOME_AMSL_M:g} with a warning)",
+    )
+    fly.add_argument(
+        "--firmware",
+        choices=list(DEFAULT_MAX_ITEMS),
+        default=DEFAULTS.firmware,
+        help=f"autopilot (default {DEFAULTS.firmware})",
+    )
+    fly.add_argument(
+        "--no-fence", action="store_false", dest="fence", help="leave the geofence empty"
+    )
     stores = ", ".join(f"{n} {k}" for k, n in DEFAULT_MAX_ITEMS.items())
-    fly.add_argument("--max-items", type=int, default=lim.max_items, metavar="N",
-                     help=f"items per sortie, home included (default {stores})")
-    fly.add_argument("--endurance", type=finite, default=lim.endurance_min, metavar="MIN",
-                     help="flight time per battery in minutes (default: no limit)")
+    fly.add_argument(
+        "--max-items",
+        type=int,
+        default=lim.max_items,
+        metavar="N",
+        help=f"items per sortie, home included (default {stores})",
+    )
+    fly.add_argument(
+        "--endurance",
+        type=finite,
+        default=lim.endurance_min,
+        metavar="MIN",
+        help="flight time per battery in minutes (default: no limit)",
+    )
     b = parser.add_argument_group("beacon")
-    b.add_argument("--beacon", choices=MODES, default=bc.mode,
-                   help="distance: trigger every --beacon-every m; points: a virtual beacon at "
-                        f"each local-trajectory vertex; none (default {bc.mode})")
-    b.add_argument("--beacon-every", type=finite, default=bc.every, metavar="M",
-                   help="distance: trigger spacing (default: the resolution); points: spacing "
-                        "along the local trajectory (default: its vertices)")
-    b.add_argument("--beacon-hold", type=finite, default=bc.hold, metavar="S",
-                   help=f"points: hold time at a virtual beacon (default {bc.hold:g})")
-    b.add_argument("--beacon-command", choices=list(COMMANDS), default=bc.command,
-                   help=f"points: broadcast command (default {bc.command})")
-    b.add_argument("--relay", type=int, default=bc.relay,
-                   help=f"relay: relay index (default {bc.relay})")
-    b.add_argument("--servo", type=int, default=bc.servo,
-                   help=f"servo: output, 1-based (default {bc.servo})")
+    b.add_argument(
+        "--beacon",
+        choices=MODES,
+        default=bc.mode,
+        help="distance: trigger every --beacon-every m; points: a virtual beacon at "
+        f"each local-trajectory vertex; none (default {bc.mode})",
+    )
+    b.add_argument(
+        "--beacon-every",
+        type=finite,
+        default=bc.every,
+        metavar="M",
+        help="distance: trigger spacing (default: the resolution); points: spacing "
+        "along the local trajectory (default: its vertices)",
+    )
+    b.add_argument(
+        "--beacon-hold",
+        type=finite,
+        default=bc.hold,
+        metavar="S",
+        help=f"points: hold time at a virtual beacon (default {bc.hold:g})",
+    )
+    b.add_argument(
+        "--beacon-command",
+        choices=list(COMMANDS),
+        default=bc.command,
+        help=f"points: broadcast command (default {bc.command})",
+    )
+    b.add_argument(
+        "--relay", type=int, default=bc.relay, help=f"relay: relay index (default {bc.relay})"
+    )
+    b.add_argument(
+        "--servo", type=int, default=bc.servo, help=f"servo: output, 1-based (default {bc.servo})"
+    )
     b.add_argument("--pwm", type=int, default=bc.pwm, help=f"servo: PWM in us (default {bc.pwm})")
-    b.add_argument("--script-id", type=non_negative_int, default=bc.script_id,
-                   help=f"script: message id (default {bc.script_id})")
+    b.add_argument(
+        "--script-id",
+        type=non_negative_int,
+        default=bc.script_id,
+        help=f"script: message id (default {bc.script_id})",
+    )
     size = parser.add_argument_group("size limits (checked on an estimate before planning)")
-    size.add_argument("--max-cells", type=positive, default=DEFAULTS.size.max_cells, metavar="N",
-                      help=f"cells of the grid (default {DEFAULTS.size.max_cells:.0e})")
-    size.add_argument("--max-points", type=positive, default=DEFAULTS.size.max_points,
-                      metavar="N", help="complete-trajectory points "
-                                        f"(default {DEFAULTS.size.max_points:.0e})")
-    size.add_argument("--max-sorties", type=int, default=DEFAULTS.max_sorties, metavar="N",
-                      help="sorties the flight time needs with --endurance "
-                           f"(default {DEFAULTS.max_sorties})")
+    size.add_argument(
+        "--max-cells",
+        type=positive,
+        default=DEFAULTS.size.max_cells,
+        metavar="N",
+        help=f"cells of the grid (default {DEFAULTS.size.max_cells:.0e})",
+    )
+    size.add_argument(
+        "--max-points",
+        type=positive,
+        default=DEFAULTS.size.max_points,
+        metavar="N",
+        help=f"complete-trajectory points (default {DEFAULTS.size.max_points:.0e})",
+    )
+    size.add_argument(
+        "--max-sorties",
+        type=int,
+        default=DEFAULTS.max_sorties,
+        metavar="N",
+        help=f"sorties the flight time needs with --endurance (default {DEFAULTS.max_sorties})",
+    )
 
 
 def options(args: argparse.Namespace) -> MissionOptions:
@@ -111,8 +206,14 @@ def options(args: argparse.Namespace) -> MissionOptions:
         planning=plan_options(args),
         flight=FlightSettings(args.altitude, args.speed, args.simplify_tolerance, args.end),
         beacon=BeaconSettings(
-            args.beacon, args.beacon_every, args.beacon_hold, args.beacon_command,
-            args.relay, args.servo, args.pwm, args.script_id,
+            args.beacon,
+            args.beacon_every,
+            args.beacon_hold,
+            args.beacon_command,
+            args.relay,
+            args.servo,
+            args.pwm,
+            args.script_id,
         ),
         limits=Limits(args.max_items, args.endurance, args.acceleration),
         firmware=args.firmware,
@@ -162,8 +263,10 @@ def summary(report: PlanReport) -> str:
     lines.append(_clearance_line(m.clearance))
     if m.fence.polygons:
         f = m.fence
-        lines.append(f"geofence: the largest sortie's takes {f.storage_vertices:g} of the "
-                     f"{f.capacity_vertices:g} vertices the autopilot stores")
+        lines.append(
+            f"geofence: the largest sortie's takes {f.storage_vertices:g} of the "
+            f"{f.capacity_vertices:g} vertices the autopilot stores"
+        )
     lines += [
         f"  pocket left out ({q.reason}): {q.cells} cells, {q.area_m2:.0f} m^2 at "
         f"{q.lat:.6f}, {q.lon:.6f}"
@@ -206,12 +309,16 @@ def _run(args: argparse.Namespace) -> int:
     plan = plan_mission(scene, chosen)
     report = plan.write(base, args.format, inputs)
     if home_amsl(chosen, scene) is None:  # said once the files exist, beside what they hold
-        print(f"mission-gen plan: warning: {args.area}: no home altitude stated (--home-amsl, or a "
-              f"3rd coordinate on the home point); home is {DEFAULT_HOME_AMSL_M:g} m AMSL, as "
-              "QGroundControl plans without terrain data", file=sys.stderr)
+        print(
+            f"mission-gen plan: warning: {args.area}: no home altitude stated (--home-amsl, or a "
+            f"3rd coordinate on the home point); home is {DEFAULT_HOME_AMSL_M:g} m AMSL, as "
+            "QGroundControl plans without terrain data",
+            file=sys.stderr,
+        )
     for path in report.mission.removed_stale_files:
-        print(f"removed {path}: a sortie file of an earlier run under the same name",
-              file=sys.stderr)
+        print(
+            f"removed {path}: a sortie file of an earlier run under the same name", file=sys.stderr
+        )
     emit_report(report, args.json, args.report)
     if not args.json:
         print(summary(report))

@@ -16,14 +16,30 @@ from mission.cli.common import non_negative
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("log", metavar="LOG", help="telemetry log (.tlog) of any MAVLink autopilot")
     parser.add_argument("--area", metavar="AREA", help="GeoJSON scene: the area and its obstacles")
-    parser.add_argument("--obstacles", action="append", default=[], metavar="FILE",
-                        help="GeoJSON whose polygons are all obstacles (repeatable)")
-    parser.add_argument("--plan", metavar="MISSION", help="the planned mission (.plan or .waypoints)")
-    parser.add_argument("--tolerance", type=non_negative, default=0.5, metavar="M",
-                        help="positions this close to the area or a plan fence line count as on it "
-                             "(GPS accuracy; default 0.5 m); obstacles have none: any entry counts")
-    parser.add_argument("--clearance", type=non_negative, metavar="M",
-                        help="also report the time spent closer than M metres to an obstacle")
+    parser.add_argument(
+        "--obstacles",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="GeoJSON whose polygons are all obstacles (repeatable)",
+    )
+    parser.add_argument(
+        "--plan", metavar="MISSION", help="the planned mission (.plan or .waypoints)"
+    )
+    parser.add_argument(
+        "--tolerance",
+        type=non_negative,
+        default=0.5,
+        metavar="M",
+        help="positions this close to the area or a plan fence line count as on it "
+        "(GPS accuracy; default 0.5 m); obstacles have none: any entry counts",
+    )
+    parser.add_argument(
+        "--clearance",
+        type=non_negative,
+        metavar="M",
+        help="also report the time spent closer than M metres to an obstacle",
+    )
     parser.add_argument("--json", action="store_true", help="the audit as JSON on stdout")
 
 
@@ -49,6 +65,9 @@ def run(args: argparse.Namespace) -> int:
     else:
         print("\n".join(summary_lines(report)))
     if report["truncated"]:
-        print(f"mission-gen replay: warning: {args.log}: ends inside a record (truncated); "
-              "audited what came before", file=sys.stderr)
+        print(
+            f"mission-gen replay: warning: {args.log}: ends inside a record (truncated); "
+            "audited what came before",
+            file=sys.stderr,
+        )
     return 0 if report["clean"] else 1

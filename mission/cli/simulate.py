@@ -33,22 +33,48 @@ from mission.model import Mission
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("mission", metavar="MISSION", nargs="+",
-                        help=".plan (QGroundControl) or .waypoints (QGC WPL 110) files, or the "
-                             "base name of a split plan (OUT: OUT_1.plan .. OUT_N.plan), flown "
-                             "in order")
-    parser.add_argument("--tlog", metavar="PATH",
-                        help="record the flight as a telemetry log (.tlog; PATH_k.tlog per sortie)")
+    parser.add_argument(
+        "mission",
+        metavar="MISSION",
+        nargs="+",
+        help=".plan (QGroundControl) or .waypoints (QGC WPL 110) files, or the "
+        "base name of a split plan (OUT: OUT_1.plan .. OUT_N.plan), flown "
+        "in order",
+    )
+    parser.add_argument(
+        "--tlog",
+        metavar="PATH",
+        help="record the flight as a telemetry log (.tlog; PATH_k.tlog per sortie)",
+    )
     parser.add_argument("--json", action="store_true", help="the report as JSON on stdout")
     parser.add_argument("--seed", type=int, default=0, help="random seed for GPS noise (default 0)")
-    parser.add_argument("--wind", type=wind_vector, default=(0.0, 0.0), metavar="E,N",
-                        help="constant wind in m/s blowing towards east, north (default 0,0)")
-    parser.add_argument("--gps-noise", type=non_negative, default=0.0, metavar="M",
-                        help="standard deviation of the GPS position error in metres (default 0)")
-    parser.add_argument("--speed", type=airframe_speed, metavar="M/S",
-                        help="cruise speed (default: the mission's cruiseSpeed)")
-    parser.add_argument("--max-time", type=positive, default=DEFAULT_MAX_TIME_S, metavar="S",
-                        help="stop after this many simulated seconds (default 21600)")
+    parser.add_argument(
+        "--wind",
+        type=wind_vector,
+        default=(0.0, 0.0),
+        metavar="E,N",
+        help="constant wind in m/s blowing towards east, north (default 0,0)",
+    )
+    parser.add_argument(
+        "--gps-noise",
+        type=non_negative,
+        default=0.0,
+        metavar="M",
+        help="standard deviation of the GPS position error in metres (default 0)",
+    )
+    parser.add_argument(
+        "--speed",
+        type=airframe_speed,
+        metavar="M/S",
+        help="cruise speed (default: the mission's cruiseSpeed)",
+    )
+    parser.add_argument(
+        "--max-time",
+        type=positive,
+        default=DEFAULT_MAX_TIME_S,
+        metavar="S",
+        help="stop after this many simulated seconds (default 21600)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -87,8 +113,15 @@ def _fly_one(args: argparse.Namespace, mission: Mission, tlog: str | None) -> di
     params = VehicleParams(speed=mission.cruise_speed)
     if args.speed:
         params = replace(params, speed=args.speed, max_speed=max(params.max_speed, args.speed))
-    flight = fly(mission, params, seed=args.seed, wind=args.wind, gps_noise_m=args.gps_noise,
-                 max_time_s=args.max_time, progress=progress)
+    flight = fly(
+        mission,
+        params,
+        seed=args.seed,
+        wind=args.wind,
+        gps_noise_m=args.gps_noise,
+        max_time_s=args.max_time,
+        progress=progress,
+    )
     result = report(flight)
     if tlog:
         from mission.logs.tlog import write_flight_tlog
@@ -103,6 +136,7 @@ def _flown(r: dict[str, Any]) -> bool:
 
 def _total(results: list[dict[str, Any]]) -> dict[str, Any]:
     """Several sorties: each one's report and the sums over them."""
+
     def total(key: str) -> float:
         return round(sum(r[key] for r in results), 2)
 
@@ -119,10 +153,12 @@ def _total(results: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def _print_total(t: dict[str, Any]) -> None:
-    print(f"all {len(t['sorties'])} sorties ({t['battery_swaps']} battery swaps):"
-          f" {t['flight_time_s'] / 60.0:.1f} min flying, {t['distance_m']:.1f} m,"
-          f" {t['items_reached']}/{t['items']} items reached,"
-          f" {t['beacon_broadcasts']} beacon broadcasts")
+    print(
+        f"all {len(t['sorties'])} sorties ({t['battery_swaps']} battery swaps):"
+        f" {t['flight_time_s'] / 60.0:.1f} min flying, {t['distance_m']:.1f} m,"
+        f" {t['items_reached']}/{t['items']} items reached,"
+        f" {t['beacon_broadcasts']} beacon broadcasts"
+    )
 
 
 def _print(r: dict) -> None:
@@ -130,8 +166,10 @@ def _print(r: dict) -> None:
     print(f"mission: {r['mission']} ({r['firmware']}, {r['items']} items)")
     print(f"flight time: {r['flight_time_s']:.1f} s ({minutes:.1f} min), ended: {r['ended']}")
     print(f"distance: {r['distance_m']:.1f} m, max altitude {r['max_alt_m']:.1f} m")
-    print(f"items reached: {r['items_reached']}/{r['items']}"
-          + (f", not reached: {r['items_not_reached'][:20]}" if r["items_not_reached"] else ""))
+    print(
+        f"items reached: {r['items_reached']}/{r['items']}"
+        + (f", not reached: {r['items_not_reached'][:20]}" if r["items_not_reached"] else "")
+    )
     by = ", ".join(f"{k} {v}" for k, v in r["beacon_commands"].items())
     print(f"beacon broadcasts: {r['beacon_broadcasts']}" + (f" ({by})" if by else ""))
     if "tlog" in r:

@@ -29,7 +29,10 @@ def check_item(fw: Firmware, mission_type: int, item: WireItem, count: int) -> i
     if mission_type == cmd.FENCE:
         if c not in cmd.FENCE_COMMANDS:
             return cmd.MISSION_RESULT_UNSUPPORTED
-        vertex = c in (cmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION, cmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION)
+        vertex = c in (
+            cmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+            cmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+        )
         if vertex and not item.param1 + 0.5 >= fw.protocol.min_fence_vertices:
             return cmd.MISSION_RESULT_ERROR
         return _position(item)

@@ -133,8 +133,9 @@ class MockAutopilot:
         self._later: list[tuple[float, Any]] = []  # (simulated time due, message)
         self._text_id = 0  # STATUSTEXT chunk id of the last long text
         self.sim_time = 0.0
-        self.parameters = ParamServer(self.mav, link.send, autopilot, params or VehicleParams(),
-                                      self._on_params)
+        self.parameters = ParamServer(
+            self.mav, link.send, autopilot, params or VehicleParams(), self._on_params
+        )
         self.battery = Battery(self.params.battery_mah, self.params.cells)
         if home is not None:
             self._place(home)
@@ -150,8 +151,10 @@ class MockAutopilot:
         )
         self.missions.current = self._executing
         self.streams = {name: _Stream(interval) for name, interval in telemetry.STREAMS.items()}
-        self.message_names = {getattr(mavlink, f"MAVLINK_MSG_ID_{n}"): n
-                              for n in (*telemetry.STREAMS, "AUTOPILOT_VERSION")}
+        self.message_names = {
+            getattr(mavlink, f"MAVLINK_MSG_ID_{n}"): n
+            for n in (*telemetry.STREAMS, "AUTOPILOT_VERSION")
+        }
         self.log = Tally()
         self._stop = threading.Event()
         self._wall0 = clock()
@@ -193,8 +196,9 @@ class MockAutopilot:
             return handler(*args)
         except Exception as exc:  # noqa: BLE001 -- the vehicle must outlive any input
             where = traceback.extract_tb(exc.__traceback__)[-1]
-            self.log.warnings.append(f"internal error {type(exc).__name__}: {exc} "
-                                     f"({where.filename}:{where.lineno})")
+            self.log.warnings.append(
+                f"internal error {type(exc).__name__}: {exc} ({where.filename}:{where.lineno})"
+            )
             return mavlink.MAV_RESULT_FAILED
 
     def _advance(self, now: float) -> None:
@@ -314,8 +318,11 @@ class MockAutopilot:
     def _executing(self) -> int:
         """The seq of the item an AUTO mission is flying (-1: none), for a download's `current`."""
         v = self.vehicle
-        if v is None or v.mode != "AUTO" or v.mission_state not in (MISSION_STATE_ACTIVE,
-                                                                      MISSION_STATE_PAUSED):
+        if (
+            v is None
+            or v.mode != "AUTO"
+            or v.mission_state not in (MISSION_STATE_ACTIVE, MISSION_STATE_PAUSED)
+        ):
             return -1
         return v.current_seq
 
@@ -344,11 +351,23 @@ class MockAutopilot:
         stored = len(self.missions.stored[MISSION])
         fence = bool(self.missions.stored[FENCE])
         if v is None:  # no position yet: no mission to fly
-            return telemetry.Snapshot(self.sim_time, None, "STABILIZE", False, True, None,
-                                      (0.0, 0.0, 0.0), None, (0, 0, 0), self.battery, fence)
+            return telemetry.Snapshot(
+                self.sim_time,
+                None,
+                "STABILIZE",
+                False,
+                True,
+                None,
+                (0.0, 0.0, 0.0),
+                None,
+                (0, 0, 0),
+                self.battery,
+                fence,
+            )
         s = v.state
-        where = telemetry.Position(s.lat, s.lon, s.alt_amsl, s.alt_rel, s.vn, s.ve, s.vd,
-                                   s.heading_deg)
+        where = telemetry.Position(
+            s.lat, s.lon, s.alt_amsl, s.alt_rel, s.vn, s.ve, s.vd, s.heading_deg
+        )
         return telemetry.Snapshot(
             self.sim_time, where, s.mode, s.armed, s.landed, v.current_command, v.body.accel,
             v.home, (s.current_seq, stored, s.mission_state), self.battery, fence,

@@ -23,8 +23,11 @@ if TYPE_CHECKING:
     from mission.fly.autopilot import MockAutopilot
 
 mavlink = mavutil().mavlink
-ACCEPTED, DENIED, FAILED = (mavlink.MAV_RESULT_ACCEPTED, mavlink.MAV_RESULT_DENIED,
-                            mavlink.MAV_RESULT_FAILED)
+ACCEPTED, DENIED, FAILED = (
+    mavlink.MAV_RESULT_ACCEPTED,
+    mavlink.MAV_RESULT_DENIED,
+    mavlink.MAV_RESULT_FAILED,
+)
 UNSUPPORTED = mavlink.MAV_RESULT_UNSUPPORTED
 _FORCE = 21196.0  # MAV_CMD_COMPONENT_ARM_DISARM p2: disarm even in the air
 
@@ -90,8 +93,11 @@ def _takeoff(ap: MockAutopilot, p: tuple[float, ...]) -> int:
 
 
 def _reposition(ap: MockAutopilot, p: tuple[float, ...]) -> int:
-    if any(math.isinf(x) for x in p[4:7]) or not (
-        math.isnan(p[4]) or -90 <= p[4] <= 90) or not (math.isnan(p[5]) or -180 <= p[5] <= 180):
+    if (
+        any(math.isinf(x) for x in p[4:7])
+        or not (math.isnan(p[4]) or -90 <= p[4] <= 90)
+        or not (math.isnan(p[5]) or -180 <= p[5] <= 180)
+    ):
         return DENIED
 
     def go(v: Vehicle) -> bool:
@@ -178,7 +184,9 @@ COMMANDS: dict[int, Callable[[MockAutopilot, tuple[float, ...]], int]] = {
     mavlink.MAV_CMD_DO_SET_MODE: _set_mode,
     mavlink.MAV_CMD_MISSION_START: _mission_start,
     mavlink.MAV_CMD_NAV_TAKEOFF: _takeoff,
-    mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH: lambda ap, p: with_vehicle(ap, lambda v: v.return_to_launch()),
+    mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH: lambda ap, p: with_vehicle(
+        ap, lambda v: v.return_to_launch()
+    ),
     mavlink.MAV_CMD_NAV_LAND: lambda ap, p: with_vehicle(ap, lambda v: v.land()),
     mavlink.MAV_CMD_DO_REPOSITION: _reposition,
     mavlink.MAV_CMD_DO_SET_MISSION_CURRENT: _set_current,
@@ -195,8 +203,12 @@ def on_command(ap: MockAutopilot, msg: Any) -> None:
     """Run a COMMAND_LONG / COMMAND_INT and answer COMMAND_ACK to its sender."""
     handler = COMMANDS.get(msg.command)
     result = UNSUPPORTED if handler is None else ap.guarded(handler, ap, params_of(msg))
-    ack = ap.mav.command_ack_encode(msg.command, result, target_system=msg.get_srcSystem(),
-                                    target_component=msg.get_srcComponent())
+    ack = ap.mav.command_ack_encode(
+        msg.command,
+        result,
+        target_system=msg.get_srcSystem(),
+        target_component=msg.get_srcComponent(),
+    )
     ap.link.send(ack, getattr(msg, "source", None))
 
 
@@ -204,7 +216,10 @@ def on_set_mode(ap: MockAutopilot, msg: Any) -> None:
     """Legacy SET_MODE: the custom mode, acknowledged as ArduPilot does (COMMAND_ACK for 11)."""
     mode = ap.autopilot.mode_of(msg.custom_mode)
     result = DENIED if mode is None else with_vehicle(ap, lambda v: v.set_mode(mode))
-    ack = ap.mav.command_ack_encode(mavlink.MAVLINK_MSG_ID_SET_MODE, result,
-                                    target_system=msg.get_srcSystem(),
-                                    target_component=msg.get_srcComponent())
+    ack = ap.mav.command_ack_encode(
+        mavlink.MAVLINK_MSG_ID_SET_MODE,
+        result,
+        target_system=msg.get_srcSystem(),
+        target_component=msg.get_srcComponent(),
+    )
     ap.link.send(ack, getattr(msg, "source", None))

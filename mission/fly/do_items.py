@@ -20,8 +20,11 @@ from mission.model import MissionItem
 
 # Params (1-based) a DO item cannot run without: NaN or infinite there, it is skipped with a warning.
 _REQUIRED_PARAMS = {
-    cmd.DO_SET_RELAY: (1, 2), cmd.DO_SET_SERVO: (1, 2), cmd.DO_REPEAT_RELAY: (1, 2, 3),
-    cmd.DO_REPEAT_SERVO: (1, 2, 3, 4), cmd.DO_SEND_SCRIPT_MESSAGE: (1,),
+    cmd.DO_SET_RELAY: (1, 2),
+    cmd.DO_SET_SERVO: (1, 2),
+    cmd.DO_REPEAT_RELAY: (1, 2, 3),
+    cmd.DO_REPEAT_SERVO: (1, 2, 3, 4),
+    cmd.DO_SEND_SCRIPT_MESSAGE: (1,),
 }
 
 
@@ -54,7 +57,9 @@ Emit = Callable[..., None]
 class DoItems:
     """The payload side of the vehicle: runs DO items and fires the beacon (as 'beacon' events)."""
 
-    def __init__(self, firmware: Firmware, body: Body, emit: Emit, warn: Callable[[str], None]) -> None:
+    def __init__(
+        self, firmware: Firmware, body: Body, emit: Emit, warn: Callable[[str], None]
+    ) -> None:
         self.firmware = firmware
         self.body = body
         self._emit = emit
@@ -78,7 +83,9 @@ class DoItems:
         if c == cmd.DO_CHANGE_SPEED:
             self.body.change_speed(whole(p[0]), param(p[1], -1.0))  # NaN, <= 0: no change
         elif c == cmd.DO_SET_CAM_TRIGG_DIST:
-            self.trigger.set(max(param(p[0], self.trigger.distance), 0.0), seq, self.body.estimate())
+            self.trigger.set(
+                max(param(p[0], self.trigger.distance), 0.0), seq, self.body.estimate()
+            )
             if p[2] == 1.0:
                 self.beacon(seq, c, "camera", trigger="once")
         elif c == cmd.DO_DIGICAM_CONTROL:
@@ -90,8 +97,16 @@ class DoItems:
             self.beacon(seq, c, "camera", trigger="capture")
             if count != 1 and interval > 0.0:
                 remaining = math.inf if count <= 0 else count - 1
-                self._timers.append(_Timer(now + interval, interval, remaining, seq, c,
-                                           {"kind": "camera", "trigger": "interval"}))
+                self._timers.append(
+                    _Timer(
+                        now + interval,
+                        interval,
+                        remaining,
+                        seq,
+                        c,
+                        {"kind": "camera", "trigger": "interval"},
+                    )
+                )
         elif c == cmd.IMAGE_STOP_CAPTURE:
             self._timers = [t for t in self._timers if t.command != cmd.IMAGE_START_CAPTURE]
         elif c == cmd.DO_SET_RELAY:
@@ -110,7 +125,9 @@ class DoItems:
                 if count > 1:
                     self._timers.append(_Timer(now + period, period, count - 1, seq, c, detail))
         elif c == cmd.DO_SEND_SCRIPT_MESSAGE:
-            self.beacon(seq, c, "script", id=int(p[0]), p2=float(p[1]), p3=float(p[2]), p4=float(p[3]))
+            self.beacon(
+                seq, c, "script", id=int(p[0]), p2=float(p[1]), p3=float(p[2]), p4=float(p[3])
+            )
         else:
             self._warn(f"item {seq}: command {c} not modelled; skipped")
 
@@ -119,22 +136,46 @@ class DoItems:
         bad = [k for k in _REQUIRED_PARAMS[item.command] if not math.isfinite(item.params[k - 1])]
         if bad:
             which = ", ".join(f"p{k}" for k in bad)
-            self._warn(f"item {seq}: {cmd.command_name(item.command)} without a value for {which}; skipped")
+            self._warn(
+                f"item {seq}: {cmd.command_name(item.command)} without a value for {which}; skipped"
+            )
         return not bad
 
-    def beacon(self, seq: int, command: int, kind: str, at: Sequence[float] | None = None,
-               t: float | None = None, **detail: Any) -> None:
+    def beacon(
+        self,
+        seq: int,
+        command: int,
+        kind: str,
+        at: Sequence[float] | None = None,
+        t: float | None = None,
+        **detail: Any,
+    ) -> None:
         """One broadcast: a 'beacon' event numbered from 1 in the mission."""
         self._broadcasts += 1
-        self._emit("beacon", seq, at, t, command=command, name=cmd.command_name(command), kind=kind,
-                   index=self._broadcasts, **detail)
+        self._emit(
+            "beacon",
+            seq,
+            at,
+            t,
+            command=command,
+            name=cmd.command_name(command),
+            kind=kind,
+            index=self._broadcasts,
+            **detail,
+        )
 
     def tick(self, before: list[float], now: float, h: float) -> None:
         """After a tick of h seconds ending at `now`: distance-triggered and timed broadcasts."""
         if self.trigger.distance > 0.0:
             for x, y, z, f in self.trigger.crossings(before, self.body.estimate()):
-                self.beacon(self.trigger.seq, cmd.DO_SET_CAM_TRIGG_DIST, "camera", at=(x, y, z),
-                            t=now - (1.0 - f) * h, trigger="distance")
+                self.beacon(
+                    self.trigger.seq,
+                    cmd.DO_SET_CAM_TRIGG_DIST,
+                    "camera",
+                    at=(x, y, z),
+                    t=now - (1.0 - f) * h,
+                    trigger="distance",
+                )
         if self._timers:
             self._run_timers(now)
 

@@ -39,7 +39,9 @@ class VehicleParams:
     rtl_alt: float = 15.0  # minimum return altitude, m (RTL_ALT)
     takeoff_tolerance: float = 0.3  # takeoff is complete this close to its altitude, m
     min_alt: float = 1.0  # lowest target altitude above home the model accepts, m
-    max_airspeed: float = 20.0  # lean-angle limit on air-relative speed (sets the wind it can fight)
+    max_airspeed: float = (
+        20.0  # lean-angle limit on air-relative speed (sets the wind it can fight)
+    )
     takeoff_alt: float = 2.5  # takeoff command without an altitude, m (MIS_TAKEOFF_ALT)
     battery_mah: float = 5200.0  # capacity (BATT_CAPACITY); about 20 minutes at hover
     cells: int = 4  # in series (BAT1_N_CELLS)
@@ -139,8 +141,9 @@ def turn_arc(leg: Leg | None, nxt: Activity | None, corner: Point) -> Arc | None
 class Body:
     """The point mass: true position, air velocity, wind and its estimate, GPS error, limits."""
 
-    def __init__(self, params: VehicleParams, wind: tuple[float, float], gps_noise_m: float,
-                 seed: int) -> None:
+    def __init__(
+        self, params: VehicleParams, wind: tuple[float, float], gps_noise_m: float, seed: int
+    ) -> None:
         self.params = params
         self.wind = (float(wind[0]), float(wind[1]))
         self.gps_noise_m = float(gps_noise_m)
@@ -202,7 +205,9 @@ class Body:
         the raw process alone jumps every tick, which no EKF output does.
         """
         a = math.exp(-h / _GPS_TAU)
-        scale = self.gps_noise_m * math.sqrt((_GPS_TAU + _GPS_FILTER_TAU) / _GPS_TAU)  # filter's variance loss
+        scale = self.gps_noise_m * math.sqrt(
+            (_GPS_TAU + _GPS_FILTER_TAU) / _GPS_TAU
+        )  # filter's variance loss
         b = scale * math.sqrt(1.0 - a * a)
         k = 1.0 - math.exp(-h / _GPS_FILTER_TAU)
         g, drift, noise = self._rng.gauss, self._drift, self._noise
@@ -223,7 +228,9 @@ class Body:
         point = act.point if isinstance(act, Hold) else act.target
         return (*self._hold_velocity(point, est), 0.0, 0.0)
 
-    def _hold_velocity(self, point: Sequence[float], est: list[float]) -> tuple[float, float, float]:
+    def _hold_velocity(
+        self, point: Sequence[float], est: list[float]
+    ) -> tuple[float, float, float]:
         dx, dy, dz = point[0] - est[0], point[1] - est[1], point[2] - est[2]
         dist = math.hypot(dx, dy)
         vx = vy = 0.0
@@ -244,7 +251,9 @@ class Body:
             speed, accel = min(speed, rate / vert), min(accel, self.params.accel_z / vert)
         return speed, accel
 
-    def corner(self, origin: Point, target: Point, after: Point, radius: float) -> tuple[float, float]:
+    def corner(
+        self, origin: Point, target: Point, after: Point, radius: float
+    ) -> tuple[float, float]:
         """(speed, radius) to pass `target` flying on to `after`: the turn is an arc tangent to
         both legs `radius` metres from the corner (shrunk to half of either leg), flown at the
         speed its lateral acceleration allows. (0, radius): stop at the waypoint."""
@@ -269,7 +278,9 @@ class Body:
         vmax, amax = self.line_limits(u)
         v, w = self.vel, self.wind
         closing = (v[0] + w[0]) * u[0] + (v[1] + w[1]) * u[1] + v[2] * u[2]
-        remaining = leg.length - s - 0.5 * h * max(closing, 0.0)  # where this tick's braking takes effect
+        remaining = (
+            leg.length - s - 0.5 * h * max(closing, 0.0)
+        )  # where this tick's braking takes effect
         if leg.v_end > 0.0:
             ahead = max(remaining - leg.radius, 0.0)
             along = math.sqrt(leg.v_end * leg.v_end + 2.0 * amax * ahead)
@@ -315,7 +326,9 @@ class Body:
             if perp >= max_dv:
                 ax, ay = px * max_dv / perp, py * max_dv / perp
             elif ux or uy:
-                along = math.copysign(min(abs(along), math.sqrt(max_dv * max_dv - perp * perp)), along)
+                along = math.copysign(
+                    min(abs(along), math.sqrt(max_dv * max_dv - perp * perp)), along
+                )
                 ax, ay = px + along * ux, py + along * uy
             else:
                 ax, ay = ax * max_dv / mag, ay * max_dv / mag

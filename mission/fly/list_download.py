@@ -89,9 +89,16 @@ def download_list(system: Any, mission_type: int, left: Callable[[], float]) -> 
             params = [_number(got[f]) for f in _ITEM_FIELDS]
             items.append(
                 MissionItem(
-                    seq, int(got["frame"]), int(got["command"]), int(got["current"]),
-                    int(got["autocontinue"]), *params[:4], int(params[4]), int(params[5]),
-                    params[6], mission_type,
+                    seq,
+                    int(got["frame"]),
+                    int(got["command"]),
+                    int(got["current"]),
+                    int(got["autocontinue"]),
+                    *params[:4],
+                    int(params[4]),
+                    int(params[5]),
+                    params[6],
+                    mission_type,
                 )  # fmt: skip
             )
         send("MISSION_ACK", type=0)

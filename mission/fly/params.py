@@ -28,8 +28,14 @@ _INTEGER_TYPES = (cmd.PARAM_TYPE_INT8, cmd.PARAM_TYPE_INT16, cmd.PARAM_TYPE_INT3
 class ParamServer:
     """The firmware's parameter table, backed by the vehicle model's VehicleParams."""
 
-    def __init__(self, encoder: Any, send: Sender, fw: Firmware, params: VehicleParams,
-                 on_change: Callable[[VehicleParams], None]) -> None:
+    def __init__(
+        self,
+        encoder: Any,
+        send: Sender,
+        fw: Firmware,
+        params: VehicleParams,
+        on_change: Callable[[VehicleParams], None],
+    ) -> None:
         self._mav = encoder
         self._send = send
         self._fw = fw
@@ -54,7 +60,11 @@ class ParamServer:
             for i in range(len(self._table)):
                 self._answer(i, peer)
         elif kind == "PARAM_REQUEST_READ":
-            i = msg.param_index if msg.param_index >= 0 else self._index.get(_name(msg.param_id), -1)
+            i = (
+                msg.param_index
+                if msg.param_index >= 0
+                else self._index.get(_name(msg.param_id), -1)
+            )
             if 0 <= i < len(self._table):
                 self._answer(i, peer)
         elif kind == "PARAM_SET":
@@ -88,8 +98,9 @@ class ParamServer:
         value = self.value(p.name)
         if self._fw.int_params_bytewise and p.param_type in _INTEGER_TYPES:
             value = struct.unpack("<f", struct.pack("<i", int(value)))[0]
-        msg = self._mav.param_value_encode(p.name.encode(), value, p.param_type,
-                                           len(self._table), i)
+        msg = self._mav.param_value_encode(
+            p.name.encode(), value, p.param_type, len(self._table), i
+        )
         self._send(msg, peer)
 
 

@@ -185,7 +185,9 @@ class MissionServer:
         self._upload = None  # the uploader may start again (its MISSION_COUNT came twice)
         if msg.count > self._capacity[kind]:
             self._ack(peer, kind, mavlink.MAV_MISSION_NO_SPACE)
-            self._say(mavlink.MAV_SEVERITY_WARNING, f"Only {self._capacity[kind]} items are supported")
+            self._say(
+                mavlink.MAV_SEVERITY_WARNING, f"Only {self._capacity[kind]} items are supported"
+            )
             return
         if msg.count == 0:
             self._commit(peer, kind, ())
@@ -240,7 +242,9 @@ class MissionServer:
             encode = self._mav.mission_request_encode
         else:
             encode = self._mav.mission_request_int_encode
-        self._send(encode(peer.system, peer.component, len(up.items), up.mission_type), peer.address)
+        self._send(
+            encode(peer.system, peer.component, len(up.items), up.mission_type), peer.address
+        )
 
     def _commit(self, peer: Peer, kind: int, items: tuple[WireItem, ...]) -> None:
         self.stored[kind] = items
@@ -250,8 +254,9 @@ class MissionServer:
         self._on_commit(kind)
 
     def _ack(self, peer: Peer, kind: int, result: int) -> None:
-        self._send(self._mav.mission_ack_encode(peer.system, peer.component, result, kind),
-                   peer.address)
+        self._send(
+            self._mav.mission_ack_encode(peer.system, peer.component, result, kind), peer.address
+        )
 
     def _busy(self, peer: Peer, kind: int) -> bool:
         """A download or clear during an upload: refused (ArduPilot) or ignored (PX4)."""
@@ -273,8 +278,9 @@ class MissionServer:
             return
         if self._busy(peer, msg.mission_type):
             return
-        count = self._mav.mission_count_encode(peer.system, peer.component, len(items),
-                                               msg.mission_type)
+        count = self._mav.mission_count_encode(
+            peer.system, peer.component, len(items), msg.mission_type
+        )
         self._send(count, peer.address)
 
     def _on_request(self, msg: Any) -> None:

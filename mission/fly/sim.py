@@ -102,18 +102,44 @@ def fly(
     table = np.array(rows, dtype=float)
     lon, lat = vehicle.frame.to_wgs84(table[:, 1], table[:, 2])
     return Flight(
-        mission=mission, home=vehicle.home, times=table[:, 0], lat=np.asarray(lat), lon=np.asarray(lon),
-        alt_rel=table[:, 3], vel_ned=table[:, 4:7], heading=table[:, 7], armed=table[:, 8] > 0.5,
-        modes=tuple(modes), current_seq=table[:, 9].astype(int), mission_state=table[:, 10].astype(int),
-        mission_count=len(vehicle.items), events=tuple(events), warnings=tuple(vehicle.warnings),
-        ended=ended, distance_m=vehicle.distance_m,
+        mission=mission,
+        home=vehicle.home,
+        times=table[:, 0],
+        lat=np.asarray(lat),
+        lon=np.asarray(lon),
+        alt_rel=table[:, 3],
+        vel_ned=table[:, 4:7],
+        heading=table[:, 7],
+        armed=table[:, 8] > 0.5,
+        modes=tuple(modes),
+        current_seq=table[:, 9].astype(int),
+        mission_state=table[:, 10].astype(int),
+        mission_count=len(vehicle.items),
+        events=tuple(events),
+        warnings=tuple(vehicle.warnings),
+        ended=ended,
+        distance_m=vehicle.distance_m,
     )
 
 
 def _sample(v: Vehicle, rows: list[tuple[float, ...]], modes: list[str]) -> None:
     x, y, z = v.local_position
     ve, vn, vu = v.ground_velocity
-    rows.append((v.time_s, x, y, z, vn, ve, -vu, v.heading_deg, float(v.armed), v.current_seq, v.mission_state))
+    rows.append(
+        (
+            v.time_s,
+            x,
+            y,
+            z,
+            vn,
+            ve,
+            -vu,
+            v.heading_deg,
+            float(v.armed),
+            v.current_seq,
+            v.mission_state,
+        )
+    )
     modes.append(v.mode)
 
 
@@ -136,8 +162,14 @@ def report(flight: Flight) -> dict[str, Any]:
         "beacon_broadcasts": len(beacons),
         "beacon_commands": dict(sorted(kinds.items())),
         "broadcasts": [
-            {"seq": b.seq, "time_s": round(b.time_s, 2), "lat": round(b.lat, 8), "lon": round(b.lon, 8),
-             "alt_rel": round(b.alt_rel, 2), "command": b.detail.get("name")}
+            {
+                "seq": b.seq,
+                "time_s": round(b.time_s, 2),
+                "lat": round(b.lat, 8),
+                "lon": round(b.lon, 8),
+                "alt_rel": round(b.alt_rel, 2),
+                "command": b.detail.get("name"),
+            }
             for b in beacons
         ],
         "warnings": list(dict.fromkeys(flight.warnings)),

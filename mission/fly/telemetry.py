@@ -101,8 +101,9 @@ class Position:
 def heartbeat(mav: mavlink.MAVLink, fw: Firmware, mode: str, armed: bool) -> Any:
     """HEARTBEAT as the firmware sends it (base_mode and custom_mode its own)."""
     status = mavlink.MAV_STATE_ACTIVE if armed else mavlink.MAV_STATE_STANDBY
-    return mav.heartbeat_encode(TYPE_QUADROTOR, fw.mav_autopilot, fw.base_mode(mode, armed),
-                                fw.modes[mode], status)
+    return mav.heartbeat_encode(
+        TYPE_QUADROTOR, fw.mav_autopilot, fw.base_mode(mode, armed), fw.modes[mode], status
+    )
 
 
 def global_position_int(mav: mavlink.MAVLink, boot_s: float, p: Position | None) -> Any:
@@ -117,8 +118,9 @@ def global_position_int(mav: mavlink.MAVLink, boot_s: float, p: Position | None)
     )  # fmt: skip
 
 
-def mission_current(mav: mavlink.MAVLink, fw: Firmware, seq: int, stored: int, state: int,
-                    mode: str) -> Any:
+def mission_current(
+    mav: mavlink.MAVLink, fw: Firmware, seq: int, stored: int, state: int, mode: str
+) -> Any:
     """MISSION_CURRENT as ArduPilot's GCS_MAVLINK::send_mission_current sends it: total
     excludes home where the firmware stores it, mission_mode 1 in AUTO, else 0 (unknown)."""
     if stored == 0:
@@ -131,9 +133,12 @@ GRAVITY = 9.80665
 STATUSTEXT_CHUNK = 50  # characters a STATUSTEXT carries
 # SYS_STATUS sensors every flavour reports present, enabled and healthy.
 _SENSORS = (
-    mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-    | mavlink.MAV_SYS_STATUS_SENSOR_3D_MAG | mavlink.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
-    | mavlink.MAV_SYS_STATUS_SENSOR_GPS | mavlink.MAV_SYS_STATUS_SENSOR_BATTERY
+    mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO
+    | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+    | mavlink.MAV_SYS_STATUS_SENSOR_3D_MAG
+    | mavlink.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+    | mavlink.MAV_SYS_STATUS_SENSOR_GPS
+    | mavlink.MAV_SYS_STATUS_SENSOR_BATTERY
 )
 _LANDING = (cmd.NAV_LAND, cmd.NAV_RETURN_TO_LAUNCH)
 
@@ -148,8 +153,11 @@ def sys_status(mav: mavlink.MAVLink, battery: Battery, fence: bool, fixed: bool)
     stored fence, never breached."""
     present = _SENSORS | mavlink.MAV_SYS_STATUS_PREARM_CHECK
     present |= mavlink.MAV_SYS_STATUS_GEOFENCE if fence else 0
-    health = present if fixed else present & ~(mavlink.MAV_SYS_STATUS_PREARM_CHECK
-                                                | mavlink.MAV_SYS_STATUS_SENSOR_GPS)
+    health = (
+        present
+        if fixed
+        else present & ~(mavlink.MAV_SYS_STATUS_PREARM_CHECK | mavlink.MAV_SYS_STATUS_SENSOR_GPS)
+    )
     return mav.sys_status_encode(
         present, present, health, 200, round(battery.voltage * 1000),
         round(battery.current_a * 100), battery.remaining, 0, 0, 0, 0, 0, 0,
@@ -177,8 +185,9 @@ def gps_raw_int(mav: mavlink.MAVLink, boot_s: float, p: Position | None) -> Any:
     )  # fmt: skip
 
 
-def attitude(mav: mavlink.MAVLink, boot_s: float, heading_deg: float,
-             accel_enu: tuple[float, float, float]) -> Any:
+def attitude(
+    mav: mavlink.MAVLink, boot_s: float, heading_deg: float, accel_enu: tuple[float, float, float]
+) -> Any:
     """ATTITUDE of a multicopter that tilts to accelerate: pitch forward (negative) against
     the acceleration along its heading, roll into the acceleration across it."""
     yaw = math.radians(heading_deg)
@@ -186,8 +195,9 @@ def attitude(mav: mavlink.MAVLink, boot_s: float, heading_deg: float,
     forward = an * math.cos(yaw) + ae * math.sin(yaw)
     right = -an * math.sin(yaw) + ae * math.cos(yaw)
     pitch, roll = -math.atan2(forward, GRAVITY), math.atan2(right, GRAVITY)
-    return mav.attitude_encode(_boot_ms(boot_s), roll, pitch, math.atan2(math.sin(yaw), math.cos(yaw)),
-                               0.0, 0.0, 0.0)
+    return mav.attitude_encode(
+        _boot_ms(boot_s), roll, pitch, math.atan2(math.sin(yaw), math.cos(yaw)), 0.0, 0.0, 0.0
+    )
 
 
 def vfr_hud(mav: mavlink.MAVLink, p: Position | None, airborne: bool) -> Any:
@@ -195,8 +205,9 @@ def vfr_hud(mav: mavlink.MAVLink, p: Position | None, airborne: bool) -> Any:
     if p is None:
         return mav.vfr_hud_encode(0.0, 0.0, 0, 0, 0.0, 0.0)
     speed = math.hypot(p.vn, p.ve)
-    return mav.vfr_hud_encode(speed, speed, round(p.heading_deg) % 360, 50 if airborne else 0,
-                              p.alt_amsl, -p.vd)
+    return mav.vfr_hud_encode(
+        speed, speed, round(p.heading_deg) % 360, 50 if airborne else 0, p.alt_amsl, -p.vd
+    )
 
 
 def landed_state(on_ground: bool, mode: str, command: int | None, vd: float) -> int:
@@ -221,7 +232,7 @@ def statustext(mav: mavlink.MAVLink, severity: int, text: str, chunk_id: int) ->
     data = text.encode("utf-8", "replace")
     if len(data) <= STATUSTEXT_CHUNK:
         return [mav.statustext_encode(severity, data)]
-    chunks = [data[i:i + STATUSTEXT_CHUNK] for i in range(0, len(data), STATUSTEXT_CHUNK)]
+    chunks = [data[i : i + STATUSTEXT_CHUNK] for i in range(0, len(data), STATUSTEXT_CHUNK)]
     if len(chunks[-1]) == STATUSTEXT_CHUNK:
         chunks.append(b"")  # a text that fills its last chunk ends with an empty (NUL) one
     return [mav.statustext_encode(severity, c, chunk_id, k) for k, c in enumerate(chunks)]
@@ -262,8 +273,18 @@ class Snapshot:
 
 def home_position(mav: mavlink.MAVLink, home: tuple[float, float, float]) -> Any:
     lat, lon, alt = home
-    return mav.home_position_encode(round(lat * 1e7), round(lon * 1e7), round(alt * 1000),
-                                    0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0)
+    return mav.home_position_encode(
+        round(lat * 1e7),
+        round(lon * 1e7),
+        round(alt * 1000),
+        0.0,
+        0.0,
+        0.0,
+        [1.0, 0.0, 0.0, 0.0],
+        0.0,
+        0.0,
+        0.0,
+    )
 
 
 def stream_message(mav: mavlink.MAVLink, fw: Firmware, name: str, s: Snapshot) -> Any | None:

@@ -98,10 +98,19 @@ from mission.model import Mission, MissionItem
 MODES = ("STABILIZE", "GUIDED", "AUTO", "LOITER", "RTL", "LAND", "BRAKE")  # BRAKE: stop, hold
 
 # The NAV commands the model flies (any other NAV command is skipped with a warning).
-_FLOWN = frozenset({
-    cmd.NAV_WAYPOINT, cmd.NAV_SPLINE_WAYPOINT, cmd.NAV_LOITER_UNLIM, cmd.NAV_LOITER_TURNS,
-    cmd.NAV_LOITER_TIME, cmd.NAV_RETURN_TO_LAUNCH, cmd.NAV_LAND, cmd.NAV_TAKEOFF, cmd.NAV_DELAY,
-})
+_FLOWN = frozenset(
+    {
+        cmd.NAV_WAYPOINT,
+        cmd.NAV_SPLINE_WAYPOINT,
+        cmd.NAV_LOITER_UNLIM,
+        cmd.NAV_LOITER_TURNS,
+        cmd.NAV_LOITER_TIME,
+        cmd.NAV_RETURN_TO_LAUNCH,
+        cmd.NAV_LAND,
+        cmd.NAV_TAKEOFF,
+        cmd.NAV_DELAY,
+    }
+)
 _LOITERS = frozenset({cmd.NAV_LOITER_TIME, cmd.NAV_LOITER_UNLIM, cmd.NAV_LOITER_TURNS})
 # NAV commands after which a waypoint is flown through (the next leg starts at that waypoint);
 # the same ones keep the current altitude when theirs is 0.
@@ -179,7 +188,9 @@ class Vehicle:
         self._reset_mission()
 
     @classmethod
-    def for_mission(cls, mission: Mission, params: VehicleParams | None = None, **kwargs: Any) -> "Vehicle":
+    def for_mission(
+        cls, mission: Mission, params: VehicleParams | None = None, **kwargs: Any
+    ) -> "Vehicle":
         """A vehicle at the mission's home, holding its items, at its cruise speed by default."""
         if params is None:
             params = VehicleParams(speed=mission.cruise_speed)
@@ -204,12 +215,16 @@ class Vehicle:
 
     def _reset_mission(self) -> None:
         self.current_seq = self.first_seq
-        self._mission_state = MISSION_STATE_NOT_STARTED if self._has_mission() else MISSION_STATE_NO_MISSION
+        self._mission_state = (
+            MISSION_STATE_NOT_STARTED if self._has_mission() else MISSION_STATE_NO_MISSION
+        )
         self._jumps: dict[int, int] = {}
         self._plan: list[Activity] = []  # activities of the current NAV item or mode
         self._nav_seq: int | None = None
         self._last_dest: tuple[float, float, float] | None = None
-        self._last_leg: Leg | None = None  # the leg just completed (a fly-through one turns into an arc)
+        self._last_leg: Leg | None = (
+            None  # the leg just completed (a fly-through one turns into an arc)
+        )
         self.payload.reset()
 
     def _has_mission(self) -> bool:
@@ -226,9 +241,15 @@ class Vehicle:
             here = (it.lat == 0.0 and it.lon == 0.0) or math.isnan(it.lat) or math.isnan(it.lon)
             x, y = (math.nan, math.nan) if here else (float(xs[seq]), float(ys[seq]))
             if not (here or math.isfinite(x) and math.isfinite(y)):
-                self._warn(f"item {seq}: position {it.lat:g}, {it.lon:g} cannot be flown to; held here")
+                self._warn(
+                    f"item {seq}: position {it.lat:g}, {it.lon:g} cannot be flown to; held here"
+                )
                 x = y = math.nan
-            alt = self._alt_of(seq, it) if it.command in _FLOWN and seq >= self.first_seq else math.nan
+            alt = (
+                self._alt_of(seq, it)
+                if it.command in _FLOWN and seq >= self.first_seq
+                else math.nan
+            )
             self._targets.append((x, y, alt))
         self._reset_mission()
         if self.mode == "AUTO" and self.armed:
@@ -237,7 +258,6 @@ class Vehicle:
     def clear(self) -> None:
         """MISSION_CLEAR_ALL: forget the mission; in AUTO the vehicle holds where it is."""
         self.load(())
-
 
     def _alt_of(self, seq: int, item: MissionItem) -> float:
         """Target altitude above home for a NAV item's frame; nan means 'keep the current one'."""
@@ -249,7 +269,11 @@ class Vehicle:
             return math.nan
         elif item.frame in cmd.TERRAIN_FRAMES:
             self._warn(f"item {seq}: terrain frame flown over flat ground at home altitude")
-        if item.command in (cmd.NAV_LAND, cmd.NAV_RETURN_TO_LAUNCH, cmd.NAV_DELAY):  # their alt is not a target
+        if item.command in (
+            cmd.NAV_LAND,
+            cmd.NAV_RETURN_TO_LAUNCH,
+            cmd.NAV_DELAY,
+        ):  # their alt is not a target
             return alt
         if alt < self.params.min_alt:
             self._warn(
@@ -377,7 +401,10 @@ class Vehicle:
         self.mode = "GUIDED"
         xs, ys = self.frame.to_local(np.array([lon]), np.array([lat]))
         target = (float(xs[0]), float(ys[0]), max(float(alt_rel), self.params.min_alt))
-        self._plan = [Leg(self._here(), target, self.params.acceptance_radius), Hold(target, math.inf)]
+        self._plan = [
+            Leg(self._here(), target, self.params.acceptance_radius),
+            Hold(target, math.inf),
+        ]
         return True
 
     def return_to_launch(self) -> bool:
@@ -416,20 +443,41 @@ class Vehicle:
         lon, lat = self.frame.to_wgs84(x, y)
         ve, vn, vu = self.ground_velocity
         return VehicleState(
-            time_s=self.time_s, lat=float(lat), lon=float(lon), alt_rel=z, alt_amsl=z + self.home[2],
-            vn=vn, ve=ve, vd=-vu, ground_speed=math.hypot(ve, vn), heading_deg=self.body.heading,
-            armed=self.armed, mode=self.mode, landed=self.landed, current_seq=self.current_seq,
-            mission_state=self._mission_state, mission_count=len(self.items), distance_m=self.distance_m,
+            time_s=self.time_s,
+            lat=float(lat),
+            lon=float(lon),
+            alt_rel=z,
+            alt_amsl=z + self.home[2],
+            vn=vn,
+            ve=ve,
+            vd=-vu,
+            ground_speed=math.hypot(ve, vn),
+            heading_deg=self.body.heading,
+            armed=self.armed,
+            mode=self.mode,
+            landed=self.landed,
+            current_seq=self.current_seq,
+            mission_state=self._mission_state,
+            mission_count=len(self.items),
+            distance_m=self.distance_m,
         )
 
     def _estimate(self) -> list[float]:
         return self.body.estimate()
 
-    def _emit(self, what: str, seq: int, at: Sequence[float] | None = None, t: float | None = None,
-              **detail: Any) -> None:
+    def _emit(
+        self,
+        what: str,
+        seq: int,
+        at: Sequence[float] | None = None,
+        t: float | None = None,
+        **detail: Any,
+    ) -> None:
         x, y, z = at if at is not None else self._estimate()
         lon, lat = self.frame.to_wgs84(x, y)
-        self._events.append(Event(what, self.time_s if t is None else t, seq, float(lat), float(lon), z, detail))
+        self._events.append(
+            Event(what, self.time_s if t is None else t, seq, float(lat), float(lon), z, detail)
+        )
 
     # ---- simulation ------------------------------------------------------------------------
     def step(self, dt: float) -> list[Event]:
@@ -474,7 +522,11 @@ class Vehicle:
             d2 = (t[0] - est[0]) ** 2 + (t[1] - est[1]) ** 2 + (t[2] - est[2]) ** 2
             if d2 > act.radius * act.radius:
                 return
-            if act.stop and act.v_end == 0.0 and self.body.ground_speed2() > STOP_SPEED * STOP_SPEED:
+            if (
+                act.stop
+                and act.v_end == 0.0
+                and self.body.ground_speed2() > STOP_SPEED * STOP_SPEED
+            ):
                 return
             self._last_dest = act.target
             self._last_leg = act
@@ -501,7 +553,11 @@ class Vehicle:
 
     def _activity_done(self) -> None:
         """The plan of the current NAV item is complete: report it and go on."""
-        if self.mode == "AUTO" and self._nav_seq is not None and self._mission_state == MISSION_STATE_ACTIVE:
+        if (
+            self.mode == "AUTO"
+            and self._nav_seq is not None
+            and self._mission_state == MISSION_STATE_ACTIVE
+        ):
             seq = self._nav_seq
             self._nav_seq = None
             self._emit("item_reached", seq)
@@ -550,7 +606,9 @@ class Vehicle:
             if count:
                 self._warn(f"item {seq}: DO_JUMP to missing item {target} ignored")
             return seq + 1
-        if repeats < 0 or done < repeats:  # counts last until the mission restarts, as on both autopilots
+        if (
+            repeats < 0 or done < repeats
+        ):  # counts last until the mission restarts, as on both autopilots
             if count:
                 self._jumps[seq] = done + 1
             return target
@@ -592,8 +650,11 @@ class Vehicle:
     def _resolve(self, seq: int, origin: tuple[float, float, float]) -> tuple[float, float, float]:
         """The 3-D destination of a NAV item; 'here' and 'this altitude' resolved from origin."""
         x, y, z = self._targets[seq]
-        return (origin[0] if math.isnan(x) else x, origin[1] if math.isnan(y) else y,
-                origin[2] if math.isnan(z) else z)
+        return (
+            origin[0] if math.isnan(x) else x,
+            origin[1] if math.isnan(y) else y,
+            origin[2] if math.isnan(z) else z,
+        )
 
     def _start_nav(self, seq: int) -> None:
         """Make NAV item seq the current one and plan its activities."""
@@ -605,8 +666,11 @@ class Vehicle:
         origin = self._last_dest if self._last_dest is not None and not self.landed else here
         previous = self._last_leg if self._last_dest is not None and not self.landed else None
         self._last_dest = self._last_leg = None
-        radius = float(p[1]) if c in (cmd.NAV_WAYPOINT, cmd.NAV_SPLINE_WAYPOINT) and p[1] > 0.0 \
+        radius = (
+            float(p[1])
+            if c in (cmd.NAV_WAYPOINT, cmd.NAV_SPLINE_WAYPOINT) and p[1] > 0.0
             else self.params.acceptance_radius
+        )
         done_now = [Hold(here, 0.0, self.time_s)]
         if c == cmd.NAV_TAKEOFF:
             alt = self._targets[seq][2]
@@ -615,7 +679,9 @@ class Vehicle:
         elif c in (cmd.NAV_WAYPOINT, cmd.NAV_SPLINE_WAYPOINT):
             target = self._resolve(seq, origin)
             hold = max(param(p[0], 0.0), 0.0)
-            v_end, radius = (0.0, radius) if hold > 0.0 else self._corner(seq, origin, target, radius)
+            v_end, radius = (
+                (0.0, radius) if hold > 0.0 else self._corner(seq, origin, target, radius)
+            )
             self._plan = [Leg(origin, target, radius, v_end)]
             if hold > 0.0:
                 self._plan.append(Hold(target, hold))
@@ -642,8 +708,13 @@ class Vehicle:
         if arc is not None:
             self._plan.insert(0, arc)
 
-    def _corner(self, seq: int, origin: tuple[float, float, float], target: tuple[float, float, float],
-                radius: float) -> tuple[float, float]:
+    def _corner(
+        self,
+        seq: int,
+        origin: tuple[float, float, float],
+        target: tuple[float, float, float],
+        radius: float,
+    ) -> tuple[float, float]:
         """(speed, radius) to pass waypoint seq with: flown through onto the next NAV item when
         that one is a waypoint or loiter with a position; (0, radius): stop there."""
         nxt = self._next_nav(seq)

@@ -19,7 +19,9 @@ def read_mission(path: str | Path) -> Mission:
     from mission.formats.waypoints import parse_waypoints
 
     path = Path(path)
-    text = read_text(path, "a mission file", encoding="utf-8-sig")  # Mission Planner may write a BOM
+    text = read_text(
+        path, "a mission file", encoding="utf-8-sig"
+    )  # Mission Planner may write a BOM
     head = text.lstrip()
     if head.startswith("{"):
         return parse_plan(text, str(path))

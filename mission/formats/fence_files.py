@@ -33,8 +33,17 @@ def dumps_fence(mission: Mission) -> str | None:
     if not mission.fence:
         return None
     lat, lon, _alt = mission.home
-    lines = [HEADER, item_line(0, 0, FRAME_GLOBAL, mavlink.MAV_CMD_NAV_FENCE_RETURN_POINT,
-                               (0, 0, 0, 0, lat, lon, 0), False)]
+    lines = [
+        HEADER,
+        item_line(
+            0,
+            0,
+            FRAME_GLOBAL,
+            mavlink.MAV_CMD_NAV_FENCE_RETURN_POINT,
+            (0, 0, 0, 0, lat, lon, 0),
+            False,
+        ),
+    ]
     for polygon in mission.fence:
         command = _VERTEX[polygon.inclusion]
         n = len(polygon.vertices)

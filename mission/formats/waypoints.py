@@ -38,7 +38,10 @@ def _number(value: float) -> str:
 def dumps_waypoints(mission: Mission) -> str:
     """The .waypoints text: line 0 is home (frame 0, AMSL), then the items from seq 1."""
     lat, lon, alt = mission.home
-    lines = [HEADER, item_line(0, 1, FRAME_GLOBAL, _NAV_WAYPOINT, (0, 0, 0, 0, lat, lon, alt), True)]
+    lines = [
+        HEADER,
+        item_line(0, 1, FRAME_GLOBAL, _NAV_WAYPOINT, (0, 0, 0, 0, lat, lon, alt), True),
+    ]
     for seq, it in enumerate(mission.items, start=1):
         lines.append(item_line(seq, 0, it.frame, it.command, it.params, it.autocontinue))
     return "\n".join(lines) + "\n"

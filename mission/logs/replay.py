@@ -42,8 +42,12 @@ def servo_broadcasts(log: FlightLog, mission: Mission) -> tuple[list[dict[str, A
     PWM they set (p1 output, p2 PWM). A first sample at the start of the log has no known
     predecessor and is not counted.
     """
-    items = [it for it in mission.items
-             if it.command in (cmd.DO_SET_SERVO, cmd.DO_REPEAT_SERVO) and np.isfinite(it.params[:2]).all()]
+    items = [
+        it
+        for it in mission.items
+        if it.command in (cmd.DO_SET_SERVO, cmd.DO_REPEAT_SERVO)
+        and np.isfinite(it.params[:2]).all()
+    ]
     pairs = sorted({(int(it.params[0]), int(it.params[1])) for it in items})
     notes = []
     last: dict[int, int] = {}
@@ -53,24 +57,34 @@ def servo_broadcasts(log: FlightLog, mission: Mission) -> tuple[list[dict[str, A
             repeats += last.get(int(it.params[0])) == int(it.params[1])
             last[int(it.params[0])] = int(it.params[1])
     if repeats:
-        notes.append(f"{repeats} of the plan's DO_SET_SERVO items set the PWM their output already has: "
-                     "they do not change it, so no log can show them")
+        notes.append(
+            f"{repeats} of the plan's DO_SET_SERVO items set the PWM their output already has: "
+            "they do not change it, so no log can show them"
+        )
     found = []
     for servo, pwm in pairs:
         if not 1 <= servo <= log.servo_pwm.shape[1]:
-            notes.append(f"servo {servo}: not in any SERVO_OUTPUT_RAW of the log: its broadcasts cannot be counted")
+            notes.append(
+                f"servo {servo}: not in any SERVO_OUTPUT_RAW of the log: its broadcasts cannot be counted"
+            )
             continue
         column = log.servo_pwm[:, servo - 1]
         sent = ~np.isnan(column)
         t, at = log.servo_t[sent], column[sent] == pwm
         if not t.size:
-            notes.append(f"servo {servo}: not in any SERVO_OUTPUT_RAW of the log: its broadcasts cannot be counted")
+            notes.append(
+                f"servo {servo}: not in any SERVO_OUTPUT_RAW of the log: its broadcasts cannot be counted"
+            )
             continue
         before = np.concatenate([[t[0] - log.start <= _STREAM_GRACE_S], at[:-1]])
         if at[0] and before[0]:
-            notes.append(f"servo {servo}: already at {pwm} us in the first sample: a change before it cannot be seen")
-        found += [{"t": float(x), "source": "SERVO_OUTPUT_RAW", "index": servo, "pwm": pwm}
-                  for x in t[at & ~before]]
+            notes.append(
+                f"servo {servo}: already at {pwm} us in the first sample: a change before it cannot be seen"
+            )
+        found += [
+            {"t": float(x), "source": "SERVO_OUTPUT_RAW", "index": servo, "pwm": pwm}
+            for x in t[at & ~before]
+        ]
     place_beacons(log, found)
     return found, notes
 
@@ -78,13 +92,20 @@ def servo_broadcasts(log: FlightLog, mission: Mission) -> tuple[list[dict[str, A
 def beacon_notes(log: FlightLog, mission: Mission | None) -> list[str]:
     """What the broadcast count leaves out, so a 0 is never silent."""
     if mission is None:
-        return ["servo broadcasts not counted without --plan (its DO_SET_SERVO items name the output and PWM)"] \
-            if log.servo_t.size else []
+        return (
+            [
+                "servo broadcasts not counted without --plan (its DO_SET_SERVO items name the output and PWM)"
+            ]
+            if log.servo_t.size
+            else []
+        )
     scripts = sum(it.command == cmd.DO_SEND_SCRIPT_MESSAGE for it in mission.items)
     if not scripts:
         return []
-    return [f"{scripts} DO_SEND_SCRIPT_MESSAGE item(s) in the plan: script broadcasts leave no trace in "
-            "telemetry and cannot be audited from the log"]
+    return [
+        f"{scripts} DO_SEND_SCRIPT_MESSAGE item(s) in the plan: script broadcasts leave no trace in "
+        "telemetry and cannot be audited from the log"
+    ]
 
 
 def planned_path(mission: Mission, frame: LocalFrame) -> np.ndarray:
@@ -94,8 +115,14 @@ def planned_path(mission: Mission, frame: LocalFrame) -> np.ndarray:
         if it.command == cmd.NAV_RETURN_TO_LAUNCH:
             lat.append(mission.home[0])
             lon.append(mission.home[1])
-        elif cmd.is_nav(it.command) and it.command != cmd.NAV_TAKEOFF and not (it.lat == 0.0 and it.lon == 0.0):
-            lat.append(it.lat)  # takeoff climbs where the vehicle stands, whatever its position says
+        elif (
+            cmd.is_nav(it.command)
+            and it.command != cmd.NAV_TAKEOFF
+            and not (it.lat == 0.0 and it.lon == 0.0)
+        ):
+            lat.append(
+                it.lat
+            )  # takeoff climbs where the vehicle stands, whatever its position says
             lon.append(it.lon)
     x, y = frame.to_local(np.array(lon), np.array(lat))
     return np.column_stack([x, y])
@@ -105,7 +132,9 @@ def _segments(xy: np.ndarray) -> np.ndarray:
     return shapely.linestrings(np.stack([xy[:-1], xy[1:]], axis=1))
 
 
-def _inside_share(segs: np.ndarray, lengths: np.ndarray, region: BaseGeometry, outside: bool = False) -> np.ndarray:
+def _inside_share(
+    segs: np.ndarray, lengths: np.ndarray, region: BaseGeometry, outside: bool = False
+) -> np.ndarray:
     """Fraction of each segment inside a region, or outside it (zero-length: 1 if the point is)."""
     share = np.zeros(len(segs))
     if outside:
@@ -119,8 +148,15 @@ def _inside_share(segs: np.ndarray, lengths: np.ndarray, region: BaseGeometry, o
     return share
 
 
-def _obstacle_part(log: FlightLog, union: BaseGeometry, segs: np.ndarray, steps: np.ndarray, dt: np.ndarray,
-                   t0: float, clearance: float | None) -> dict[str, Any]:
+def _obstacle_part(
+    log: FlightLog,
+    union: BaseGeometry,
+    segs: np.ndarray,
+    steps: np.ndarray,
+    dt: np.ndarray,
+    t0: float,
+    clearance: float | None,
+) -> dict[str, Any]:
     """Entries into obstacles (any sample or stretch strictly inside one, however thin the
     obstacle: no tolerance beyond the log's own resolution), and with `clearance` the time spent
     closer than it."""
@@ -128,10 +164,16 @@ def _obstacle_part(log: FlightLog, union: BaseGeometry, segs: np.ndarray, steps:
     core = union.buffer(-_POSITION_QUANTUM_M)
     part: dict[str, Any] = {
         "min_obstacle_distance_m": round(float(distance.min()), 2),
-        "inside_obstacles": _episodes(log, _inside_share(segs, steps, core), dt, "inside an obstacle", t0),
+        "inside_obstacles": _episodes(
+            log, _inside_share(segs, steps, core), dt, "inside an obstacle", t0
+        ),
     }
     if clearance is not None:
-        near = _inside_share(segs, steps, union.buffer(clearance)) if clearance > 0 else np.zeros(len(segs))
+        near = (
+            _inside_share(segs, steps, union.buffer(clearance))
+            if clearance > 0
+            else np.zeros(len(segs))
+        )
         part["closer_than_clearance"] = {
             "clearance_m": clearance,
             "min_distance_m": part["min_obstacle_distance_m"],
@@ -140,21 +182,33 @@ def _obstacle_part(log: FlightLog, union: BaseGeometry, segs: np.ndarray, steps:
     return part
 
 
-def _episodes(log: FlightLog, share: np.ndarray, dt: np.ndarray, label: str, t0: float) -> dict[str, Any]:
+def _episodes(
+    log: FlightLog, share: np.ndarray, dt: np.ndarray, label: str, t0: float
+) -> dict[str, Any]:
     runs = true_runs(share > 0)
     return {
         "time_s": round(float(np.sum(share * dt)), 2),
         "episodes": len(runs),
         "first": [
-            {"time_s": round(log.t[a] - t0, 2), "duration_s": round(float(np.sum((share * dt)[a:b + 1])), 2),
-             "lat": round(float(log.lat[a]), 8), "lon": round(float(log.lon[a]), 8), "what": label}
+            {
+                "time_s": round(log.t[a] - t0, 2),
+                "duration_s": round(float(np.sum((share * dt)[a : b + 1])), 2),
+                "lat": round(float(log.lat[a]), 8),
+                "lon": round(float(log.lon[a]), 8),
+                "what": label,
+            }
             for a, b in runs[:10]
         ],
     }
 
 
-def audit(log: FlightLog, scene: Any = None, mission: Mission | None = None,
-          tolerance: float = TOLERANCE_M, clearance: float | None = None) -> dict[str, Any]:
+def audit(
+    log: FlightLog,
+    scene: Any = None,
+    mission: Mission | None = None,
+    tolerance: float = TOLERANCE_M,
+    clearance: float | None = None,
+) -> dict[str, Any]:
     """The replay report; report['violations'] lists every broken rule (empty: a clean flight).
 
     Rules: never strictly inside an obstacle (no tolerance beyond the 1.2 cm the log's 1e-7 degree
@@ -192,16 +246,29 @@ def audit(log: FlightLog, scene: Any = None, mission: Mission | None = None,
         "messages": log.messages,
         "bad_data": log.bad_data,
         "truncated": log.trailing_bytes > 0,
-        "vehicle": {"sysid": log.sysid, "compid": log.compid, "autopilot": log.autopilot, "mav_type": log.mav_type},
+        "vehicle": {
+            "sysid": log.sysid,
+            "compid": log.compid,
+            "autopilot": log.autopilot,
+            "mav_type": log.mav_type,
+        },
         "systems": log.systems,
         "start_epoch_s": round(t0, 3),
         "duration_s": round(float(log.t[-1] - t0), 2),
         "distance_m": round(distance, 2),
-        "samples": {"used": int(log.t.size), "ignored_no_fix": log.no_fix,
-                    "ignored_bad_position": log.bad_position, "ignored_bad_time": log.bad_time},
+        "samples": {
+            "used": int(log.t.size),
+            "ignored_no_fix": log.no_fix,
+            "ignored_bad_position": log.bad_position,
+            "ignored_bad_time": log.bad_time,
+        },
         "skipped_bytes": log.skipped_bytes,
-        "altitude_m": {"rel_min": round(float(log.alt_rel.min()), 2), "rel_max": round(float(log.alt_rel.max()), 2),
-                       "amsl_min": round(float(log.alt_amsl.min()), 2), "amsl_max": round(float(log.alt_amsl.max()), 2)},
+        "altitude_m": {
+            "rel_min": round(float(log.alt_rel.min()), 2),
+            "rel_max": round(float(log.alt_rel.max()), 2),
+            "amsl_min": round(float(log.alt_amsl.min()), 2),
+            "amsl_max": round(float(log.alt_amsl.max()), 2),
+        },
         "mission": {
             "items_reached": reached,
             "reached_messages": len(log.reached),
@@ -210,10 +277,21 @@ def audit(log: FlightLog, scene: Any = None, mission: Mission | None = None,
         },
         "beacons": {
             "count": len(beacons),
-            "by_message": {k: sum(b["source"] == k for b in beacons) for k in sorted({b["source"] for b in beacons})},
-            "broadcasts": [{"time_s": round(b["t"] - t0, 2), "lat": round(b["lat"], 8), "lon": round(b["lon"], 8),
-                            "alt_rel": round(b["alt_rel"], 2), "message": b["source"], "index": b["index"]}
-                           for b in beacons],
+            "by_message": {
+                k: sum(b["source"] == k for b in beacons)
+                for k in sorted({b["source"] for b in beacons})
+            },
+            "broadcasts": [
+                {
+                    "time_s": round(b["t"] - t0, 2),
+                    "lat": round(b["lat"], 8),
+                    "lon": round(b["lon"], 8),
+                    "alt_rel": round(b["alt_rel"], 2),
+                    "message": b["source"],
+                    "index": b["index"],
+                }
+                for b in beacons
+            ],
             "notes": notes,
         },
     }
@@ -225,30 +303,48 @@ def audit(log: FlightLog, scene: Any = None, mission: Mission | None = None,
         far = float(shapely.distance(shapely.points(xy), ws.area).min())
         area_part["distance_to_area_m"] = round(far, 2)
         if far > FAR_FROM_AREA_M:
-            violations.append(f"every position is {far / 1000:.1f} km or more from the area of {scene.source}: "
-                              "wrong area file?")
+            violations.append(
+                f"every position is {far / 1000:.1f} km or more from the area of {scene.source}: "
+                "wrong area file?"
+            )
         if len(ws.obstacles) and len(segs):
             area_part.update(_obstacle_part(log, ws.obstacle_union, segs, steps, dt, t0, clearance))
             inside = area_part["inside_obstacles"]
             if inside["episodes"]:
-                violations.append(f"inside an obstacle {inside['episodes']} time(s), {inside['time_s']} s in all")
+                violations.append(
+                    f"inside an obstacle {inside['episodes']} time(s), {inside['time_s']} s in all"
+                )
         share = _inside_share(segs, steps, ws.area.buffer(eps), outside=True)
         outside = _episodes(log, share, dt, "outside the area", t0)
         area_part["outside_area"] = outside
         if outside["episodes"]:
-            violations.append(f"outside the area (geofence breach) {outside['episodes']} time(s), {outside['time_s']} s")
+            violations.append(
+                f"outside the area (geofence breach) {outside['episodes']} time(s), {outside['time_s']} s"
+            )
         report["area"] = area_part
     if mission is not None:
-        report["plan"] = _plan_part(log, mission, frame, xy, segs, steps, dt, t0, reached, violations, eps)
+        report["plan"] = _plan_part(
+            log, mission, frame, xy, segs, steps, dt, t0, reached, violations, eps
+        )
     report["tolerance_m"] = tolerance
     report["violations"] = violations
     report["clean"] = not violations
     return report
 
 
-def _plan_part(log: FlightLog, mission: Mission, frame: LocalFrame, xy: np.ndarray, segs: np.ndarray,
-               steps: np.ndarray, dt: np.ndarray, t0: float, reached: list[int], violations: list[str],
-               eps: float) -> dict[str, Any]:
+def _plan_part(
+    log: FlightLog,
+    mission: Mission,
+    frame: LocalFrame,
+    xy: np.ndarray,
+    segs: np.ndarray,
+    steps: np.ndarray,
+    dt: np.ndarray,
+    t0: float,
+    reached: list[int],
+    violations: list[str],
+    eps: float,
+) -> dict[str, Any]:
     path = planned_path(mission, frame)
     line = LineString(path) if len(path) > 1 else shapely.points(path[0])
     xte = shapely.distance(shapely.points(xy), line)
@@ -258,9 +354,14 @@ def _plan_part(log: FlightLog, mission: Mission, frame: LocalFrame, xy: np.ndarr
     done = set(reached) | set(held)
     part: dict[str, Any] = {
         "plan": mission.source,
-        "cross_track_m": {"p50": round(float(np.percentile(xte, 50)), 2), "p95": round(float(np.percentile(xte, 95)), 2),
-                          "max": round(float(xte.max()), 2)},
-        "planned_length_m": round(float(np.hypot(*np.diff(path, axis=0).T).sum()), 2) if len(path) > 1 else 0.0,
+        "cross_track_m": {
+            "p50": round(float(np.percentile(xte, 50)), 2),
+            "p95": round(float(np.percentile(xte, 95)), 2),
+            "max": round(float(xte.max()), 2),
+        },
+        "planned_length_m": round(float(np.hypot(*np.diff(path, axis=0).T).sum()), 2)
+        if len(path) > 1
+        else 0.0,
         "items": len(expected),
         "items_not_reached": [s for s in expected if s not in done],
         "reached_by_position": held,
@@ -276,11 +377,15 @@ def _plan_part(log: FlightLog, mission: Mission, frame: LocalFrame, xy: np.ndarr
         part.setdefault("fence_breaches", []).append(breach)
         if breach["episodes"]:
             kind = "outside inclusion" if fence.inclusion else "inside exclusion"
-            violations.append(f"{kind} fence {n} {breach['episodes']} time(s), {breach['time_s']} s")
+            violations.append(
+                f"{kind} fence {n} {breach['episodes']} time(s), {breach['time_s']} s"
+            )
     return part
 
 
-def _loiter_held(log: FlightLog, mission: Mission, frame: LocalFrame, xy: np.ndarray, first: int) -> list[int]:
+def _loiter_held(
+    log: FlightLog, mission: Mission, frame: LocalFrame, xy: np.ndarray, first: int
+) -> list[int]:
     """The final NAV_LOITER_UNLIM, if the flight ends holding it (no autopilot reports it reached).
 
     Held: the last MISSION_CURRENT points at it and the last position is within _LOITER_REACH
@@ -294,7 +399,10 @@ def _loiter_held(log: FlightLog, mission: Mission, frame: LocalFrame, xy: np.nda
     if item.lat == 0.0 and item.lon == 0.0:
         return [seq]
     x, y = frame.to_local(np.array([item.lon]), np.array([item.lat]))
-    near = np.hypot(xy[-1, 0] - x[0], xy[-1, 1] - y[0]) <= _LOITER_REACH * VehicleParams().acceptance_radius
+    near = (
+        np.hypot(xy[-1, 0] - x[0], xy[-1, 1] - y[0])
+        <= _LOITER_REACH * VehicleParams().acceptance_radius
+    )
     return [seq] if near else []
 
 
@@ -303,33 +411,48 @@ def summary_lines(report: dict[str, Any]) -> list[str]:
     v, s, a = report["vehicle"], report["samples"], report["altitude_m"]
     lines = [
         f"log: {report['log']} ({report['messages']} messages, {report['bad_data']} bad records"
-        + (", truncated: ends inside a record" if report["truncated"] else "") + ")",
+        + (", truncated: ends inside a record" if report["truncated"] else "")
+        + ")",
         f"vehicle: system {v['sysid']} component {v['compid']} (autopilot {v['autopilot']}, type {v['mav_type']})",
         f"duration: {report['duration_s']:.1f} s, distance: {report['distance_m']:.1f} m",
         f"samples: {s['used']} used, {s['ignored_no_fix']} ignored (no GPS fix)",
         f"altitude: {a['rel_min']:.1f} .. {a['rel_max']:.1f} m above home ({a['amsl_min']:.1f} .. {a['amsl_max']:.1f} m AMSL)",
         f"mission items reached: {len(report['mission']['items_reached'])}"
-        + (f" {report['mission']['items_reached']}" if len(report["mission"]["items_reached"]) <= 30 else ""),
+        + (
+            f" {report['mission']['items_reached']}"
+            if len(report["mission"]["items_reached"]) <= 30
+            else ""
+        ),
         f"beacon broadcasts: {report['beacons']['count']} {report['beacons']['by_message'] or ''}".rstrip(),
         *(f"  note: {n}" for n in report["beacons"]["notes"]),
     ]
     if "area" in report:
         ar = report["area"]
         if "min_obstacle_distance_m" in ar:
-            lines.append(f"obstacles: min distance {ar['min_obstacle_distance_m']:.2f} m, "
-                         f"{ar['inside_obstacles']['time_s']:.1f} s inside")
+            lines.append(
+                f"obstacles: min distance {ar['min_obstacle_distance_m']:.2f} m, "
+                f"{ar['inside_obstacles']['time_s']:.1f} s inside"
+            )
         if "closer_than_clearance" in ar:
             c = ar["closer_than_clearance"]
-            lines.append(f"clearance {c['clearance_m']:g} m: {c['time_s']:.1f} s closer ({c['episodes']} times), "
-                         f"min distance {c['min_distance_m']:.2f} m")
-        lines.append(f"area: {ar['outside_area']['time_s']:.1f} s outside ({ar['outside_area']['episodes']} breaches)")
+            lines.append(
+                f"clearance {c['clearance_m']:g} m: {c['time_s']:.1f} s closer ({c['episodes']} times), "
+                f"min distance {c['min_distance_m']:.2f} m"
+            )
+        lines.append(
+            f"area: {ar['outside_area']['time_s']:.1f} s outside ({ar['outside_area']['episodes']} breaches)"
+        )
     if "plan" in report:
         p = report["plan"]
         x = p["cross_track_m"]
-        lines.append(f"cross-track error: p50 {x['p50']:.2f} m, p95 {x['p95']:.2f} m, max {x['max']:.2f} m")
+        lines.append(
+            f"cross-track error: p50 {x['p50']:.2f} m, p95 {x['p95']:.2f} m, max {x['max']:.2f} m"
+        )
         missing = p["items_not_reached"]
-        lines.append(f"plan items reached: {p['items'] - len(missing)}/{p['items']}"
-                     + (f", not reached: {missing[:20]}" if missing else ""))
+        lines.append(
+            f"plan items reached: {p['items'] - len(missing)}/{p['items']}"
+            + (f", not reached: {missing[:20]}" if missing else "")
+        )
     lines.append("clean" if report["clean"] else "RULES BROKEN: " + "; ".join(report["violations"]))
     return lines
 

@@ -30,11 +30,26 @@ from mission.fly.dynamics import VehicleParams
 from mission.fly.sim import Flight
 from mission.fly.vehicle import MISSION_STATE_COMPLETE
 
-SIM_EPOCH = 1_704_067_200.0  # 2024-01-01T00:00:00Z: simulated logs start here, so they are reproducible
+SIM_EPOCH = (
+    1_704_067_200.0  # 2024-01-01T00:00:00Z: simulated logs start here, so they are reproducible
+)
 _TIMESTAMP = struct.Struct(">Q")
-_NOT_VEHICLES = {6, 18, 26, 27, 30, 31}  # MAV_TYPE: GCS, onboard controller, gimbal, ADS-B, camera, charger
+_NOT_VEHICLES = {
+    6,
+    18,
+    26,
+    27,
+    30,
+    31,
+}  # MAV_TYPE: GCS, onboard controller, gimbal, ADS-B, camera, charger
 _AUTOPILOT_INVALID = 8
-_WANTED = {"HEARTBEAT", "GLOBAL_POSITION_INT", "MISSION_ITEM_REACHED", "MISSION_CURRENT", *BEACON_MESSAGES}
+_WANTED = {
+    "HEARTBEAT",
+    "GLOBAL_POSITION_INT",
+    "MISSION_ITEM_REACHED",
+    "MISSION_CURRENT",
+    *BEACON_MESSAGES,
+}
 # Timestamps of a flight: the Unix epoch to 2100 (s); later ones (0xFFFF...) are corrupt records,
 # left out. Logs of tests and simulators may start near 0.
 _T_MIN, _T_MAX = 0.0, 4_102_444_800.0
@@ -56,8 +71,9 @@ class TlogWriter:
     Used as a context manager, an exception discards the log (an unstreamed one).
     """
 
-    def __init__(self, path: str | Path, system: int = 1, component: int = 1,
-                 stream: bool = False) -> None:
+    def __init__(
+        self, path: str | Path, system: int = 1, component: int = 1, stream: bool = False
+    ) -> None:
         self.path = Path(path)
         self.mav = mavlink.MAVLink(None, srcSystem=system, srcComponent=component)
         self._buf: Any = open(self.path, "wb") if stream else io.BytesIO()
@@ -98,7 +114,9 @@ class TlogWriter:
             self.close()
 
 
-def flight_messages(flight: Flight, mav: mavlink.MAVLink, epoch: float = SIM_EPOCH) -> Iterator[tuple[float, Any]]:
+def flight_messages(
+    flight: Flight, mav: mavlink.MAVLink, epoch: float = SIM_EPOCH
+) -> Iterator[tuple[float, Any]]:
     """(epoch time, message) pairs in time order: what the vehicle would have sent.
 
     The live vehicle's telemetry streams at their rates (mission.fly.telemetry.STREAMS: HEARTBEAT
@@ -150,8 +168,9 @@ def flight_messages(flight: Flight, mav: mavlink.MAVLink, epoch: float = SIM_EPO
         yield epoch + t, msg
 
 
-def _mission_current(mav: mavlink.MAVLink, flight: Flight, i: int, seq: int | None = None,
-                     state: int | None = None) -> Any:
+def _mission_current(
+    mav: mavlink.MAVLink, flight: Flight, i: int, seq: int | None = None, state: int | None = None
+) -> Any:
     fw = FIRMWARES[flight.mission.firmware]
     return telemetry.mission_current(
         mav, fw, int(flight.current_seq[i]) if seq is None else seq, flight.mission_count,
@@ -212,7 +231,9 @@ class FlightLog:
     beacons: list[dict[str, Any]] = field(default_factory=list)
     start: float = 0.0  # epoch s of the vehicle's first message
     servo_t: np.ndarray = field(default_factory=lambda: np.zeros(0))  # SERVO_OUTPUT_RAW times
-    servo_pwm: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # [sample, output - 1], NaN: not sent
+    servo_pwm: np.ndarray = field(
+        default_factory=lambda: np.zeros((0, 0))
+    )  # [sample, output - 1], NaN: not sent
     skipped_bytes: int = 0  # bytes before the first whole record (a log cut at its front)
     bad_time: int = 0  # messages whose timestamp is no date of a flight (left out)
     bad_position: int = 0  # GLOBAL_POSITION_INT out of latitude / longitude range (left out)
@@ -225,14 +246,20 @@ def _frame_length(buf: bytes) -> int:
     if buf[0] == mavlink.PROTOCOL_MARKER_V1:
         return mavlink.HEADER_LEN_V1 + buf[1] + 2  # the header counts STX; + CRC
     signed = buf[2] & mavlink.MAVLINK_IFLAG_SIGNED
-    return mavlink.HEADER_LEN_V2 + buf[1] + 2 + (mavlink.MAVLINK_SIGNATURE_BLOCK_LEN if signed else 0)
+    return (
+        mavlink.HEADER_LEN_V2 + buf[1] + 2 + (mavlink.MAVLINK_SIGNATURE_BLOCK_LEN if signed else 0)
+    )
 
 
 def _record_at(data: bytes, at: int) -> int:
     """Length of the whole record (timestamp and a frame whose CRC checks) at `at`, else 0."""
-    size = _frame_length(data[at + _TIMESTAMP.size:])
+    size = _frame_length(data[at + _TIMESTAMP.size :])
     frame = data[at + _TIMESTAMP.size : at + _TIMESTAMP.size + size]
-    if not size or len(frame) < size or not _T_MIN <= _TIMESTAMP.unpack_from(data, at)[0] * 1e-6 <= _T_MAX:
+    if (
+        not size
+        or len(frame) < size
+        or not _T_MIN <= _TIMESTAMP.unpack_from(data, at)[0] * 1e-6 <= _T_MAX
+    ):
         return 0
     parser = mavlink.MAVLink(None)
     parser.robust_parsing = True
@@ -263,7 +290,9 @@ def _raw_messages(path: Path) -> tuple[list[Any], FlightLog]:
     from mission.mavlink_env import mavutil
 
     if not path.is_file():
-        raise InputError(f"{path}: cannot read: {'is a directory' if path.is_dir() else 'no such file'}")
+        raise InputError(
+            f"{path}: cannot read: {'is a directory' if path.is_dir() else 'no such file'}"
+        )
     log = FlightLog(str(path), path.stat().st_size)
     try:
         # the streaming reader: mavlink_connection's mmap index of a .tlog fails on a torn first record
@@ -291,7 +320,9 @@ def _raw_messages(path: Path) -> tuple[list[Any], FlightLog]:
     finally:
         conn.close()
     if log.messages == 0:
-        raise InputError(f"{path}: not a MAVLink telemetry log: no valid MAVLink frame in {log.size} bytes")
+        raise InputError(
+            f"{path}: not a MAVLink telemetry log: no valid MAVLink frame in {log.size} bytes"
+        )
     log.systems = [{"sysid": s, "compid": c, "messages": n} for (s, c), n in sorted(counts.items())]
     return kept, log
 
@@ -312,20 +343,28 @@ def read_tlog(path: str | Path) -> FlightLog:
     for s in log.systems:
         if (s["sysid"], s["compid"]) in beats:
             s["mav_type"] = beats[(s["sysid"], s["compid"])][0]
-    vehicles = [k for k, (typ, ap, _) in beats.items() if typ not in _NOT_VEHICLES and ap != _AUTOPILOT_INVALID]
+    vehicles = [
+        k
+        for k, (typ, ap, _) in beats.items()
+        if typ not in _NOT_VEHICLES and ap != _AUTOPILOT_INVALID
+    ]
     if vehicles:
         log.sysid, log.compid = max(vehicles, key=lambda k: (positions.get(k[0], 0), beats[k][2]))
         log.mav_type, log.autopilot = beats[(log.sysid, log.compid)][:2]
     elif positions:
         log.sysid = max(positions, key=positions.__getitem__)
     else:
-        raise InputError(f"{path}: no vehicle in the log: no autopilot HEARTBEAT and no GLOBAL_POSITION_INT")
+        raise InputError(
+            f"{path}: no vehicle in the log: no autopilot HEARTBEAT and no GLOBAL_POSITION_INT"
+        )
     _collect(log, [m for m in msgs if m.get_srcSystem() == log.sysid])
     if not log.t.size:
         what = "no GLOBAL_POSITION_INT"
         if log.no_fix or log.bad_position or log.bad_time:
-            what = (f"{log.no_fix} GLOBAL_POSITION_INT without a GPS fix, {log.bad_position} out of "
-                    f"range and {log.bad_time} message(s) with a timestamp after 2100")
+            what = (
+                f"{log.no_fix} GLOBAL_POSITION_INT without a GPS fix, {log.bad_position} out of "
+                f"range and {log.bad_time} message(s) with a timestamp after 2100"
+            )
         raise InputError(f"{path}: nothing to audit: system {log.sysid} sent {what}")
     return log
 
@@ -351,10 +390,20 @@ def _collect(log: FlightLog, msgs: list[Any]) -> None:
         elif kind == "MISSION_CURRENT":
             log.current.append((t, int(m.seq), int(getattr(m, "mission_state", 0) or 0)))
         elif kind == "CAMERA_FEEDBACK":
-            log.beacons.append({"t": t, "source": kind, "lat": m.lat * 1e-7, "lon": m.lng * 1e-7,
-                                "alt_rel": float(m.alt_rel), "index": int(m.img_idx)})
+            log.beacons.append(
+                {
+                    "t": t,
+                    "source": kind,
+                    "lat": m.lat * 1e-7,
+                    "lon": m.lng * 1e-7,
+                    "alt_rel": float(m.alt_rel),
+                    "index": int(m.img_idx),
+                }
+            )
         elif kind == "SERVO_OUTPUT_RAW":
-            servos.append((t, int(m.port), [int(getattr(m, f"servo{k}_raw", 0) or 0) for k in range(1, 17)]))
+            servos.append(
+                (t, int(m.port), [int(getattr(m, f"servo{k}_raw", 0) or 0) for k in range(1, 17)])
+            )
         elif kind == "CAMERA_TRIGGER":
             log.beacons.append({"t": t, "source": kind, "index": int(m.seq)})
         elif kind == "RELAY_STATUS":
@@ -371,7 +420,7 @@ def _collect(log: FlightLog, msgs: list[Any]) -> None:
     log.servo_t = np.array([t for t, _, _ in servos], dtype=float)
     log.servo_pwm = np.full((len(servos), width), np.nan)
     for i, (_, port, pwm) in enumerate(servos):
-        log.servo_pwm[i, SERVO_PORT_WIDTH * port:SERVO_PORT_WIDTH * port + 16] = pwm
+        log.servo_pwm[i, SERVO_PORT_WIDTH * port : SERVO_PORT_WIDTH * port + 16] = pwm
 
 
 def place_beacons(log: FlightLog, beacons: list[dict[str, Any]]) -> None:
