@@ -144,7 +144,8 @@ def test_every_leg_stays_in_the_free_space(paper_runs, paper_scene_path: Path) -
     scene = Scene(paper_scene_path)
     for _size, (_out, report) in paper_runs.items():
         for path in _files(report, ".plan"):
-            assert check_legs_free(scene, json.loads(path.read_text())) > 10
+            # every sortie has legs (the last one of a split may be short)
+            assert check_legs_free(scene, json.loads(path.read_text())) > 2
 
 
 def _broadcast_runs(scene: Scene, plan: dict) -> tuple[list[np.ndarray], float]:

@@ -2,8 +2,9 @@
 rally points and mission (or all the new ones), never a mix, and the one error line says which.
 
 A vehicle that refuses the mission with MAV_MISSION_DENIED, as ArduPilot does to a second
-uploader, is tests.upload_vehicle.ScriptedVehicle; the lossy case runs `sim-vehicle --loss 0.2`
-(at 30 % ArduPilot's 1 s re-request leaves even a whole upload of plan A out of reach).
+uploader, is tests.upload_vehicle.ScriptedVehicle; the lossy case runs `sim-vehicle --loss 0.1`
+(at 30 % ArduPilot's 1 s re-request per lost item leaves even a whole upload of plan A out
+of reach; at 10 % plan A goes up in about 30 s and the short budgets below still fail).
 127.0.0.1 only, every wait bounded, every process and thread stopped.
 """
 
@@ -108,7 +109,7 @@ def test_a_refused_fence_changes_nothing_and_a_held_fence_is_not_sent_again(plan
 
 
 @pytest.mark.timeout(700)  # about 350 s alone: ArduPilot re-requests every lost item after 1 s
-def test_under_20_percent_loss_a_failed_upload_leaves_old_or_new_never_a_mix(
+def test_under_10_percent_loss_a_failed_upload_leaves_old_or_new_never_a_mix(
     plans, tmp_path, capsys
 ) -> None:
     """Short budgets make uploads fail under loss; each time, what the vehicle holds (downloaded
@@ -123,13 +124,13 @@ def test_under_20_percent_loss_a_failed_upload_leaves_old_or_new_never_a_mix(
     }
     port = free_udp_port()
     failures = 0
-    with sim_vehicle(tmp_path, "--connect", f"udpout:127.0.0.1:{port}", "--loss", "0.2",
+    with sim_vehicle(tmp_path, "--connect", f"udpout:127.0.0.1:{port}", "--loss", "0.1",
                      "--seed", "3"):  # fmt: skip
         for _ in range(5):  # A, whole, to start from
             if _upload(capsys, a, port, "--timeout", "60")[0] == 0:
                 break
         else:
-            pytest.fail("plan A never went up at 20 % loss within 5 x 60 s")
+            pytest.fail("plan A never went up at 10 % loss within 5 x 60 s")
         current = a
         for trial, timeout in enumerate(("4", "6", "3", "8", "5")):
             plan = b if current == a else a

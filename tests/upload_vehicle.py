@@ -5,6 +5,7 @@ refuse lists (MAV_MISSION_DENIED, as ArduPilot answers a second uploader) or sta
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections.abc import Iterator
@@ -66,7 +67,12 @@ class ScriptedVehicle:
             time.sleep(0.002)
 
     def held(self, kind: int) -> list[tuple]:
-        return [tuple(it)[1:3] + tuple(it)[4:] for it in self.server.stored[kind]]
+        """The stored items as comparable tuples (NaN, e.g. a yaw left to the autopilot, as None)."""
+
+        def value(v: object) -> object:
+            return None if isinstance(v, float) and math.isnan(v) else v
+
+        return [tuple(value(v) for v in (*it[1:3], *it[4:])) for it in self.server.stored[kind]]
 
     @contextmanager
     def running(self) -> Iterator[ScriptedVehicle]:
