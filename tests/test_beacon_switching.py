@@ -59,7 +59,9 @@ def test_flown_corners_are_arcs_tangent_to_both_legs() -> None:
 @pytest.fixture(scope="module")
 def sorties():
     ws = Workspace(AREA, np.array(OBSTACLES, dtype=object), source="synthetic")
-    result = plan(ws, PlanOptions(cell_size=20.0, resolution=EVERY))
+    # greedy: its backtracks and transits are what the trigger must be off on (best's walk of
+    # adjacent cells has few, and its time-budgeted search differs between runs)
+    result = plan(ws, PlanOptions(cell_size=20.0, planner="greedy", resolution=EVERY))
     built = build_sorties(
         SortieContext(
             result.trajectory,
