@@ -19,8 +19,7 @@ the rest, as pymavlink's own MAVRallyLoader.save writes it.
 
 from __future__ import annotations
 
-from pymavlink.dialects.v20 import common as mavlink
-
+import mission.commands as cmd
 from mission.commands import FRAME_GLOBAL
 from mission.formats.waypoints import HEADER, item_line
 from mission.model import Mission
@@ -39,7 +38,7 @@ def dumps_fence(mission: Mission) -> str | None:
             0,
             0,
             FRAME_GLOBAL,
-            mavlink.MAV_CMD_NAV_FENCE_RETURN_POINT,
+            cmd.NAV_FENCE_RETURN_POINT,
             (0, 0, 0, 0, lat, lon, 0),
             False,
         ),
@@ -54,8 +53,8 @@ def dumps_fence(mission: Mission) -> str | None:
 
 
 _VERTEX = {
-    True: mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
-    False: mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+    True: cmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+    False: cmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
 }
 
 

@@ -20,9 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import fast_tsp
 import numpy as np
-from scipy.sparse import csgraph
 
 from planning.graph import ConnectivityGraph
 from planning.routes import dfs, greedy
@@ -60,6 +58,9 @@ def closure_walk(
 ) -> np.ndarray:
     """fast-tsp's open path on the closure of G, flown along the closure's shortest paths; its
     budget is `seconds` at CLOSURE_MAX vertices, in proportion below (0.05 s at the least)."""
+    import fast_tsp  # here, not at import: start-up (bench/startup.py)
+    from scipy.sparse import csgraph
+
     n, l = graph.n, graph.grid.cell_size
     seconds = max(0.05, seconds * min(1.0, n / CLOSURE_MAX))
     dist, pred = csgraph.shortest_path(

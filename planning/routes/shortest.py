@@ -7,7 +7,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from scipy.sparse import csgraph
 
 from planning.graph import ConnectivityGraph
 from planning.routes.walk import disconnected, walk_length
@@ -38,6 +37,8 @@ class ShortestPaths:
 
     def path(self, a: int, b: int) -> np.ndarray:
         """Vertices of a shortest path a -> b, both included."""
+        from scipy.sparse import csgraph  # here, not at import: start-up (bench/startup.py)
+
         g, grid = self.graph, self.graph.grid
         lo_r, hi_r = sorted((int(self.rows[a]), int(self.rows[b])))
         lo_c, hi_c = sorted((int(self.cols[a]), int(self.cols[b])))
