@@ -59,7 +59,7 @@ def test_a_shorter_split_replaces_the_whole_longer_one(tmp_path, capsys) -> None
     old = _snapshot(tmp_path)
     assert _plan(tmp_path, "--max-items", "1500") == 0
     new = _snapshot(tmp_path)
-    assert 1 < len(new) < len(old)
+    assert len(new) > 1 and len(new) < len(old)
     assert sorted(new) == sorted(f"paper_{k}.plan" for k in range(1, len(new) + 1))
 
 

@@ -92,6 +92,17 @@ def progress(items: Iterable[T], desc: str, total: int | None = None) -> Iterato
     yield from progress_bar(desc, total, items)
 
 
+def add_obstacles_argument(parser: argparse.ArgumentParser) -> None:
+    """--obstacles FILE (repeatable), as plan, compare, localize and replay read it."""
+    parser.add_argument(
+        "--obstacles",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="GeoJSON whose polygons are all obstacles (repeatable), e.g. OSM buildings",
+    )
+
+
 def finite(text: str) -> float:
     """argparse type: a finite number (NaN and infinity would reach the mission file)."""
     value = float(text)

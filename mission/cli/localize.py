@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from mission.cli.common import non_negative, positive
+from mission.cli.common import add_obstacles_argument, non_negative, positive
 from planning.localize import ErrorStats, LocalizationReport, LocalizeSettings
 
 DEFAULTS = LocalizeSettings()
@@ -45,13 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="mission files (.plan, .waypoints): the sorties of one plan",
     )
     source.add_argument("--tlog", nargs="+", metavar="LOG", help="flight logs (.tlog)")
-    parser.add_argument(
-        "--obstacles",
-        action="append",
-        default=[],
-        metavar="FILE",
-        help="GeoJSON whose polygons are all obstacles (repeatable)",
-    )
+    add_obstacles_argument(parser)
     add_radio_arguments(parser)
     parser.add_argument(
         "--shadowing-db",

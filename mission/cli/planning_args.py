@@ -9,7 +9,7 @@ from collections.abc import Mapping
 from geo.errors import InputError
 from geo.frame import LocalFrame
 from geo.scene import Scene, load_scene
-from mission.cli.common import non_negative, positive
+from mission.cli.common import add_obstacles_argument, non_negative, positive
 from mission.plan import DEFAULT_CLEARANCE_M, MissionOptions
 from planning.patterns import PATTERNS, Pattern
 from planning.pipeline import BACKTRACKS, PlanOptions
@@ -109,13 +109,7 @@ def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = F
         help="smallest component of empty cells worth covering, in square metres (default "
         f"{DEFAULTS.min_pocket:g}: all that C_free reaches); smaller ones are listed as pockets",
     )
-    parser.add_argument(
-        "--obstacles",
-        action="append",
-        default=[],
-        metavar="FILE",
-        help="GeoJSON whose polygons are all obstacles (repeatable), e.g. OSM buildings",
-    )
+    add_obstacles_argument(parser)
     parser.add_argument(
         "--area-from-bounds",
         type=non_negative,

@@ -10,19 +10,13 @@ import argparse
 import sys
 
 from geo.errors import InputError
-from mission.cli.common import non_negative
+from mission.cli.common import add_obstacles_argument, non_negative
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("log", metavar="LOG", help="telemetry log (.tlog) of any MAVLink autopilot")
     parser.add_argument("--area", metavar="AREA", help="GeoJSON scene: the area and its obstacles")
-    parser.add_argument(
-        "--obstacles",
-        action="append",
-        default=[],
-        metavar="FILE",
-        help="GeoJSON whose polygons are all obstacles (repeatable)",
-    )
+    add_obstacles_argument(parser)
     parser.add_argument(
         "--plan", metavar="MISSION", help="the planned mission (.plan or .waypoints)"
     )
