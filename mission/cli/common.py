@@ -103,6 +103,24 @@ def add_obstacles_argument(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_conditions_arguments(parser: argparse.ArgumentParser) -> None:
+    """--wind and --gps-noise, the conditions simulate and sim-vehicle fly the vehicle in."""
+    parser.add_argument(
+        "--wind",
+        type=wind_vector,
+        default=(0.0, 0.0),
+        metavar="E,N",
+        help="constant wind in m/s blowing towards east, north (default 0,0)",
+    )
+    parser.add_argument(
+        "--gps-noise",
+        type=non_negative,
+        default=0.0,
+        metavar="M",
+        help="GPS position error, metres rms (default 0)",
+    )
+
+
 def finite(text: str) -> float:
     """argparse type: a finite number (NaN and infinity would reach the mission file)."""
     value = float(text)

@@ -17,12 +17,11 @@ from typing import Any
 from geo.errors import InputError
 from mission.atomic import check_writable
 from mission.cli.common import (
+    add_conditions_arguments,
     airframe_speed,
     emit_report,
     finite_list,
-    non_negative,
     positive,
-    wind_vector,
 )
 
 
@@ -86,20 +85,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--speed", type=airframe_speed, default=5.0, metavar="M/S", help="cruise speed (default 5)"
     )
-    p.add_argument(
-        "--wind",
-        type=wind_vector,
-        default=(0.0, 0.0),
-        metavar="E,N",
-        help="constant wind the controller fights, m/s east,north (default 0,0)",
-    )
-    p.add_argument(
-        "--gps-noise",
-        type=non_negative,
-        default=0.0,
-        metavar="M",
-        help="GPS drift, metres rms (default 0)",
-    )
+    add_conditions_arguments(p)
     p.add_argument(
         "--sysid",
         type=_system_id,

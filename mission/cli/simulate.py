@@ -21,12 +21,11 @@ from typing import Any
 
 from mission.atomic import check_writable
 from mission.cli.common import (
+    add_conditions_arguments,
     airframe_speed,
     emit_report,
-    non_negative,
     positive,
     progress,
-    wind_vector,
 )
 from mission.fly.sim import DEFAULT_MAX_TIME_S
 from mission.model import Mission
@@ -48,20 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--json", action="store_true", help="the report as JSON on stdout")
     parser.add_argument("--seed", type=int, default=0, help="random seed for GPS noise (default 0)")
-    parser.add_argument(
-        "--wind",
-        type=wind_vector,
-        default=(0.0, 0.0),
-        metavar="E,N",
-        help="constant wind in m/s blowing towards east, north (default 0,0)",
-    )
-    parser.add_argument(
-        "--gps-noise",
-        type=non_negative,
-        default=0.0,
-        metavar="M",
-        help="standard deviation of the GPS position error in metres (default 0)",
-    )
+    add_conditions_arguments(parser)
     parser.add_argument(
         "--speed",
         type=airframe_speed,
