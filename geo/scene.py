@@ -51,9 +51,10 @@ class Scene:
     home_amsl: float | None = None  # m, the home Point's third coordinate (RFC 7946 altitude)
     repairs: tuple[str, ...] = ()
 
-    def frame(self) -> LocalFrame:
-        """The local metric frame centred on the area."""
-        return LocalFrame.centred_on(self.area)
+    def frame(self, rotation: float = 0.0) -> LocalFrame:
+        """The local metric frame centred on the area, its x axis `rotation` degrees
+        counter-clockwise from east (the grid's rows, --grid-angle)."""
+        return LocalFrame.centred_on(self.area, rotation)
 
 
 @dataclass

@@ -47,6 +47,7 @@ from planning.estimate import (
     estimate,
     sci,
 )
+from planning.gridangle import fitted_frame, parse_grid_angle
 from planning.localize import LocalizeSettings
 from planning.pipeline import PlanOptions, PlanResult, plan
 from planning.trajectory import Trajectory
@@ -102,11 +103,14 @@ class MissionOptions:
         None  # m; None: the scene home's 3rd coordinate, else 0 (DEFAULT_HOME_AMSL_M)
     )
     localization: LocalizeSettings = field(default_factory=LocalizeSettings)  # the report's model
+    # degrees counter-clockwise from east of the grid's rows, or "auto": fewest mixed cells
+    grid_angle: float | str = 0.0
 
     def check(self) -> None:
         """Refuse what no mission can be built with, before any planning."""
         check_settings(self.flight, self.beacon, self.limits, self.firmware)
         self.localization.check()
+        parse_grid_angle(self.grid_angle)
         if not (math.isfinite(self.clearance) and self.clearance >= 0):
             raise InputError(f"clearance {self.clearance}: must be a finite number of metres >= 0")
         self.size.check()
@@ -276,12 +280,15 @@ def plan_mission(area: Scene | str | Path, options: MissionOptions | None = None
     options = options or MissionOptions()
     options.check()
     scene = area if isinstance(area, Scene) else load_scene(area)
-    frame = scene.frame()
-    workspace = Workspace.from_scene(scene, frame, options.clearance)
+    p = options.planning
+    workspace = Workspace.from_scene(scene, scene.frame(), options.clearance)
+    estimate_mission(workspace, options)  # before the grid angle's search too
+    fitted = fitted_frame(scene, workspace, options.grid_angle, [p.cell_size], p.tolerance)
+    frame, workspace = fitted.frame, fitted.workspace
     if workspace.home is None:  # a stated, stable home: the planners start at its cell
         workspace = replace(workspace, home=default_home(workspace))
     estimate_mission(workspace, options)
-    result = plan(workspace, options.planning, scene.source)
+    result = plan(workspace, p, scene.source)
     t1 = time.perf_counter()
     ctx = _context(result, workspace, frame, options)
     amsl = home_amsl(options, scene)
@@ -293,7 +300,7 @@ def plan_mission(area: Scene | str | Path, options: MissionOptions | None = None
     t2 = time.perf_counter()
     beacons = plan_beacons([s.beacons for s in sorties], options.flight.altitude)
     report = PlanReport(
-        PlanningReport.from_pipeline(result.report, frame),
+        PlanningReport.from_pipeline(fitted.with_grid_angle(result.report), frame),
         mission_report(sorties, ctx, MissionTiming(mission=t2 - t1, total=t2 - t0)),
         located(workspace, frame, beacons, options.localization),
     )

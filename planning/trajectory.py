@@ -21,7 +21,8 @@ def true_runs(flags: np.ndarray) -> np.ndarray:
 class Trajectory:
     """A metric polyline that records which legs broadcast and which cell each point serves.
 
-    points:    (N, 2) float, local metres (x east, y north), in flying order.
+    points:    (N, 2) float, local metres (x east, y north, turned by the frame's
+               rotation), in flying order.
     broadcast: (N-1,) bool, leg i (points[i] -> points[i+1]) belongs to a local trajectory, so
                the beacon broadcasts on it; transit and backtrack legs are False.
     cells:     (N,) int, the cell id each point lies in (the cell being covered or passed).

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 from mission.cli.common import emit_report, progress
 from mission.cli.localize import add_radio_arguments
-from mission.cli.planning_args import add_planning_arguments, load
+from mission.cli.planning_args import add_planning_arguments, grid_angle_line, load
 from planning.patterns import PATTERNS, Pattern
 from planning.pipeline import PlanOptions, decomposition, plan
 from planning.routes import PLANNERS, Planner
@@ -53,20 +53,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    scene, _frame, workspace, base = load(args)
+    scene, fitted, workspace, base = load(args)
     reports = []
     for cell_size in progress(args.cell_size, "cell sizes"):
         options = replace(base, cell_size=cell_size)
         cells = decomposition(workspace, options, scene.source)
         for planner in args.planner:
             chosen = _with_planner(options, planner)
-            reports.append(plan(workspace, chosen, scene.source, cells).report)
+            reports.append(
+                fitted.with_grid_angle(plan(workspace, chosen, scene.source, cells).report)
+            )
     if args.json:
         emit_report(reports, True)
     else:
+        angle = grid_angle_line(reports[0]["grid"])
+        if angle:
+            print(angle.replace("mixed cells", "mixed cells over all cell sizes"))
         print(tables(reports, args.paper_reference))
         print()
-        print("\n".join(pattern_table(pattern_rows(scene, args, base))))
+        rows = pattern_rows(scene, args, base, fitted.frame.rotation)
+        print("\n".join(pattern_table(rows)))
     return 0
 
 
@@ -76,10 +82,12 @@ def _with_planner(options: PlanOptions, planner: str) -> PlanOptions:
     return replace(options, planner=planner, planner_params=own)
 
 
-def pattern_rows(scene: Scene, args: argparse.Namespace, base: PlanOptions) -> list[PatternRow]:
+def pattern_rows(
+    scene: Scene, args: argparse.Namespace, base: PlanOptions, grid_angle: float = 0.0
+) -> list[PatternRow]:
     """Every registered local pattern at one cell size and planner (plan's defaults if chosen,
     else the first ones) and the resolution, built into its mission as `plan` builds it (with
-    compare's clearance), and its localization."""
+    compare's clearance and grid angle, already chosen), and its localization."""
     from mission.plan import MissionOptions, plan_mission
     from planning.localize import LocalizeSettings
 
@@ -93,7 +101,10 @@ def pattern_rows(scene: Scene, args: argparse.Namespace, base: PlanOptions) -> l
     rows = []
     for name in progress(PATTERNS, "local patterns"):
         chosen = MissionOptions(
-            planning=replace(options, local=name), clearance=args.clearance, localization=radio
+            planning=replace(options, local=name),
+            clearance=args.clearance,
+            localization=radio,
+            grid_angle=grid_angle,
         )
         report = plan_mission(scene, chosen).report
         assert report.localization is not None  # plan_mission always measures it

@@ -18,7 +18,12 @@ from mission.build.beacon import COMMANDS, MODES, BeaconSettings
 from mission.build.items import END_ACTIONS, FlightSettings
 from mission.build.sorties import DEFAULT_MAX_ITEMS, Limits
 from mission.cli.common import emit_report, finite, non_negative_int, positive, with_flags
-from mission.cli.planning_args import add_planning_arguments, plan_options, read_scene
+from mission.cli.planning_args import (
+    add_planning_arguments,
+    grid_angle_line,
+    plan_options,
+    read_scene,
+)
 from mission.formats.outputs import FORMATS, output_paths
 from mission.plan import (
     ALTITUDE_CEILING_M,
@@ -223,6 +228,7 @@ def options(args: argparse.Namespace) -> MissionOptions:
         max_sorties=args.max_sorties,
         allow_high=args.allow_high,
         home_amsl=args.home_amsl,
+        grid_angle=args.grid_angle,
     )
 
 
@@ -261,6 +267,9 @@ def summary(report: PlanReport) -> str:
         f"beacon {m.beacon.mode}: {m.beacon.count} broadcasts",
     ]
     lines.append(_clearance_line(m.clearance))
+    angle = grid_angle_line(p.data["grid"])
+    if angle:
+        lines.insert(1, angle)
     if m.fence.polygons:
         f = m.fence
         lines.append(

@@ -5,12 +5,13 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Mapping
+from typing import Any
 
 from geo.errors import InputError
-from geo.frame import LocalFrame
 from geo.scene import Scene, load_scene
 from mission.cli.common import add_obstacles_argument, non_negative, positive
 from mission.plan import DEFAULT_CLEARANCE_M, MissionOptions
+from planning.gridangle import FittedFrame, fitted_frame, parse_grid_angle
 from planning.patterns import PATTERNS, Pattern
 from planning.pipeline import BACKTRACKS, PlanOptions
 from planning.routes import PLANNERS, Planner
@@ -109,6 +110,14 @@ def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = F
         help="smallest component of empty cells worth covering, in square metres (default "
         f"{DEFAULTS.min_pocket:g}: all that C_free reaches); smaller ones are listed as pockets",
     )
+    parser.add_argument(
+        "--grid-angle",
+        type=grid_angle,
+        default=0.0,
+        metavar="DEG|auto",
+        help="turn the grid's rows DEG degrees counter-clockwise from east, or auto: the angle "
+        "with the fewest mixed cells (default 0, axis-aligned)",
+    )
     add_obstacles_argument(parser)
     parser.add_argument(
         "--area-from-bounds",
@@ -134,6 +143,16 @@ def name_value(text: str) -> tuple[str, str]:
     if not (eq and name.strip() and value.strip()):
         raise argparse.ArgumentTypeError(f"{text!r} is not NAME=VALUE")
     return name.strip(), value.strip()
+
+
+def grid_angle(text: str) -> float | str:
+    """argparse type: degrees (finite) or 'auto'."""
+    try:
+        return parse_grid_angle(text)
+    except InputError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a finite number of degrees or 'auto'"
+        ) from None
 
 
 def planner_params(
@@ -185,8 +204,23 @@ def plan_options(args: argparse.Namespace) -> PlanOptions:
     )
 
 
-def load(args: argparse.Namespace) -> tuple[Scene, LocalFrame, Workspace, PlanOptions]:
-    """The scene the arguments name, projected, and the PlanOptions."""
+def grid_angle_line(grid: Mapping[str, Any]) -> str | None:
+    """The grid's angle when it is not axis-aligned or was searched (--grid-angle)."""
+    search = grid.get("angle_search")
+    if search:
+        return (
+            f"grid angle: {grid['angle_deg']:g} deg (auto, {search['candidates']} angles tried): "
+            f"{search['mixed']} mixed cells against {search['mixed_at_0']} axis-aligned"
+        )
+    return f"grid angle: {grid['angle_deg']:g} deg" if grid.get("angle_deg") else None
+
+
+def load(args: argparse.Namespace) -> tuple[Scene, FittedFrame, Workspace, PlanOptions]:
+    """The scene the arguments name, projected into the frame --grid-angle turns (auto: the
+    fewest mixed cells over all the --cell-size values), and the PlanOptions."""
     scene = read_scene(args)
-    frame = scene.frame()
-    return scene, frame, Workspace.from_scene(scene, frame, args.clearance), plan_options(args)
+    options = plan_options(args)
+    sizes = args.cell_size if isinstance(args.cell_size, list) else [args.cell_size]
+    workspace = Workspace.from_scene(scene, scene.frame(), args.clearance)
+    fitted = fitted_frame(scene, workspace, args.grid_angle, sizes, options.tolerance)
+    return scene, fitted, fitted.workspace, options
