@@ -5,6 +5,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
 EXAMPLE = EXAMPLES / "paper_fig2.geojson"
+TURNED = EXAMPLES / "paper_fig2_turned20.geojson"  # EXAMPLE turned 20 degrees (test_grid_angle)
 MUMBAI = EXAMPLES / "mumbai_buildings.geojson"  # 147 real OpenStreetMap building footprints
 DATA = ROOT / "tests" / "data"
 ARDUPILOT_TLOG = DATA / "arducopter_flight.tlog"  # a real ArduPilot flight (see data/README.md)

@@ -28,7 +28,7 @@ from mission.plan import MissionOptions
 from planning.gridangle import choose_angle
 from planning.workspace import Workspace
 from tests.geojson_util import feature
-from tests.paths import EXAMPLE
+from tests.paths import EXAMPLE, TURNED
 from tests.test_clearance import FLOWN_SLACK_M, OwnFrame
 
 TURN_DEG = 20.0
@@ -52,6 +52,15 @@ def turned(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("turned") / "turned.geojson"
     path.write_text(json.dumps({"type": "FeatureCollection", "features": feats}))
     return path
+
+
+def test_the_shipped_turned_example_is_this_scene(turned):
+    """examples/paper_fig2_turned20.geojson (the README's command) is what the fixture makes."""
+    shipped, made = load_scene(TURNED), load_scene(turned)
+    assert shapely.equals_exact(shipped.area, made.area, tolerance=1e-9)
+    assert len(shipped.obstacles) == len(made.obstacles)
+    assert all(shapely.equals_exact(a, b, 1e-9) for a, b in zip(shipped.obstacles, made.obstacles))
+    assert np.allclose(shipped.nodes, made.nodes, rtol=0, atol=1e-9)
 
 
 def _plan(scene: Path, out: Path, *args: str) -> dict:
