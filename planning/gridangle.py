@@ -40,9 +40,9 @@ class AngleChoice:
 
     angle_deg: float
     candidates: int  # distinct angles decomposed
-    mixed_at_zero: int
+    mixed_at_zero: int | None  # None: the axis-aligned grid has no empty cell
     empty_at_zero: int
-    mixed: int  # at angle_deg
+    mixed: int | None  # at angle_deg
     empty: int
 
     def to_json(self) -> dict[str, Any]:
@@ -103,7 +103,7 @@ def _edge_angles(geoms: Sequence[shapely.Geometry]) -> np.ndarray:
 
 
 def _norm(angle: float) -> float:
-    return round(angle % 90.0, DIGITS) % 90.0
+    return float(round(angle % 90.0, DIGITS) % 90.0)
 
 
 def choose_angle(ws: Workspace, cell_sizes: Sequence[float], tolerance: float) -> AngleChoice:
@@ -125,15 +125,20 @@ def choose_angle(ws: Workspace, cell_sizes: Sequence[float], tolerance: float) -
         return scores[a]
 
     base = score(0.0)
-    if base[0] == math.inf:  # nothing fits even axis-aligned: the real run says why
-        return AngleChoice(0.0, 1, 0, 0, 0, 0)
     geoms = [ws.area, *ws.obstacles]
     first = [*np.arange(0.0, 90.0, COARSE_STEP), *_edge_angles(geoms)]
     best = min(score(a) for a in first)
     for step in REFINE_STEPS:
         best = min(best, score(best[2] - step), score(best[2] + step))
+    if best[0] == math.inf:  # no angle leaves an empty cell: the real run says why
+        best = base
     mixed, empty, angle = best
-    return AngleChoice(angle, len(scores), int(base[0]), -base[1], int(mixed), -empty)
+    return AngleChoice(angle, len(scores), _count(base[0]), -base[1], _count(mixed), -empty)
+
+
+def _count(mixed: float) -> int | None:
+    """A mixed-cell count, None where the grid has no empty cell (it cannot be planned)."""
+    return None if mixed == math.inf else int(mixed)
 
 
 @dataclass(frozen=True)

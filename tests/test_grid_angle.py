@@ -27,7 +27,7 @@ from mission.cli import main
 from mission.plan import MissionOptions
 from planning.gridangle import choose_angle
 from planning.workspace import Workspace
-from tests.geojson_util import feature
+from tests.geojson_util import feature, write_scene
 from tests.paths import EXAMPLE, TURNED
 from tests.test_clearance import FLOWN_SLACK_M, OwnFrame
 
@@ -120,6 +120,18 @@ def test_the_search_finds_the_angle_the_field_was_drawn_at(angle):
     if angle:
         assert choice.mixed < choice.mixed_at_zero
     assert choice.candidates <= 40  # a few dozen decompositions, whatever the field
+
+
+def test_auto_plans_a_diagonal_strip_no_axis_aligned_cell_fits(tmp_path, capsys):
+    strip = affinity.rotate(box(-300, -15, 300, 15), 45, origin=(0.0, 0.0))
+    path = write_scene(tmp_path / "strip.geojson", strip)
+    args = [str(path), "--cell-size", "25", "--clearance", "0", *FAST]
+    assert main([*args, "-o", str(tmp_path / "a.plan")]) == 2
+    assert "no empty cell" in capsys.readouterr().err
+    report = _plan(path, tmp_path / "b.plan", *args[1:], "--grid-angle", "auto")
+    assert _angle_gap(report["grid"]["angle_deg"], 45.0) < 0.5
+    assert report["grid"]["angle_search"]["mixed_at_0"] is None  # nothing to plan axis-aligned
+    assert report["cells"]["empty"] >= 20
 
 
 # --- plan and compare on the turned paper scene -----------------------------------------------

@@ -208,9 +208,11 @@ def grid_angle_line(grid: Mapping[str, Any]) -> str | None:
     """The grid's angle when it is not axis-aligned or was searched (--grid-angle)."""
     search = grid.get("angle_search")
     if search:
+        at_0 = search["mixed_at_0"]
+        aligned = "no empty cell" if at_0 is None else f"{at_0} mixed cells"
         return (
             f"grid angle: {grid['angle_deg']:g} deg (auto, {search['candidates']} angles tried): "
-            f"{search['mixed']} mixed cells against {search['mixed_at_0']} axis-aligned"
+            f"{search['mixed']} mixed cells against {aligned} axis-aligned"
         )
     return f"grid angle: {grid['angle_deg']:g} deg" if grid.get("angle_deg") else None
 
