@@ -47,7 +47,7 @@ from planning.estimate import (
     estimate,
     sci,
 )
-from planning.gridangle import fitted_frame, parse_grid_angle
+from planning.gridangle import Progress, fitted_frame, parse_grid_angle
 from planning.localize import LocalizeSettings
 from planning.pipeline import PlanOptions, PlanResult, plan
 from planning.trajectory import Trajectory
@@ -272,10 +272,15 @@ def estimate_mission(workspace: Workspace, options: MissionOptions) -> MissionEs
     return est
 
 
-def plan_mission(area: Scene | str | Path, options: MissionOptions | None = None) -> MissionPlan:
+def plan_mission(
+    area: Scene | str | Path,
+    options: MissionOptions | None = None,
+    progress: Progress | None = None,
+) -> MissionPlan:
     """Plan the complete trajectory over `area` (a Scene, or the path of a GeoJSON file) and
     build its sorties: takeoff, the way there, the trajectory with beacon commands, the way
-    home; split so that each fits the mission store and the battery. Nothing is written."""
+    home; split so that each fits the mission store and the battery. Nothing is written.
+    `progress` wraps the long loops (the grid angle's search), e.g. with a bar."""
     t0 = time.perf_counter()
     options = options or MissionOptions()
     options.check()
@@ -283,7 +288,8 @@ def plan_mission(area: Scene | str | Path, options: MissionOptions | None = None
     p = options.planning
     workspace = Workspace.from_scene(scene, scene.frame(), options.clearance)
     estimate_mission(workspace, options)  # before the grid angle's search too
-    fitted = fitted_frame(scene, workspace, options.grid_angle, [p.cell_size], p.tolerance)
+    sizes = [p.cell_size]
+    fitted = fitted_frame(scene, workspace, options.grid_angle, sizes, p.tolerance, progress)
     frame, workspace = fitted.frame, fitted.workspace
     if workspace.home is None:  # a stated, stable home: the planners start at its cell
         workspace = replace(workspace, home=default_home(workspace))

@@ -13,7 +13,7 @@ in a frame whose x axis runs along the field and goes back to lon/lat unchanged.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -106,7 +106,16 @@ def _norm(angle: float) -> float:
     return float(round(angle % 90.0, DIGITS) % 90.0)
 
 
-def choose_angle(ws: Workspace, cell_sizes: Sequence[float], tolerance: float) -> AngleChoice:
+# Wraps a long loop (items, description, total), e.g. mission.cli.common.progress: a bar.
+Progress = Callable[[Iterable[float], str, int], Iterable[float]]
+
+
+def choose_angle(
+    ws: Workspace,
+    cell_sizes: Sequence[float],
+    tolerance: float,
+    progress: Progress | None = None,
+) -> AngleChoice:
     """The angle in [0, 90) with the fewest mixed cells summed over cell_sizes (ties: more empty
     cells, then the smaller angle); angles whose grid has no empty cell are never chosen."""
     scores: dict[float, tuple[float, int, float]] = {}  # angle -> (mixed, -empty, angle)
@@ -125,11 +134,18 @@ def choose_angle(ws: Workspace, cell_sizes: Sequence[float], tolerance: float) -
         return scores[a]
 
     base = score(0.0)
-    geoms = [ws.area, *ws.obstacles]
-    first = [*np.arange(0.0, 90.0, COARSE_STEP), *_edge_angles(geoms)]
-    best = min(score(a) for a in first)
-    for step in REFINE_STEPS:
-        best = min(best, score(best[2] - step), score(best[2] + step))
+    first = [*np.arange(0.0, 90.0, COARSE_STEP), *_edge_angles([ws.area, *ws.obstacles])]
+
+    def candidates() -> Iterator[float]:
+        yield from first
+        for step in REFINE_STEPS:  # about the best so far, both sides fixed before either runs
+            a = min(scores.values())[2]
+            yield from (a - step, a + step)
+
+    total = len(first) + 2 * len(REFINE_STEPS)
+    for angle in progress(candidates(), "grid angles", total) if progress else candidates():
+        score(angle)
+    best = min(scores.values())
     if best[0] == math.inf:  # no angle leaves an empty cell: the real run says why
         best = base
     mixed, empty, angle = best
@@ -164,13 +180,14 @@ def fitted_frame(
     grid_angle: float | str,
     cell_sizes: Sequence[float],
     tolerance: float,
+    progress: Progress | None = None,
 ) -> FittedFrame:
     """The scene's frame turned by grid_angle (degrees, or 'auto': choose_angle over the cell
     sizes) with the scene projected into it; `workspace` is the scene in scene.frame()."""
     angle = parse_grid_angle(grid_angle)
     choice = None
     if angle == "auto":
-        choice = choose_angle(workspace, cell_sizes, tolerance)
+        choice = choose_angle(workspace, cell_sizes, tolerance, progress)
         angle = choice.angle_deg
     if angle == 0.0:
         return FittedFrame(scene.frame(), workspace, choice)

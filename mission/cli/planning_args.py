@@ -9,7 +9,7 @@ from typing import Any
 
 from geo.errors import InputError
 from geo.scene import Scene, load_scene
-from mission.cli.common import add_obstacles_argument, non_negative, positive
+from mission.cli.common import add_obstacles_argument, non_negative, positive, progress
 from mission.plan import DEFAULT_CLEARANCE_M, MissionOptions
 from planning.gridangle import FittedFrame, fitted_frame, parse_grid_angle
 from planning.patterns import PATTERNS, Pattern
@@ -224,5 +224,5 @@ def load(args: argparse.Namespace) -> tuple[Scene, FittedFrame, Workspace, PlanO
     options = plan_options(args)
     sizes = args.cell_size if isinstance(args.cell_size, list) else [args.cell_size]
     workspace = Workspace.from_scene(scene, scene.frame(), args.clearance)
-    fitted = fitted_frame(scene, workspace, args.grid_angle, sizes, options.tolerance)
+    fitted = fitted_frame(scene, workspace, args.grid_angle, sizes, options.tolerance, progress)
     return scene, fitted, fitted.workspace, options
