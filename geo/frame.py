@@ -55,10 +55,6 @@ class LocalFrame:
         lon0 = float(wrap_longitudes(np.array([c.x]))[0])
         return cls(lat0=float(c.y), lon0=lon0, rotation=float(rotation))
 
-    def rotated(self, rotation: float) -> "LocalFrame":
-        """The same centre with its x axis `rotation` degrees counter-clockwise from east."""
-        return LocalFrame(self.lat0, self.lon0, float(rotation))
-
     def _turn(self, x: np.ndarray, y: np.ndarray, sign: float) -> tuple[np.ndarray, np.ndarray]:
         """Rotate vectors by sign * rotation (counter-clockwise); a no-op when unrotated."""
         if self.rotation == 0.0:
