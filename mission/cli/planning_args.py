@@ -112,7 +112,7 @@ def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = F
     )
     parser.add_argument(
         "--grid-angle",
-        type=grid_angle,
+        type=angle_or_auto,
         default=0.0,
         metavar="DEG|auto",
         help="turn the grid's rows DEG degrees counter-clockwise from east, or auto: the angle "
@@ -145,7 +145,7 @@ def name_value(text: str) -> tuple[str, str]:
     return name.strip(), value.strip()
 
 
-def grid_angle(text: str) -> float | str:
+def angle_or_auto(text: str) -> float | str:
     """argparse type: degrees (finite) or 'auto'."""
     try:
         return parse_grid_angle(text)
