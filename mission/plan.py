@@ -32,12 +32,13 @@ from mission.build.sorties import (
     check_settings,
 )
 from mission.formats.fence_files import dumps_fence, dumps_rally
-from mission.formats.geojson import dumps_paths
+from mission.formats.geojson import dumps_picture
 from mission.formats.outputs import output_paths, stale_files, write_all
 from mission.formats.plan import dumps_plan
 from mission.formats.waypoints import dumps_waypoints
 from mission.localize import located, plan_beacons
 from mission.model import Mission
+from mission.render.picture import picture
 from mission.report import MissionTiming, PlanningReport, PlanReport, mission_report
 from planning.estimate import (
     SizeEstimate,
@@ -146,12 +147,15 @@ def home_amsl(options: MissionOptions, scene: Scene) -> float | None:
 
 @dataclass(frozen=True)
 class MissionPlan:
-    """One plan: its sorties (each a Mission), the complete trajectory, the frame, the report."""
+    """One plan: its sorties (each a Mission), the complete trajectory, the frame, the report,
+    and the cells, graph, walk and workspace behind them (what a picture draws)."""
 
     sorties: tuple[Sortie, ...]
     trajectory: Trajectory  # local metres of `frame`
     frame: LocalFrame
     report: PlanReport
+    result: PlanResult = field(repr=False)
+    workspace: Workspace = field(repr=False)
 
     @property
     def missions(self) -> tuple[Mission, ...]:
@@ -182,11 +186,7 @@ class MissionPlan:
                     {"items": r.items, "length_m": r.length_m, "time_s": r.time_s}
                     for r in self.report.mission.sorties
                 ]
-                paths_xy, beacons = (
-                    [s.path for s in self.sorties],
-                    [s.beacons for s in self.sorties],
-                )
-                files.append((paths[0], dumps_paths(self.frame, paths_xy, beacons, props)))
+                files.append((paths[0], dumps_picture(self.frame, picture(self), props)))
             else:
                 files += [(p, dumps[fmt](s.mission)) for p, s in zip(paths, self.sorties)]
         removed = stale_files(base, outputs)
@@ -297,4 +297,4 @@ def plan_mission(area: Scene | str | Path, options: MissionOptions | None = None
         mission_report(sorties, ctx, MissionTiming(mission=t2 - t1, total=t2 - t0)),
         located(workspace, frame, beacons, options.localization),
     )
-    return MissionPlan(tuple(sorties), result.trajectory, frame, report)
+    return MissionPlan(tuple(sorties), result.trajectory, frame, report, result, workspace)

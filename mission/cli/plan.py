@@ -29,6 +29,7 @@ from mission.plan import (
     home_amsl,
     plan_mission,
 )
+from mission.render.map import map_format, write_map
 from mission.report import PlanReport
 from planning.clearance import Clearance
 
@@ -58,6 +59,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the full report (compare's plus a mission section) on stdout",
     )
     out.add_argument("--report", metavar="FILE", help="write the full report to FILE")
+    out.add_argument(
+        "--map",
+        metavar="FILE",
+        help="draw cells, graph, trajectories, obstacles, fence, home and nodes "
+        "to FILE.png, .svg or .pdf",
+    )
+    out.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="plan and print the summary, write no mission file (only --map and --report)",
+    )
     fly = parser.add_argument_group("flight")
     fly.add_argument(
         "--altitude",
@@ -275,7 +287,8 @@ def summary(report: PlanReport) -> str:
     for k, s in enumerate(m.sorties, start=1):
         lines.append(
             f"  sortie {k}: {s.items} items, {s.length_m:.0f} m "
-            f"({s.transit_m:.0f} m transit), {_duration(s.time_s)} -> {', '.join(s.files)}"
+            f"({s.transit_m:.0f} m transit), {_duration(s.time_s)}"
+            + (f" -> {', '.join(s.files)}" if s.files else "")
         )
     return "\n".join(lines)
 
@@ -301,13 +314,19 @@ def _run(args: argparse.Namespace) -> int:
     chosen = options(args)
     chosen.check()
     base, inputs = _base(args), (args.area, *args.obstacles)
-    for paths in output_paths(base, args.format, 2, inputs).values():
+    formats = [] if args.dry_run else args.format
+    for paths in output_paths(base, formats, 2, inputs).values():
         check_writable(paths[0])  # an unwritable place fails before planning
-    if args.report:
-        check_writable(args.report)
+    for extra in (args.report, args.map):
+        if extra:
+            check_writable(extra)
+    if args.map:
+        map_format(args.map)
     scene = read_scene(args)
     plan = plan_mission(scene, chosen)
-    report = plan.write(base, args.format, inputs)
+    report = plan.write(base, formats, inputs) if formats else plan.report
+    if args.map:
+        write_map(plan, args.map)
     if home_amsl(chosen, scene) is None:  # said once the files exist, beside what they hold
         print(
             f"mission-gen plan: warning: {args.area}: no home altitude stated (--home-amsl, or a "

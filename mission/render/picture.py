@@ -1,0 +1,131 @@
+"""What a picture of a plan shows, in local metres: the layers `plan --map` draws and
+`--format geojson` writes, taken once from the MissionPlan so the two can never disagree.
+
+Backtracks are the moves of the global walk into a cell visited before (planning.metrics counts
+them as moves beyond one per new cell); joins are the moves between components of G, flown
+through C_free (planning.components), which are no edge of G. Nodes are coloured by the
+localization the report gives (planning.localize, the same settings and virtual beacons), asked
+again per node because the report keeps only the counts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import shapely
+
+from mission.localize import plan_beacons
+from planning.cells import EMPTY, FULL, MIXED
+from planning.localize import LocalizeSettings, localize
+
+if TYPE_CHECKING:
+    from mission.plan import MissionPlan
+
+
+@dataclass(frozen=True)
+class Picture:
+    """The layers of one plan; segments are (k, 2, 2) arrays of (start, end) points."""
+
+    area: shapely.Geometry
+    obstacles: np.ndarray  # shapely polygons, the scene's own
+    clearance: shapely.Geometry  # the margin band: scene free space the planner keeps out of
+    clearance_m: float
+    fence: tuple[tuple[np.ndarray, bool], ...]  # (vertices (k, 2), inclusion), every sortie's
+    cell_size: float
+    cells: dict[str, np.ndarray]  # "empty" / "mixed" / "full": (k, 4) xmin, ymin, xmax, ymax
+    edges: np.ndarray  # the connectivity graph, centre to centre
+    walk: np.ndarray  # (m, 2) cell centres of the global trajectory, in flying order
+    backtracks: np.ndarray  # bool per move of the walk: into a cell visited before
+    joins: np.ndarray  # bool per move of the walk: between components, no edge of G
+    complete: np.ndarray  # (N, 2) the complete trajectory
+    broadcast: np.ndarray  # (N - 1,) bool: leg of a local trajectory
+    paths: tuple[np.ndarray, ...]  # each sortie home to home
+    beacons: np.ndarray  # (k, 2) virtual beacons, every sortie
+    beacon_ids: np.ndarray  # (k, 2) each beacon's sortie (from 1) and index within it
+    home: tuple[float, float]
+    useless: np.ndarray  # (n - u, 2) the nodes off the scene's free space (in obstacles)
+    useful: np.ndarray  # (u, 2) the others
+    localized: np.ndarray  # (u,) bool
+
+
+def _walk_moves(plan: MissionPlan) -> tuple[np.ndarray, np.ndarray]:
+    """Per move of the global walk: is it a backtrack, is it a join."""
+    graph, walk = plan.result.graph, np.asarray(plan.result.walk, dtype=np.int64)
+    first = np.full(graph.n, len(walk), dtype=np.int64)
+    np.minimum.at(first, walk, np.arange(len(walk)))
+    backtracks = first[walk[1:]] < np.arange(1, len(walk))
+    sources = np.repeat(np.arange(graph.n), graph.degree)
+    edge_keys = np.sort(sources * graph.n + graph.indices)
+    keys = walk[:-1] * graph.n + walk[1:]
+    pos = np.minimum(np.searchsorted(edge_keys, keys), max(len(edge_keys) - 1, 0))
+    is_edge = (edge_keys[pos] == keys) if len(edge_keys) else np.zeros(len(keys), bool)
+    return backtracks, ~is_edge
+
+
+def _edges(plan: MissionPlan) -> np.ndarray:
+    graph = plan.result.graph
+    centres = graph.centres()
+    sources = np.repeat(np.arange(graph.n), graph.degree)
+    once = sources < graph.indices
+    return np.stack([centres[sources[once]], centres[graph.indices[once]]], axis=1)
+
+
+def _fence(plan: MissionPlan) -> tuple[tuple[np.ndarray, bool], ...]:
+    """Every distinct fence polygon of the sorties, in the frame."""
+    polygons = dict.fromkeys(p for s in plan.sorties for p in s.mission.fence)
+    out = []
+    for p in polygons:
+        lat, lon = np.asarray(p.vertices, dtype=float).reshape(-1, 2).T
+        out.append((np.column_stack(plan.frame.to_local(lon, lat)), p.inclusion))
+    return tuple(out)
+
+
+def _localized(plan: MissionPlan, beacons: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The useful nodes and whether each is localized, as the report counts them."""
+    ws = plan.workspace
+    if not len(ws.nodes):
+        return np.zeros((0, 2)), np.zeros(0, dtype=bool)
+    loc = plan.report.localization
+    settings = loc.settings if loc is not None else LocalizeSettings()
+    altitude = plan.report.mission.altitude_m
+    nodes = localize(ws, plan_beacons([beacons], altitude), settings, per_node=True).per_node
+    assert nodes is not None  # asked for
+    return nodes.xy, nodes.localized
+
+
+def picture(plan: MissionPlan) -> Picture:
+    """The layers of `plan`, in the metres of plan.frame."""
+    ws, grid = plan.workspace, plan.result.grid
+    states = {"empty": EMPTY, "mixed": MIXED, "full": FULL}
+    backtracks, joins = _walk_moves(plan)
+    per_sortie = [np.asarray(s.beacons, dtype=float).reshape(-1, 2) for s in plan.sorties]
+    beacons = np.vstack(per_sortie)
+    counts = np.array([len(b) for b in per_sortie])
+    sortie = np.repeat(np.arange(1, len(counts) + 1), counts)
+    index = np.arange(len(beacons)) - np.repeat(np.cumsum(counts) - counts, counts)
+    useful, localized = _localized(plan, beacons)
+    home = ws.home if ws.home is not None else tuple(plan.sorties[0].path[0])
+    return Picture(
+        area=ws.area,
+        obstacles=ws.obstacles,
+        clearance=shapely.difference(ws.scene_free, ws.free),
+        clearance_m=ws.clearance,
+        fence=_fence(plan),
+        cell_size=grid.cell_size,
+        cells={name: grid.bounds(grid.ids_with(s)) for name, s in states.items()},
+        edges=_edges(plan),
+        walk=plan.result.graph.centres()[plan.result.walk],
+        backtracks=backtracks,
+        joins=joins,
+        complete=plan.trajectory.points,
+        broadcast=plan.trajectory.broadcast,
+        paths=tuple(np.asarray(s.path, dtype=float) for s in plan.sorties),
+        beacons=beacons,
+        beacon_ids=np.column_stack([sortie, index]),
+        home=(float(home[0]), float(home[1])),
+        useless=ws.nodes[~shapely.covers(ws.scene_free, shapely.points(ws.nodes))],
+        useful=useful,
+        localized=localized,
+    )

@@ -1,0 +1,144 @@
+"""`plan --map`, `--dry-run` and the GeoJSON picture, on the paper scenario at 50 m cells."""
+
+import json
+import xml.etree.ElementTree as ET
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import shape
+
+from mission.cli import main
+from mission.plan import MissionOptions, PlanOptions, plan_mission
+from mission.render.picture import picture
+
+# DFS has backtracks at 50 m (best may have none), so the double lines are drawn
+FAST = ["--cell-size", "50", "--planner", "dfs"]
+
+
+@pytest.fixture(scope="module")
+def paper_plan(paper_scene_path):
+    planning = PlanOptions(cell_size=50.0, planner="dfs", backtrack="shortest")
+    return plan_mission(paper_scene_path, MissionOptions(planning=planning))
+
+
+def _run(capsys, *args: str) -> tuple[int, str, str]:
+    code = main([*args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_png_opens_and_is_not_blank(tmp_path, paper_scene_path, capsys):
+    from matplotlib.image import imread
+
+    png = tmp_path / "map.png"
+    code, out, _ = _run(
+        capsys, str(paper_scene_path), *FAST, "-o", str(tmp_path / "p.plan"), "--dry-run",
+        "--map", str(png),
+    )  # fmt: skip
+    assert code == 0 and "sortie 1:" in out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["map.png"]  # dry run: no .plan
+    assert png.stat().st_size > 50_000
+    pixels = imread(png)
+    height, width = pixels.shape[:2]
+    assert width > 800 and height > 600
+    colours = np.unique(pixels.reshape(-1, pixels.shape[2]), axis=0)
+    assert len(colours) > 50 and pixels[..., :3].std() > 0.1
+
+
+def test_svg_parses_and_draws_every_cell(tmp_path, paper_scene_path, paper_plan, capsys):
+    svg = tmp_path / "map.svg"
+    code, _, _ = _run(capsys, str(paper_scene_path), *FAST, "--dry-run", "--map", str(svg))
+    assert code == 0
+    root = ET.parse(svg).getroot()
+    assert root.tag.endswith("svg")
+    paths = root.iter("{http://www.w3.org/2000/svg}path")
+    c = paper_plan.report.planning.cells
+    cells = c.empty + c.mixed + c.full
+    assert sum(1 for _ in paths) > cells  # one path per cell, and the rest on top
+
+
+def test_pdf_is_written(tmp_path, paper_scene_path, capsys):
+    pdf = tmp_path / "map.pdf"
+    assert _run(capsys, str(paper_scene_path), *FAST, "--dry-run", "--map", str(pdf))[0] == 0
+    assert pdf.read_bytes().startswith(b"%PDF")
+
+
+@pytest.mark.parametrize("name", ["map.jpg", "map"])
+def test_unknown_picture_format_is_refused_before_planning(
+    tmp_path, paper_scene_path, capsys, name
+):
+    code, out, err = _run(
+        capsys, str(paper_scene_path), *FAST, "-o", str(tmp_path / "p.plan"),
+        "--map", str(tmp_path / name),
+    )  # fmt: skip
+    assert code == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and "--map" in err and ".png" in err
+    assert name in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_dry_run_writes_only_the_report_and_prints_json(tmp_path, paper_scene_path, capsys):
+    report = tmp_path / "r.json"
+    code, out, _ = _run(
+        capsys, str(paper_scene_path), *FAST, "-o", str(tmp_path / "p.plan"),
+        "--format", "plan", "geojson", "--dry-run", "--json", "--report", str(report),
+    )  # fmt: skip
+    assert code == 0
+    assert [p.name for p in tmp_path.iterdir()] == ["r.json"]
+    printed = json.loads(out)
+    assert printed["mission"]["sorties"] and printed == json.loads(report.read_text())
+    assert all(s["files"] == [] for s in printed["mission"]["sorties"])
+
+
+def test_backtracks_are_the_moves_into_visited_cells(paper_plan):
+    pic = picture(paper_plan)
+    counted = paper_plan.report.planning.data["global"]["backtracks"]
+    assert counted > 0 and int(pic.backtracks.sum()) == counted
+    walk = paper_plan.result.walk
+    revisits = [k for k in range(1, len(walk)) if walk[k] in set(walk[:k].tolist())]
+    assert np.flatnonzero(pic.backtracks).tolist() == [k - 1 for k in revisits]
+    assert not pic.joins.any()  # one component at 50 m: every move is an edge of G
+
+
+def test_nodes_coloured_as_the_report_counts(paper_plan):
+    pic = picture(paper_plan)
+    loc = paper_plan.report.localization
+    assert len(pic.useful) == loc.useful and int(pic.localized.sum()) == loc.localized
+    assert len(pic.useless) + len(pic.useful) == loc.nodes
+    assert 0 < loc.localized < loc.useful  # both colours are drawn
+
+
+def test_geojson_holds_the_whole_picture(tmp_path, paper_scene_path, capsys):
+    report = tmp_path / "r.json"
+    code, _, _ = _run(
+        capsys, str(paper_scene_path), *FAST, "-o", str(tmp_path / "p.plan"),
+        "--format", "geojson", "--report", str(report),
+    )  # fmt: skip
+    assert code == 0
+    doc = json.loads((tmp_path / "p.mission.geojson").read_text())
+    rep = json.loads(report.read_text())
+    kinds = Counter(f["properties"]["kind"] for f in doc["features"])
+    expected = {"area", "obstacle", "clearance", "fence", "cell", "graph", "global", "backtrack",
+                "first", "last", "complete", "path", "beacon", "home", "node"}  # fmt: skip
+    assert set(kinds) == expected
+    states = Counter(
+        f["properties"]["state"] for f in doc["features"] if f["properties"]["kind"] == "cell"
+    )
+    assert states == {k: v for k, v in rep["cells"].items() if v}
+    assert kinds["path"] == len(rep["mission"]["sorties"])
+    assert kinds["beacon"] == rep["mission"]["beacon"]["count"]
+    nodes = [f["properties"] for f in doc["features"] if f["properties"]["kind"] == "node"]
+    assert len(nodes) == rep["localization"]["nodes"]
+    assert sum(n["localized"] for n in nodes) == rep["localization"]["localized"]
+    shapes = {f["properties"]["kind"]: shape(f["geometry"]) for f in doc["features"]}
+    assert all(s.is_valid and not s.is_empty for s in shapes.values())
+    # WGS84: the area lies where the input says, the complete trajectory inside it
+    source = json.loads(Path(paper_scene_path).read_text())
+    area_in = next(
+        shape(f["geometry"]) for f in source["features"] if f["properties"].get("role") == "area"
+    )
+    assert shapely.equals_exact(shapes["area"].normalize(), area_in.normalize(), 1e-7)
+    assert shapes["area"].buffer(1e-7).covers(shapes["complete"])
