@@ -13,6 +13,7 @@ from shapely.geometry import shape
 from mission.cli import main
 from mission.plan import MissionOptions, PlanOptions, plan_mission
 from mission.render.picture import picture
+from tests.paths import ROOT
 
 # DFS has backtracks at 50 m (best may have none), so the double lines are drawn
 FAST = ["--cell-size", "50", "--planner", "dfs"]
@@ -142,3 +143,15 @@ def test_geojson_holds_the_whole_picture(tmp_path, paper_scene_path, capsys):
     )
     assert shapely.equals_exact(shapes["area"].normalize(), area_in.normalize(), 1e-7)
     assert shapes["area"].buffer(1e-7).covers(shapes["complete"])
+
+
+def test_readme_shows_the_paper_figure():
+    from matplotlib.image import imread
+
+    readme = (ROOT / "README.md").read_text()
+    figure = "docs/paper_fig2_25m.png"
+    assert f"]({figure})" in readme
+    png = ROOT / figure
+    assert 50_000 < png.stat().st_size < 300_000
+    pixels = imread(png)
+    assert pixels.shape[1] > 800 and pixels[..., :3].std() > 0.1
