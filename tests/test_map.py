@@ -13,6 +13,7 @@ from shapely.geometry import shape
 from mission.cli import main
 from mission.plan import MissionOptions, PlanOptions, plan_mission
 from mission.render.picture import picture
+from tests.geojson_util import write_scene
 from tests.paths import ROOT
 
 # DFS has backtracks at 50 m (best may have none), so the double lines are drawn
@@ -155,3 +156,20 @@ def test_readme_shows_the_paper_figure():
     assert 50_000 < png.stat().st_size < 300_000
     pixels = imread(png)
     assert pixels.shape[1] > 800 and pixels[..., :3].std() > 0.1
+
+
+def test_a_bare_square_of_one_cell(tmp_path, capsys):
+    """No obstacle, no node, no clearance, one empty cell: every layer that is empty is left out
+    of the GeoJSON, and the picture still draws."""
+    area = write_scene(tmp_path / "square.geojson", shapely.box(0, 0, 30, 30))
+    code, _, err = _run(
+        capsys, str(area), "--cell-size", "30", "--clearance", "0", "-o", str(tmp_path / "s.plan"),
+        "--format", "geojson", "--map", str(tmp_path / "s.png"),
+    )  # fmt: skip
+    assert code == 0, err
+    doc = json.loads((tmp_path / "s.mission.geojson").read_text())
+    kinds = Counter(f["properties"]["kind"] for f in doc["features"])
+    assert kinds["cell"] == 1 and kinds["global"] == 1
+    assert not {"obstacle", "clearance", "graph", "backtrack", "node"} & set(kinds)
+    assert all(shape(f["geometry"]).is_valid for f in doc["features"])
+    assert (tmp_path / "s.png").stat().st_size > 10_000

@@ -299,7 +299,7 @@ def test_geojson_output_has_paths_and_beacons(paper_runs) -> None:
     _out, report = paper_runs[50.0]
     (path,) = set(_files(report, ".geojson"))
     doc = json.loads(path.read_text())
-    roles = [f["properties"]["role"] for f in doc["features"]]
+    roles = [f["properties"].get("role") for f in doc["features"]]
     assert roles.count("path") == len(report["mission"]["sorties"])
     assert roles.count("beacon") == report["mission"]["beacon"]["count"]
     shapes = [shape(f["geometry"]) for f in doc["features"]]

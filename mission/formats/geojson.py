@@ -4,7 +4,9 @@ The layers `plan --map` draws (mission.render.picture), one Feature each with a 
 obstacle, clearance, fence, cell (with its state), graph, global (the global trajectory),
 backtrack, first and last (cells of the global trajectory), complete (the complete
 trajectory), path (one per sortie, home to home), beacon (each virtual beacon), home and node
-(useful and localized flags). path and beacon also keep the `role` earlier versions wrote.
+(useful and localized flags). path and beacon also keep the `role` earlier versions wrote. A
+layer with nothing in it (no backtrack, no clearance) has no feature: every geometry is valid
+and not empty.
 """
 
 from __future__ import annotations
@@ -51,7 +53,11 @@ def _lines(frame: LocalFrame, segments: np.ndarray) -> dict[str, Any]:
 
 
 def _line(frame: LocalFrame, points: np.ndarray) -> dict[str, Any]:
-    return {"type": "LineString", "coordinates": _lonlat(frame, points).tolist()}
+    """A LineString; a Point for a single point (a global trajectory of one cell)."""
+    coords = _lonlat(frame, points).tolist()
+    if len(coords) == 1:
+        return {"type": "Point", "coordinates": coords[0]}
+    return {"type": "LineString", "coordinates": coords}
 
 
 def _cells(frame: LocalFrame, pic: Picture) -> list[dict[str, Any]]:
@@ -82,12 +88,14 @@ def picture_document(
         _feature("fence", _shape(frame, shapely.Polygon(v)), inclusion=inc) for v, inc in pic.fence
     ]
     features += _cells(frame, pic)
-    features.append(_feature("graph", _lines(frame, pic.edges)))
+    if len(pic.edges):
+        features.append(_feature("graph", _lines(frame, pic.edges)))
     moves = np.stack([pic.walk[:-1], pic.walk[1:]], axis=1)
     features.append(
         _feature("global", _line(frame, pic.walk), backtracks=int(pic.backtracks.sum()))
     )
-    features.append(_feature("backtrack", _lines(frame, moves[pic.backtracks])))
+    if pic.backtracks.any():
+        features.append(_feature("backtrack", _lines(frame, moves[pic.backtracks])))
     features += _points("first", frame, pic.walk[:1], [{}])
     features += _points("last", frame, pic.walk[-1:], [{}])
     features.append(_feature("complete", _line(frame, pic.complete)))
