@@ -32,7 +32,7 @@ def _run(capsys, *args: str) -> tuple[int, str, str]:
     return code, out, err
 
 
-def test_png_opens_and_is_not_blank(tmp_path, paper_scene_path, capsys):
+def test_png_opens_and_is_not_blank(tmp_path, paper_scene_path, paper_plan, capsys):
     from matplotlib.image import imread
 
     png = tmp_path / "map.png"
@@ -41,6 +41,8 @@ def test_png_opens_and_is_not_blank(tmp_path, paper_scene_path, capsys):
         "--map", str(png),
     )  # fmt: skip
     assert code == 0 and "sortie 1:" in out
+    loc = paper_plan.report.localization  # the same plan through the library
+    assert f"localization: {loc.localized} of {loc.useful} useful nodes localized" in out
     assert sorted(p.name for p in tmp_path.iterdir()) == ["map.png"]  # dry run: no .plan
     assert png.stat().st_size > 50_000
     pixels = imread(png)

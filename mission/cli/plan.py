@@ -32,6 +32,7 @@ from mission.plan import (
 from mission.render.map import map_format, write_map
 from mission.report import PlanReport
 from planning.clearance import Clearance
+from planning.localize import LocalizationReport
 
 DEFAULTS = MissionOptions()
 
@@ -272,6 +273,8 @@ def summary(report: PlanReport) -> str:
         f"{_duration(m.time_s)} at {m.speed_m_s:g} m/s; "
         f"beacon {m.beacon.mode}: {m.beacon.count} broadcasts",
     ]
+    if report.localization is not None:
+        lines.append(_localization_line(report.localization))
     lines.append(_clearance_line(m.clearance))
     if m.fence.polygons:
         f = m.fence
@@ -291,6 +294,15 @@ def summary(report: PlanReport) -> str:
             + (f" -> {', '.join(s.files)}" if s.files else "")
         )
     return "\n".join(lines)
+
+
+def _localization_line(loc: LocalizationReport) -> str:
+    """How many useful nodes (or how much of the free area) the virtual beacons localize."""
+    heard = f"from {loc.beacons} virtual beacons, radio range {loc.settings.range_m:g} m"
+    if loc.subject == "nodes":
+        return f"localization: {loc.localized} of {loc.useful} useful nodes localized {heard}"
+    share = 0.0 if loc.localized_share is None else loc.localized_share
+    return f"localization: {share:.1%} of the covered area localized {heard}"
 
 
 def _clearance_line(c: Clearance) -> str:
