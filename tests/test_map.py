@@ -175,3 +175,22 @@ def test_a_bare_square_of_one_cell(tmp_path, capsys):
     assert not {"obstacle", "clearance", "graph", "backtrack", "node"} & set(kinds)
     assert all(shape(f["geometry"]).is_valid for f in doc["features"])
     assert (tmp_path / "s.png").stat().st_size > 10_000
+
+
+def test_a_fence_per_sortie_is_drawn_and_written_with_its_sorties(tmp_path, capsys):
+    from tests.test_fence import AREA, scattered_triangles
+
+    scene = write_scene(tmp_path / "triangles.geojson", AREA, scattered_triangles())
+    code, _, err = _run(
+        capsys, str(scene), "--cell-size", "25", "--resolution", "25", "-o",
+        str(tmp_path / "m.plan"), "--format", "geojson", "--map", str(tmp_path / "m.png"),
+        "--report", str(tmp_path / "r.json"),
+    )  # fmt: skip
+    assert code == 0, err
+    sorties = len(json.loads((tmp_path / "r.json").read_text())["mission"]["sorties"])
+    doc = json.loads((tmp_path / "m.mission.geojson").read_text())
+    fences = [f["properties"] for f in doc["features"] if f["properties"]["kind"] == "fence"]
+    inclusions = [f["sorties"] for f in fences if f["inclusion"]]
+    assert sorties >= 2 and len(inclusions) >= 2  # the area's fence does not fit one sortie
+    assert sorted(k for ks in inclusions for k in ks) == list(range(1, sorties + 1))
+    assert (tmp_path / "m.png").stat().st_size > 50_000

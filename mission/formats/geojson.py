@@ -85,7 +85,13 @@ def picture_document(
     if not pic.clearance.is_empty:
         features.append(_feature("clearance", _shape(frame, pic.clearance), metres=pic.clearance_m))
     features += [
-        _feature("fence", _shape(frame, shapely.Polygon(v)), inclusion=inc) for v, inc in pic.fence
+        _feature(
+            "fence",
+            _shape(frame, shapely.Polygon(f.vertices)),
+            inclusion=f.inclusion,
+            sorties=list(f.sorties),
+        )
+        for f in pic.fence
     ]
     features += _cells(frame, pic)
     if len(pic.edges):

@@ -101,6 +101,8 @@ def _cells(ax: Any, pic: Picture) -> None:
     from matplotlib.collections import PolyCollection
 
     for name, b in pic.cells.items():
+        if not len(b):
+            continue
         boxes = np.stack(
             [b[:, [0, 1]], b[:, [2, 1]], b[:, [2, 3]], b[:, [0, 3]]], axis=1
         )  # (k, 4, 2) corners
@@ -141,17 +143,24 @@ def _scene(ax: Any, pic: Picture) -> None:
             label="obstacles",
         )
     _add_geometry(ax, pic.area, facecolor="none", edgecolor="black", linewidth=1.2, zorder=2.2)
-    if pic.fence:
+    inclusions = [f.vertices for f in pic.fence if f.inclusion]
+    label = "geofence"
+    if len(inclusions) > 1:  # a fence per sortie: where any of them lets the vehicle fly
+        merged = shapely.union_all(shapely.make_valid([shapely.Polygon(v) for v in inclusions]))
+        label = f"geofence (union of the sorties' {len(inclusions)})"
+        inclusions = [np.asarray(r.coords) for r in shapely.get_parts(shapely.boundary(merged))]
+    fence = [*inclusions, *(f.vertices for f in pic.fence if not f.inclusion)]
+    if fence:
         ax.add_collection(
             PolyCollection(
-                [v for v, _ in pic.fence],
+                fence,
                 closed=True,
                 facecolors="none",
                 edgecolors="#d01c1c",
                 linestyles="--",
                 linewidths=0.8,
                 zorder=5,
-                label="geofence",
+                label=label,
             )
         )
 
@@ -286,6 +295,8 @@ def _title(report: Any) -> str:
         f"complete trajectory {p.complete_length_m / 1000:.1f} km; mission "
         f"{m.length_m / 1000:.1f} km in {len(m.sorties)} sortie(s)",
     ]
-    if loc is not None and loc.localized_share is not None:
-        lines[-1] += f"; {loc.localized} of {loc.useful} useful {loc.subject} localized"
+    if loc is not None and loc.subject == "nodes" and loc.useful:
+        lines[-1] += f"; {loc.localized} of {loc.useful} useful nodes localized"
+    elif loc is not None and loc.localized_share is not None:
+        lines[-1] += f"; {loc.localized_share:.1%} of the covered area localized"
     return "\n".join(lines)

@@ -25,6 +25,15 @@ if TYPE_CHECKING:
 
 
 @dataclass(frozen=True)
+class FencePolygon:
+    """One distinct geofence polygon of the plan and the sorties (from 1) that carry it."""
+
+    vertices: np.ndarray  # (k, 2) local metres
+    inclusion: bool
+    sorties: tuple[int, ...]
+
+
+@dataclass(frozen=True)
 class Picture:
     """The layers of one plan; segments are (k, 2, 2) arrays of (start, end) points."""
 
@@ -32,7 +41,7 @@ class Picture:
     obstacles: np.ndarray  # shapely polygons, the scene's own
     clearance: shapely.Geometry  # the margin band: scene free space the planner keeps out of
     clearance_m: float
-    fence: tuple[tuple[np.ndarray, bool], ...]  # (vertices (k, 2), inclusion), every sortie's
+    fence: tuple[FencePolygon, ...]
     cell_size: float
     cells: dict[str, np.ndarray]  # "empty" / "mixed" / "full": (k, 4) xmin, ymin, xmax, ymax
     edges: np.ndarray  # the connectivity graph, centre to centre
@@ -72,13 +81,18 @@ def _edges(plan: MissionPlan) -> np.ndarray:
     return np.stack([centres[sources[once]], centres[graph.indices[once]]], axis=1)
 
 
-def _fence(plan: MissionPlan) -> tuple[tuple[np.ndarray, bool], ...]:
-    """Every distinct fence polygon of the sorties, in the frame."""
-    polygons = dict.fromkeys(p for s in plan.sorties for p in s.mission.fence)
+def _fence(plan: MissionPlan) -> tuple[FencePolygon, ...]:
+    """Every distinct fence polygon of the sorties, in the frame (a plan whose fence does not fit
+    one sortie's storage has a fence per sortie)."""
+    sorties: dict[object, list[int]] = {}
+    for k, s in enumerate(plan.sorties, start=1):
+        for p in s.mission.fence:
+            sorties.setdefault(p, []).append(k)
     out = []
-    for p in polygons:
+    for p, ks in sorties.items():
         lat, lon = np.asarray(p.vertices, dtype=float).reshape(-1, 2).T
-        out.append((np.column_stack(plan.frame.to_local(lon, lat)), p.inclusion))
+        xy = np.column_stack(plan.frame.to_local(lon, lat))
+        out.append(FencePolygon(xy, p.inclusion, tuple(ks)))
     return tuple(out)
 
 
