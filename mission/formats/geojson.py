@@ -63,11 +63,9 @@ def _line(frame: LocalFrame, points: np.ndarray) -> dict[str, Any]:
 def _cells(frame: LocalFrame, pic: Picture) -> list[dict[str, Any]]:
     """Every cell as a Polygon, all corners projected in one call."""
     out = []
-    for state, b in pic.cells.items():
-        corners = np.stack(
-            [b[:, [0, 1]], b[:, [2, 1]], b[:, [2, 3]], b[:, [0, 3]], b[:, [0, 1]]], axis=1
-        )
-        rings = _lonlat(frame, corners.reshape(-1, 2)).reshape(-1, 5, 2).tolist()
+    for state, corners in pic.cells.items():
+        closed = np.concatenate([corners, corners[:, :1]], axis=1)  # (k, 5, 2) rings
+        rings = _lonlat(frame, closed.reshape(-1, 2)).reshape(-1, 5, 2).tolist()
         out += [
             _feature("cell", {"type": "Polygon", "coordinates": [r]}, state=state) for r in rings
         ]
@@ -96,7 +94,7 @@ def picture_document(
     features += _cells(frame, pic)
     if len(pic.edges):
         features.append(_feature("graph", _lines(frame, pic.edges)))
-    moves = np.stack([pic.walk[:-1], pic.walk[1:]], axis=1)
+    moves = pic.moves
     features.append(
         _feature("global", _line(frame, pic.walk), backtracks=int(pic.backtracks.sum()))
     )

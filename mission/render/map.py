@@ -100,12 +100,9 @@ def _nice_length(span: float) -> float:
 def _cells(ax: Any, pic: Picture) -> None:
     from matplotlib.collections import PolyCollection
 
-    for name, b in pic.cells.items():
-        if not len(b):
+    for name, boxes in pic.cells.items():
+        if not len(boxes):
             continue
-        boxes = np.stack(
-            [b[:, [0, 1]], b[:, [2, 1]], b[:, [2, 3]], b[:, [0, 3]]], axis=1
-        )  # (k, 4, 2) corners
         ax.add_collection(
             PolyCollection(
                 boxes,
@@ -113,7 +110,7 @@ def _cells(ax: Any, pic: Picture) -> None:
                 edgecolors="#9a9a9a",
                 linewidths=0.3,
                 zorder=1,
-                label=f"{name} cells ({len(b)})",
+                label=f"{name} cells ({len(boxes)})",
             )
         )
 
@@ -185,7 +182,7 @@ def _trajectories(ax: Any, pic: Picture) -> None:
             transit, colors="#6b3fa0", linewidths=0.8, zorder=3.6, label="... transit, beacon off"
         )
     )
-    moves = np.stack([pic.walk[:-1], pic.walk[1:]], axis=1)
+    moves = pic.moves
     plain = ~pic.backtracks & ~pic.joins
     ax.add_collection(
         LineCollection(

@@ -43,7 +43,7 @@ class Picture:
     clearance_m: float
     fence: tuple[FencePolygon, ...]
     cell_size: float
-    cells: dict[str, np.ndarray]  # "empty" / "mixed" / "full": (k, 4) xmin, ymin, xmax, ymax
+    cells: dict[str, np.ndarray]  # "empty" / "mixed" / "full": (k, 4, 2) corners, anticlockwise
     edges: np.ndarray  # the connectivity graph, centre to centre
     walk: np.ndarray  # (m, 2) cell centres of the global trajectory, in flying order
     backtracks: np.ndarray  # bool per move of the walk: into a cell visited before
@@ -57,6 +57,17 @@ class Picture:
     useless: np.ndarray  # (n - u, 2) the nodes off the scene's free space (in obstacles)
     useful: np.ndarray  # (u, 2) the others
     localized: np.ndarray  # (u,) bool
+
+    @property
+    def moves(self) -> np.ndarray:
+        """The global trajectory's moves as segments, aligned with backtracks and joins."""
+        return np.stack([self.walk[:-1], self.walk[1:]], axis=1)
+
+
+def _corners(bounds: np.ndarray) -> np.ndarray:
+    """(k, 4) xmin, ymin, xmax, ymax as (k, 4, 2) corners: south-west, south-east, ..."""
+    b = bounds
+    return np.stack([b[:, [0, 1]], b[:, [2, 1]], b[:, [2, 3]], b[:, [0, 3]]], axis=1)
 
 
 def _walk_moves(plan: MissionPlan) -> tuple[np.ndarray, np.ndarray]:
@@ -128,7 +139,7 @@ def picture(plan: MissionPlan) -> Picture:
         clearance_m=ws.clearance,
         fence=_fence(plan),
         cell_size=grid.cell_size,
-        cells={name: grid.bounds(grid.ids_with(s)) for name, s in states.items()},
+        cells={name: _corners(grid.bounds(grid.ids_with(s))) for name, s in states.items()},
         edges=_edges(plan),
         walk=plan.result.graph.centres()[plan.result.walk],
         backtracks=backtracks,
