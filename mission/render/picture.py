@@ -42,7 +42,6 @@ class Picture:
     clearance: shapely.Geometry  # the margin band: scene free space the planner keeps out of
     clearance_m: float
     fence: tuple[FencePolygon, ...]
-    cell_size: float
     cells: dict[str, np.ndarray]  # "empty" / "mixed" / "full": (k, 4, 2) corners, anticlockwise
     edges: np.ndarray  # the connectivity graph, centre to centre
     walk: np.ndarray  # (m, 2) cell centres of the global trajectory, in flying order
@@ -138,7 +137,6 @@ def picture(plan: MissionPlan) -> Picture:
         clearance=shapely.difference(ws.scene_free, ws.free),
         clearance_m=ws.clearance,
         fence=_fence(plan),
-        cell_size=grid.cell_size,
         cells={name: _corners(grid.bounds(grid.ids_with(s))) for name, s in states.items()},
         edges=_edges(plan),
         walk=plan.result.graph.centres()[plan.result.walk],
