@@ -41,8 +41,10 @@ from mission.plan import (
     home_amsl,
     plan_mission,
 )
+from mission.render.map import map_format, write_map
 from mission.report import PlanReport
 from planning.clearance import Clearance
+from planning.localize import LocalizationReport
 
 DEFAULTS = MissionOptions()
 
@@ -70,6 +72,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the full report (compare's plus a mission section) on stdout",
     )
     out.add_argument("--report", metavar="FILE", help="write the full report to FILE")
+    out.add_argument(
+        "--map",
+        metavar="FILE",
+        help="draw cells, graph, trajectories, obstacles, fence, home and nodes "
+        "to FILE.png, .svg or .pdf",
+    )
+    out.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="plan and print the summary, write no mission file (only --map and --report)",
+    )
     fly = parser.add_argument_group("flight")
     fly.add_argument(
         "--altitude",
@@ -273,6 +286,8 @@ def summary(report: PlanReport) -> str:
         f"{_duration(m.time_s)} at {m.speed_m_s:g} m/s; "
         f"beacon {m.beacon.mode}: {m.beacon.count} broadcasts",
     ]
+    if report.localization is not None:
+        lines.append(_localization_line(report.localization))
     lines.append(_clearance_line(m.clearance))
     angle = grid_angle_line(p.data["grid"])
     if angle:
@@ -291,9 +306,19 @@ def summary(report: PlanReport) -> str:
     for k, s in enumerate(m.sorties, start=1):
         lines.append(
             f"  sortie {k}: {s.items} items, {s.length_m:.0f} m "
-            f"({s.transit_m:.0f} m transit), {_duration(s.time_s)} -> {', '.join(s.files)}"
+            f"({s.transit_m:.0f} m transit), {_duration(s.time_s)}"
+            + (f" -> {', '.join(s.files)}" if s.files else "")
         )
     return "\n".join(lines)
+
+
+def _localization_line(loc: LocalizationReport) -> str:
+    """How many useful nodes (or how much of the free area) the virtual beacons localize."""
+    heard = f"from {loc.beacons} virtual beacons, radio range {loc.settings.range_m:g} m"
+    if loc.subject == "nodes":
+        return f"localization: {loc.localized} of {loc.useful} useful nodes localized {heard}"
+    share = 0.0 if loc.localized_share is None else loc.localized_share
+    return f"localization: {share:.1%} of the covered area localized {heard}"
 
 
 def _clearance_line(c: Clearance) -> str:
@@ -317,13 +342,19 @@ def _run(args: argparse.Namespace) -> int:
     chosen = options(args)
     chosen.check()
     base, inputs = _base(args), (args.area, *args.obstacles)
-    for paths in output_paths(base, args.format, 2, inputs).values():
+    formats = [] if args.dry_run else args.format
+    for paths in output_paths(base, formats, 2, inputs).values():
         check_writable(paths[0])  # an unwritable place fails before planning
-    if args.report:
-        check_writable(args.report)
+    for extra in (args.report, args.map):
+        if extra:
+            check_writable(extra)
+    if args.map:
+        map_format(args.map)
     scene = read_scene(args)
     plan = plan_mission(scene, chosen, progress)
-    report = plan.write(base, args.format, inputs)
+    report = plan.write(base, formats, inputs) if formats else plan.report
+    if args.map:
+        write_map(plan, args.map)
     if home_amsl(chosen, scene) is None:  # said once the files exist, beside what they hold
         print(
             f"mission-gen plan: warning: {args.area}: no home altitude stated (--home-amsl, or a "
