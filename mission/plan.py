@@ -18,11 +18,13 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+import numpy as np
+
 from geo.errors import InputError
 from geo.frame import LocalFrame
 from geo.scene import Scene, load_scene
 from mission.build.beacon import BeaconSettings
-from mission.build.items import FlightSettings
+from mission.build.items import FlightSettings, Route, simplify
 from mission.build.sorties import (
     DEFAULT_MAX_ITEMS,
     Limits,
@@ -36,7 +38,7 @@ from mission.formats.geojson import dumps_paths
 from mission.formats.outputs import output_paths, stale_files, write_all
 from mission.formats.plan import dumps_plan
 from mission.formats.waypoints import dumps_waypoints
-from mission.localize import located, plan_beacons
+from mission.localize import located, mission_beacons, plan_beacons
 from mission.model import Mission
 from mission.report import MissionTiming, PlanningReport, PlanReport, mission_report
 from planning.estimate import (
@@ -47,8 +49,10 @@ from planning.estimate import (
     estimate,
     sci,
 )
-from planning.localize import LocalizeSettings
+from planning.localize import LocalizeSettings, localize
 from planning.pipeline import PlanOptions, PlanResult, plan
+from planning.placement import Placement, horizontal_radius, place, serving_cells
+from planning.target import Candidate, check_share, search
 from planning.trajectory import Trajectory
 from planning.transits import default_home
 from planning.workspace import Workspace
@@ -81,6 +85,9 @@ DEFAULT_MAX_SORTIES = 1000
 # DO_SEND_SCRIPT_MESSAGE's id lands in Mission_Command.p1, a uint16_t (libraries/AP_Mission/
 # AP_Mission.cpp mission_cmd_from_mavlink_int, AP_Mission.h).
 SCRIPT_ID_RANGE = (0, 65535)
+# trajectory: the beacon flies the complete trajectory; localize: the virtual beacon points are
+# chosen first (planning.placement) and the beacon flies the shortest tour through them.
+PLACEMENTS = ("trajectory", "localize")
 
 
 @dataclass(frozen=True)
@@ -102,6 +109,9 @@ class MissionOptions:
         None  # m; None: the scene home's 3rd coordinate, else 0 (DEFAULT_HOME_AMSL_M)
     )
     localization: LocalizeSettings = field(default_factory=LocalizeSettings)  # the report's model
+    # the localizable share to reach: planning.resolution is then the finest r tried
+    target_share: float | None = None
+    placement: str = "trajectory"  # one of PLACEMENTS
 
     def check(self) -> None:
         """Refuse what no mission can be built with, before any planning."""
@@ -130,6 +140,27 @@ class MissionOptions:
             )
         if self.home_amsl is not None and not math.isfinite(self.home_amsl):
             raise InputError(f"home_amsl {self.home_amsl}: must be a finite altitude in metres")
+        self._check_localization_plan()
+
+    def _check_localization_plan(self) -> None:
+        """target_share and placement need beacons to measure, and exclude each other."""
+        if self.placement not in PLACEMENTS:
+            raise InputError(
+                f"placement {self.placement!r}: expected one of {', '.join(PLACEMENTS)}"
+            )
+        if self.target_share is not None:
+            check_share(self.target_share)
+            if self.beacon.mode == "none":
+                raise InputError("target_share: needs a beacon; beacon.mode is none")
+        if self.placement == "localize":
+            if self.beacon.mode != "points":
+                raise InputError(
+                    f"placement localize: broadcasts at chosen points, so it needs beacon.mode "
+                    f"points (not {self.beacon.mode})"
+                )
+            if self.target_share is not None:
+                raise InputError("target_share: placement localize serves every node; use one")
+            horizontal_radius(self.localization, self.flight.altitude)
 
 
 # The home altitude when neither the options nor the scene state one: QGroundControl's own default
@@ -199,7 +230,11 @@ class MissionPlan:
 
 
 def _context(
-    result: PlanResult, workspace: Workspace, frame: LocalFrame, options: MissionOptions
+    result: PlanResult,
+    workspace: Workspace,
+    frame: LocalFrame,
+    options: MissionOptions,
+    placement: Placement | None = None,
 ) -> SortieContext:
     """Every default of a mission, applied (home already is, by plan_mission: the scene's, else
     planning.transits.default_home): the distance-mode beacon spacing to the resolution r (one
@@ -211,6 +246,11 @@ def _context(
         beacon = replace(beacon, every=options.planning.resolution)
     if limits.max_items is None:
         limits = replace(limits, max_items=DEFAULT_MAX_ITEMS[options.firmware])
+    route = None
+    if placement is not None:  # beacon off on the legs, on at each chosen point
+        t = result.trajectory
+        route = Route(t.points, t.cells, t.broadcast, placement.beacon)
+        route = simplify(route, options.flight.simplify_tolerance, workspace.free)
     return SortieContext(
         trajectory=result.trajectory,
         workspace=workspace,
@@ -222,6 +262,7 @@ def _context(
         limits=limits,
         firmware=options.firmware,
         fence=options.fence,
+        route=route,
     )
 
 
@@ -276,14 +317,20 @@ def plan_mission(area: Scene | str | Path, options: MissionOptions | None = None
     options = options or MissionOptions()
     options.check()
     scene = area if isinstance(area, Scene) else load_scene(area)
+    if options.target_share is not None:
+        return _plan_to_share(scene, options, options.target_share)
     frame = scene.frame()
     workspace = Workspace.from_scene(scene, frame, options.clearance)
     if workspace.home is None:  # a stated, stable home: the planners start at its cell
         workspace = replace(workspace, home=default_home(workspace))
     estimate_mission(workspace, options)
     result = plan(workspace, options.planning, scene.source)
+    placement = None
+    if options.placement == "localize":
+        placement = place(workspace, options.localization, options.flight.altitude, workspace.home)
+        result = replace(result, trajectory=_tour(placement, result))
     t1 = time.perf_counter()
-    ctx = _context(result, workspace, frame, options)
+    ctx = _context(result, workspace, frame, options, placement)
     amsl = home_amsl(options, scene)
     amsl = DEFAULT_HOME_AMSL_M if amsl is None else amsl
     sorties = [
@@ -296,5 +343,42 @@ def plan_mission(area: Scene | str | Path, options: MissionOptions | None = None
         PlanningReport.from_pipeline(result.report, frame),
         mission_report(sorties, ctx, MissionTiming(mission=t2 - t1, total=t2 - t0)),
         located(workspace, frame, beacons, options.localization),
+        placement=placement,
     )
     return MissionPlan(tuple(sorties), result.trajectory, frame, report)
+
+
+def _tour(placement: Placement, result: PlanResult) -> Trajectory:
+    """The tour as the plan's trajectory: no leg broadcasts (the beacon fires at the points)."""
+    path = placement.path
+    cells = serving_cells(result.graph, path)
+    return Trajectory(path, np.zeros(len(path) - 1, bool), cells, np.zeros((0, 3), np.int64))
+
+
+def _share_as_written(plan: MissionPlan, scene: Scene, settings: LocalizeSettings) -> float:
+    """The localizable share as `mission-gen localize --mission` measures the written sorties:
+    beacons predicted from the items (mission.localize.mission_beacons), the scene's nodes."""
+    beacons = [mission_beacons(m, plan.frame) for m in plan.missions]
+    report = localize(Workspace.from_scene(scene, plan.frame), np.vstack(beacons), settings)
+    return report.localizable_share or 0.0
+
+
+def _plan_to_share(scene: Scene, options: MissionOptions, target: float) -> MissionPlan:
+    """The shortest plan whose localizable share reaches `target`
+    (planning.target.search), each candidate planned and measured as plan_mission does."""
+    plans: dict[tuple[float, float | None], MissionPlan] = {}
+    p, beacon = options.planning, options.beacon
+
+    def evaluate(r: float, every: float | None) -> Candidate:
+        spaced = beacon if every is None else replace(beacon, every=every)
+        chosen = replace(
+            options, planning=replace(p, resolution=r), beacon=spaced, target_share=None
+        )
+        plans[r, every] = mission = plan_mission(scene, chosen)
+        share = _share_as_written(mission, scene, options.localization)
+        return Candidate(r, every, mission.report.mission.length_m, share)
+
+    choice = search(p.cell_size, p.resolution, target, evaluate,
+                    fixed_spacing=beacon.every is not None)  # fmt: skip
+    best = plans[choice.chosen.resolution_m, choice.chosen.beacon_every_m]
+    return replace(best, report=replace(best.report, target=choice))

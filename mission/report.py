@@ -19,6 +19,8 @@ if TYPE_CHECKING:  # the CLI imports to_jsonable for every command: keep this mo
     from mission.build.sorties import Sortie, SortieContext
     from planning.clearance import Clearance
     from planning.localize import LocalizationReport
+    from planning.placement import Placement
+    from planning.target import TargetChoice
 
 
 def to_jsonable(value: Any) -> Any:
@@ -245,10 +247,14 @@ class PlanReport:
     planning: PlanningReport
     mission: MissionReport
     localization: LocalizationReport | None = None  # measured from the sorties' virtual beacons
+    target: TargetChoice | None = None  # the search of MissionOptions.target_share
+    placement: Placement | None = None  # the chosen points of placement localize
 
     def to_json(self) -> dict[str, Any]:
         out = {**to_jsonable(self.planning.data), "mission": self.mission.to_json()}
-        return out | ({"localization": self.localization.to_json()} if self.localization else {})
+        parts = {"localization": self.localization, "target": self.target,
+                 "placement": self.placement}  # fmt: skip
+        return out | {k: v.to_json() for k, v in parts.items() if v is not None}
 
     def with_files(self, files: Sequence[Sequence[Path]], removed: Sequence[Path]) -> PlanReport:
         """The report once written: each sortie's files, and the stale files removed."""

@@ -93,6 +93,7 @@ class SortieContext:
     limits: Limits  # `max_items` set (plan_mission: the firmware's mission store)
     firmware: str
     fence: bool = True
+    route: Route | None = None  # already built (planned beacon points): flown instead of trajectory
 
     @property
     def max_items(self) -> int:
@@ -337,7 +338,9 @@ def build_sorties(ctx: SortieContext) -> list[Sortie]:
     check_settings(ctx.flight, beacon, ctx.limits, ctx.firmware)
     if beacon.mode == "distance" and beacon.every is None:
         raise ValueError("beacon.every unset: distance mode needs the trigger spacing")
-    route = build_route(ctx.trajectory, beacon, ctx.flight.simplify_tolerance, ws.free)
+    route = ctx.route
+    if route is None:
+        route = build_route(ctx.trajectory, beacon, ctx.flight.simplify_tolerance, ws.free)
     transits = Transits(ctx.graph, ws, ctx.home)
     fires = route.beacon & (beacon.mode == "points")
     holds = np.maximum(np.where(fires, beacon.hold, 0.0), corner_holds(route.points, ws.free))

@@ -39,6 +39,9 @@ PARAMETER_FLAGS = {
     "size.max_points": "--max-points",
     "max_sorties": "--max-sorties",
     "allow_high": "--allow-high",
+    "localization.range_m": "--range",
+    "target_share": "--target-share",
+    "placement": "--placement",
     "choose another base": "choose another -o",
 }
 _PARAMETER = re.compile(r"(?<![\w.-])(" + "|".join(map(re.escape, PARAMETER_FLAGS)) + r")(?![\w.])")

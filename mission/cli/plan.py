@@ -24,6 +24,8 @@ from mission.plan import (
     ALTITUDE_CEILING_M,
     DEFAULT_HOME_AMSL_M,
     MAX_SPEED_M_S,
+    PLACEMENTS,
+    LocalizeSettings,
     MissionOptions,
     SizeLimits,
     home_amsl,
@@ -176,6 +178,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=bc.script_id,
         help=f"script: message id (default {bc.script_id})",
     )
+    loc = parser.add_argument_group("localization (the report's model, and what to plan for)")
+    loc.add_argument(
+        "--range",
+        type=positive,
+        default=DEFAULTS.localization.range_m,
+        metavar="M",
+        help=f"radio range R in 3-D, metres (default {DEFAULTS.localization.range_m:g})",
+    )
+    loc.add_argument(
+        "--target-share",
+        type=finite,
+        metavar="S",
+        help="choose the resolution (from the cell size down to --resolution) and the beacon "
+        "spacing of the shortest mission whose localizable share reaches S, e.g. 0.99",
+    )
+    loc.add_argument(
+        "--placement",
+        choices=PLACEMENTS,
+        default=DEFAULTS.placement,
+        help="trajectory: broadcast along the complete trajectory (default); localize (with "
+        "--beacon points): choose virtual beacon points that every useful node hears 3 of, "
+        "non-collinear, and fly the shortest obstacle-free tour through them",
+    )
     size = parser.add_argument_group("size limits (checked on an estimate before planning)")
     size.add_argument(
         "--max-cells",
@@ -223,6 +248,9 @@ def options(args: argparse.Namespace) -> MissionOptions:
         max_sorties=args.max_sorties,
         allow_high=args.allow_high,
         home_amsl=args.home_amsl,
+        localization=LocalizeSettings(range_m=args.range),
+        target_share=args.target_share,
+        placement=args.placement,
     )
 
 
@@ -260,6 +288,7 @@ def summary(report: PlanReport) -> str:
         f"{_duration(m.time_s)} at {m.speed_m_s:g} m/s; "
         f"beacon {m.beacon.mode}: {m.beacon.count} broadcasts",
     ]
+    lines += _localization_lines(report)
     lines.append(_clearance_line(m.clearance))
     if m.fence.polygons:
         f = m.fence
@@ -278,6 +307,28 @@ def summary(report: PlanReport) -> str:
             f"({s.transit_m:.0f} m transit), {_duration(s.time_s)} -> {', '.join(s.files)}"
         )
     return "\n".join(lines)
+
+
+def _localization_lines(report: PlanReport) -> list[str]:
+    """What target_share chose, or what placement localize placed (nothing otherwise)."""
+    loc, t, pl = report.localization, report.target, report.placement
+    share = "-" if loc is None or loc.localizable_share is None else f"{loc.localizable_share:.1%}"
+    lines = []
+    if t is not None:
+        c = t.chosen
+        every = "" if c.beacon_every_m is None else f", beacon every {c.beacon_every_m:g} m"
+        lines.append(
+            f"target share {t.target:g}: {'chose' if t.reached else 'not reached; best'} r = "
+            f"{c.resolution_m:g} m{every}, {share} localizable, {c.length_m:.0f} m "
+            f"({len(t.tried)} candidate(s) tried)"
+        )
+    if pl is not None:
+        lines.append(
+            f"placement localize: {len(pl.points)} virtual beacon points (of {pl.candidates} "
+            f"candidates {pl.lattice_m:g} m apart), tour {pl.length_m:.0f} m; {share} of the "
+            f"{pl.targets} {pl.subject if pl.subject == 'nodes' else 'area samples'} localizable"
+        )
+    return lines
 
 
 def _clearance_line(c: Clearance) -> str:
