@@ -6,8 +6,9 @@ of side l takes about l / r lanes), while the beacons along each lane can be spa
 wanted at no extra length. So the search tries r = l / k for k = 1, 2, ... (each a whole number
 of lanes per cell, so every cell's pattern is the same) from the coarsest down to `finest`, and
 at each r the spacings r, r / 2, r / 4, ... down to `finest`: the first r some spacing of which
-reaches S is the shortest mission that does (every finer r is longer), and of its spacings the
-coarsest that reaches S is kept (fewest broadcasts). `evaluate` is the caller's: it plans and
+reaches S is the shortest mission that does (every finer r is about l / r times longer; the
+spacing only moves the sortie cuts), and of its spacings the coarsest that reaches S is kept
+(fewest broadcasts). `evaluate` is the caller's: it plans and
 measures one candidate the same way the written mission will be measured.
 """
 

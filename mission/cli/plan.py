@@ -283,7 +283,8 @@ def summary(report: PlanReport) -> str:
         f"{p.source}: {c.empty} empty / {c.mixed} mixed / {c.full} full cells at "
         f"{p.cell_size_m:g} m; {p.localizable_nodes} of {p.nodes} nodes localizable",
         f"trajectory: {p.planner} + {p.local} r = {p.resolution_m:g} m, "
-        f"{p.complete_length_m:.0f} m",
+        f"{p.complete_length_m:.0f} m"
+        + (" (not flown: placement localize)" if report.placement else ""),
         f"mission: {len(m.sorties)} sortie(s), {m.items} items, {m.length_m:.0f} m, about "
         f"{_duration(m.time_s)} at {m.speed_m_s:g} m/s; "
         f"beacon {m.beacon.mode}: {m.beacon.count} broadcasts",
