@@ -260,7 +260,7 @@ def place(
     """Choose the virtual beacon points for `ws` and the tour through them."""
     radius = horizontal_radius(settings, altitude)
     spacing = fraction * radius
-    candidates = lattice(ws.free, spacing)
+    candidates = lattice(_home_part(ws.free, home), spacing)
     pts, subject = targets(ws, settings)
     if not len(candidates) or not len(pts):
         raise InputError(f"{ws.source}: no free space to place virtual beacons in, or no target")
@@ -279,6 +279,13 @@ def place(
         lattice_m=spacing,
         radius_m=radius,
     )
+
+
+def _home_part(free: shapely.Geometry, home: tuple[float, float]) -> shapely.Geometry:
+    """The part of C_free home flies in (the nearest to a home outside it): only points there
+    can be toured without crossing an obstacle."""
+    parts = shapely.get_parts(free)
+    return parts[int(np.argmin(shapely.distance(parts, shapely.points(home))))]
 
 
 def serving_cells(graph: ConnectivityGraph, points: np.ndarray) -> np.ndarray:

@@ -140,3 +140,17 @@ def test_bad_placement_is_one_line_and_exit_2(
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and message in err, err
     assert not list(tmp_path.iterdir())
+
+
+def test_points_stay_in_the_part_of_c_free_home_can_reach(tmp_path: Path) -> None:
+    # A wall cuts the area in two: the far half cannot be toured, so no point is put there.
+    scene = write_scene(tmp_path / "s.geojson", box(0, 0, 200, 100), [box(95, -10, 105, 110)])
+    options = MissionOptions(beacon=BeaconSettings(mode="points"), placement="localize")
+    plan = plan_mission(scene, options)
+    placement = plan.report.placement
+    assert placement is not None and len(placement.points)
+    home_x = plan.sorties[0].path[0, 0]
+    side = np.sign(placement.points[:, 0] - 100.0)
+    assert (side == np.sign(home_x - 100.0)).all()
+    share = plan.report.localization.localizable_share
+    assert 0.3 < share < 0.7  # the near half of the area samples, not the far one
