@@ -2,11 +2,12 @@
 
 Why: a covering trajectory broadcasts everywhere, while a node only needs 3 non-collinear beacons
 within radio range R (at flight altitude h: within rho = sqrt(R^2 - h^2) horizontally). So the
-points are chosen first, as a set multi-cover (the node localization papers' few-anchor
-placements, the paper's refs [14], [18]): candidates on a triangular lattice over C_free (the
-clearance applied), and greedily the candidate that serves most targets still short of 3 beacons
-(the useful nodes, or samples of the free area without nodes). Where the points a target hears
-are collinear, a point off their line is added. The beacon then flies the shortest closed tour
+points are chosen first and toured after, as the paper's refs [18] (K-coverage: virtual beacons,
+then the shortest touring path) and [14] (the beacons an area needs, then a TSP) do. The points
+are a set multi-cover of candidates on a triangular lattice over C_free (the clearance applied):
+greedily the candidate that serves most targets still short of 3 beacons (the useful nodes, or
+samples of the free area without nodes); where the points a target hears are collinear, a point
+off their line is added. The beacon then flies the shortest closed tour
 from home through the points (fast-tsp on the shortest obstacle-free distances of C_free's
 visibility graph, planning.freepaths), broadcasting only at them.
 """
@@ -168,8 +169,9 @@ def choose_points(
     targets whose heard points are collinear."""
     sharp = LocalizeSettings(range_m=settings.range_m, min_spread_m=settings.min_spread_m)
     reach = _reach(pts, candidates, radius - RANGE_MARGIN_M)
+    reachable = np.asarray(reach.sum(axis=1)).ravel().astype(np.int64)
     chosen = np.zeros(len(candidates), dtype=bool)
-    _greedy(reach, np.minimum(np.asarray(reach.sum(axis=1)).ravel(), 3).astype(np.int64), chosen)
+    _greedy(reach, np.minimum(reachable, 3), chosen)
 
     def served() -> np.ndarray:
         beacons = np.column_stack([candidates[chosen], np.full(int(chosen.sum()), altitude)])
@@ -177,7 +179,7 @@ def choose_points(
 
     ok = served()
     for _ in range(REPAIR_ROUNDS):
-        fail = np.flatnonzero(~ok)
+        fail = np.flatnonzero(~ok & (reachable >= 3))  # fewer candidates: never servable
         if not len(fail):
             break
         sub = _off_line(pts[fail], candidates, chosen, reach[fail], settings.min_spread_m)
