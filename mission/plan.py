@@ -14,9 +14,10 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -52,7 +53,7 @@ from planning.estimate import (
 from planning.localize import LocalizeSettings, localize
 from planning.pipeline import PlanOptions, PlanResult, plan
 from planning.placement import Placement, horizontal_radius, place, serving_cells
-from planning.target import Candidate, check_share, search
+from planning.target import Candidate, candidates, check_share, search
 from planning.trajectory import Trajectory
 from planning.transits import default_home
 from planning.workspace import Workspace
@@ -309,16 +310,28 @@ def estimate_mission(workspace: Workspace, options: MissionOptions) -> MissionEs
     return est
 
 
-def plan_mission(area: Scene | str | Path, options: MissionOptions | None = None) -> MissionPlan:
+T = TypeVar("T")
+
+
+def _no_progress(items: Iterable[T], desc: str, total: int | None = None) -> Iterator[T]:
+    return iter(items)
+
+
+def plan_mission(
+    area: Scene | str | Path,
+    options: MissionOptions | None = None,
+    progress: Callable[..., Iterator[Any]] = _no_progress,
+) -> MissionPlan:
     """Plan the complete trajectory over `area` (a Scene, or the path of a GeoJSON file) and
     build its sorties: takeoff, the way there, the trajectory with beacon commands, the way
-    home; split so that each fits the mission store and the battery. Nothing is written."""
+    home; split so that each fits the mission store and the battery. Nothing is written.
+    `progress(items, desc, total)` wraps the candidates of a target_share search (a bar)."""
     t0 = time.perf_counter()
     options = options or MissionOptions()
     options.check()
     scene = area if isinstance(area, Scene) else load_scene(area)
     if options.target_share is not None:
-        return _plan_to_share(scene, options, options.target_share)
+        return _plan_to_share(scene, options, options.target_share, progress)
     frame = scene.frame()
     workspace = Workspace.from_scene(scene, frame, options.clearance)
     if workspace.home is None:  # a stated, stable home: the planners start at its cell
@@ -363,7 +376,12 @@ def _share_as_written(plan: MissionPlan, scene: Scene, settings: LocalizeSetting
     return report.localizable_share or 0.0
 
 
-def _plan_to_share(scene: Scene, options: MissionOptions, target: float) -> MissionPlan:
+def _plan_to_share(
+    scene: Scene,
+    options: MissionOptions,
+    target: float,
+    progress: Callable[..., Iterator[Any]],
+) -> MissionPlan:
     """The shortest plan whose localizable share reaches `target`
     (planning.target.search), each candidate planned and measured as plan_mission does."""
     plans: dict[tuple[float, float | None], MissionPlan] = {}
@@ -378,7 +396,7 @@ def _plan_to_share(scene: Scene, options: MissionOptions, target: float) -> Miss
         share = _share_as_written(mission, scene, options.localization)
         return Candidate(r, every, mission.report.mission.length_m, share)
 
-    choice = search(p.cell_size, p.resolution, target, evaluate,
-                    fixed_spacing=beacon.every is not None)  # fmt: skip
+    pairs = candidates(p.cell_size, p.resolution, fixed_spacing=beacon.every is not None)
+    choice = search(progress(pairs, "target share", len(pairs)), target, evaluate)
     best = plans[choice.chosen.resolution_m, choice.chosen.beacon_every_m]
     return replace(best, report=replace(best.report, target=choice))

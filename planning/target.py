@@ -15,7 +15,7 @@ measures one candidate the same way the written mission will be measured.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -73,21 +73,29 @@ def spacings(resolution: float, finest: float) -> list[float]:
     return out
 
 
+def candidates(
+    cell_size: float, finest: float, fixed_spacing: bool = False
+) -> list[tuple[float, float | None]]:
+    """(r, beacon spacing) in the order tried; fixed_spacing: the user chose the spacing (None),
+    so only r is searched."""
+    return [
+        (r, every)
+        for r in resolutions(cell_size, finest)
+        for every in ([None] if fixed_spacing else spacings(r, finest))
+    ]
+
+
 def search(
-    cell_size: float,
-    finest: float,
+    pairs: Iterable[tuple[float, float | None]],
     target: float,
     evaluate: Callable[[float, float | None], Candidate],
-    fixed_spacing: bool = False,
 ) -> TargetChoice:
-    """The shortest candidate whose share reaches `target` (see the module's docstring).
-    fixed_spacing: the user chose the beacon spacing, so only r is searched."""
+    """The first of `pairs` (see candidates) whose share reaches `target`: the shortest."""
     check_share(target)
     tried: list[Candidate] = []
-    for r in resolutions(cell_size, finest):
-        for every in [None] if fixed_spacing else spacings(r, finest):
-            tried.append(evaluate(r, every))
-            if tried[-1].share >= target:
-                return TargetChoice(target, tuple(tried), tried[-1], True)
+    for r, every in pairs:
+        tried.append(evaluate(r, every))
+        if tried[-1].share >= target:
+            return TargetChoice(target, tuple(tried), tried[-1], True)
     best = max(tried, key=lambda c: (c.share, -c.length_m))
     return TargetChoice(target, tuple(tried), best, False)

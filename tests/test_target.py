@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from mission.cli import main
-from planning.target import Candidate, resolutions, search, spacings
+from planning.target import Candidate, candidates, resolutions, search, spacings
 
 
 def _plan(tmp_path: Path, scene: Path, name: str, *flags: str, capsys) -> dict:
@@ -71,6 +71,7 @@ def test_candidates_are_whole_lanes_per_cell_coarsest_first() -> None:
     assert resolutions(10.0, 20.0) == [10.0]
     assert spacings(25.0, 5.0) == [25.0, 12.5, 6.25]
     assert spacings(5.0, 5.0) == [5.0]
+    assert candidates(25.0, 12.5, fixed_spacing=True) == [(25.0, None), (12.5, None)]
 
 
 def test_search_stops_at_the_first_candidate_reaching_the_share() -> None:
@@ -79,12 +80,12 @@ def test_search_stops_at_the_first_candidate_reaching_the_share() -> None:
         assert every is not None
         return Candidate(r, every, 1000.0 / r, 1.0 - r * every / 1000.0)
 
-    choice = search(20.0, 5.0, 0.95, evaluate)
+    choice = search(candidates(20.0, 5.0), 0.95, evaluate)
     assert choice.reached
     assert (choice.chosen.resolution_m, choice.chosen.beacon_every_m) == (10.0, 5.0)
     assert [(c.resolution_m, c.beacon_every_m) for c in choice.tried] == [
         (20.0, 20.0), (20.0, 10.0), (20.0, 5.0), (10.0, 10.0), (10.0, 5.0),
     ]  # fmt: skip
-    missed = search(20.0, 5.0, 1.0, evaluate)
+    missed = search(candidates(20.0, 5.0), 1.0, evaluate)
     assert not missed.reached
     assert missed.chosen.share == max(c.share for c in missed.tried)

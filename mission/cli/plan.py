@@ -17,7 +17,14 @@ from mission.atomic import check_writable
 from mission.build.beacon import COMMANDS, MODES, BeaconSettings
 from mission.build.items import END_ACTIONS, FlightSettings
 from mission.build.sorties import DEFAULT_MAX_ITEMS, Limits
-from mission.cli.common import emit_report, finite, non_negative_int, positive, with_flags
+from mission.cli.common import (
+    emit_report,
+    finite,
+    non_negative_int,
+    positive,
+    progress,
+    with_flags,
+)
 from mission.cli.planning_args import add_planning_arguments, plan_options, read_scene
 from mission.formats.outputs import FORMATS, output_paths
 from mission.plan import (
@@ -358,7 +365,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.report:
         check_writable(args.report)
     scene = read_scene(args)
-    plan = plan_mission(scene, chosen)
+    plan = plan_mission(scene, chosen, progress)
     report = plan.write(base, args.format, inputs)
     if home_amsl(chosen, scene) is None:  # said once the files exist, beside what they hold
         print(
