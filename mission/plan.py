@@ -18,11 +18,13 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+import numpy as np
+
 from geo.errors import InputError
 from geo.frame import LocalFrame
 from geo.scene import Scene, load_scene
 from mission.build.beacon import BeaconSettings
-from mission.build.items import FlightSettings
+from mission.build.items import FlightSettings, Route, simplify
 from mission.build.sorties import (
     DEFAULT_MAX_ITEMS,
     Limits,
@@ -36,7 +38,7 @@ from mission.formats.geojson import dumps_picture
 from mission.formats.outputs import output_paths, stale_files, write_all
 from mission.formats.plan import dumps_plan
 from mission.formats.waypoints import dumps_waypoints
-from mission.localize import located, plan_beacons
+from mission.localize import located, mission_beacons, plan_beacons
 from mission.model import Mission
 from mission.render.picture import picture
 from mission.report import MissionTiming, PlanningReport, PlanReport, mission_report
@@ -49,8 +51,10 @@ from planning.estimate import (
     sci,
 )
 from planning.gridangle import Progress, fitted_frame, parse_grid_angle
-from planning.localize import LocalizeSettings
+from planning.localize import LocalizeSettings, localize
 from planning.pipeline import PlanOptions, PlanResult, plan
+from planning.placement import Placement, horizontal_radius, place, serving_cells
+from planning.target import Candidate, candidates, check_share, search
 from planning.trajectory import Trajectory
 from planning.transits import default_home
 from planning.workspace import Workspace
@@ -83,6 +87,9 @@ DEFAULT_MAX_SORTIES = 1000
 # DO_SEND_SCRIPT_MESSAGE's id lands in Mission_Command.p1, a uint16_t (libraries/AP_Mission/
 # AP_Mission.cpp mission_cmd_from_mavlink_int, AP_Mission.h).
 SCRIPT_ID_RANGE = (0, 65535)
+# trajectory: the beacon flies the complete trajectory; localize: the virtual beacon points are
+# chosen first (planning.placement) and the beacon flies the shortest tour through them.
+PLACEMENTS = ("trajectory", "localize")
 
 
 @dataclass(frozen=True)
@@ -106,6 +113,9 @@ class MissionOptions:
     localization: LocalizeSettings = field(default_factory=LocalizeSettings)  # the report's model
     # degrees counter-clockwise from east of the grid's rows, or "auto": fewest mixed cells
     grid_angle: float | str = 0.0
+    # the localizable share to reach: planning.resolution is then the finest r tried
+    target_share: float | None = None
+    placement: str = "trajectory"  # one of PLACEMENTS
 
     def check(self) -> None:
         """Refuse what no mission can be built with, before any planning."""
@@ -135,6 +145,27 @@ class MissionOptions:
             )
         if self.home_amsl is not None and not math.isfinite(self.home_amsl):
             raise InputError(f"home_amsl {self.home_amsl}: must be a finite altitude in metres")
+        self._check_localization_plan()
+
+    def _check_localization_plan(self) -> None:
+        """target_share and placement need beacons to measure, and exclude each other."""
+        if self.placement not in PLACEMENTS:
+            raise InputError(
+                f"placement {self.placement!r}: expected one of {', '.join(PLACEMENTS)}"
+            )
+        if self.target_share is not None:
+            check_share(self.target_share)
+            if self.beacon.mode == "none":
+                raise InputError("target_share: needs a beacon; beacon.mode is none")
+        if self.placement == "localize":
+            if self.beacon.mode != "points":
+                raise InputError(
+                    f"placement localize: broadcasts at chosen points, so it needs beacon.mode "
+                    f"points (not {self.beacon.mode})"
+                )
+            if self.target_share is not None:
+                raise InputError("target_share: placement localize serves every node; use one")
+            horizontal_radius(self.localization, self.flight.altitude)
 
 
 # The home altitude when neither the options nor the scene state one: QGroundControl's own default
@@ -203,7 +234,11 @@ class MissionPlan:
 
 
 def _context(
-    result: PlanResult, workspace: Workspace, frame: LocalFrame, options: MissionOptions
+    result: PlanResult,
+    workspace: Workspace,
+    frame: LocalFrame,
+    options: MissionOptions,
+    placement: Placement | None = None,
 ) -> SortieContext:
     """Every default of a mission, applied (home already is, by plan_mission: the scene's, else
     planning.transits.default_home): the distance-mode beacon spacing to the resolution r (one
@@ -215,6 +250,11 @@ def _context(
         beacon = replace(beacon, every=options.planning.resolution)
     if limits.max_items is None:
         limits = replace(limits, max_items=DEFAULT_MAX_ITEMS[options.firmware])
+    route = None
+    if placement is not None:  # beacon off on the legs, on at each chosen point
+        t = result.trajectory
+        route = Route(t.points, t.cells, t.broadcast, placement.beacon)
+        route = simplify(route, options.flight.simplify_tolerance, workspace.free)
     return SortieContext(
         trajectory=result.trajectory,
         workspace=workspace,
@@ -226,6 +266,7 @@ def _context(
         limits=limits,
         firmware=options.firmware,
         fence=options.fence,
+        route=route,
     )
 
 
@@ -280,11 +321,14 @@ def plan_mission(
     """Plan the complete trajectory over `area` (a Scene, or the path of a GeoJSON file) and
     build its sorties: takeoff, the way there, the trajectory with beacon commands, the way
     home; split so that each fits the mission store and the battery. Nothing is written.
-    `progress` wraps the long loops (the grid angle's search), e.g. with a bar."""
+    `progress` wraps the long loops (the grid angle's search, the candidates of a
+    target_share search), e.g. with a bar."""
     t0 = time.perf_counter()
     options = options or MissionOptions()
     options.check()
     scene = area if isinstance(area, Scene) else load_scene(area)
+    if options.target_share is not None:
+        return _plan_to_share(scene, options, options.target_share, progress)
     p = options.planning
     workspace = Workspace.from_scene(scene, scene.frame(), options.clearance)
     estimate_mission(workspace, options)  # before the grid angle's search too
@@ -295,8 +339,12 @@ def plan_mission(
         workspace = replace(workspace, home=default_home(workspace))
     estimate_mission(workspace, options)
     result = plan(workspace, p, scene.source)
+    placement = None
+    if options.placement == "localize":
+        placement = place(workspace, options.localization, options.flight.altitude, workspace.home)
+        result = replace(result, trajectory=_tour(placement, result))
     t1 = time.perf_counter()
-    ctx = _context(result, workspace, frame, options)
+    ctx = _context(result, workspace, frame, options, placement)
     amsl = home_amsl(options, scene)
     amsl = DEFAULT_HOME_AMSL_M if amsl is None else amsl
     sorties = [
@@ -309,5 +357,56 @@ def plan_mission(
         PlanningReport.from_pipeline(fitted.with_grid_angle(result.report), frame),
         mission_report(sorties, ctx, MissionTiming(mission=t2 - t1, total=t2 - t0)),
         located(workspace, frame, beacons, options.localization),
+        placement=placement,
     )
     return MissionPlan(tuple(sorties), result.trajectory, frame, report, result, workspace)
+
+
+def _tour(placement: Placement, result: PlanResult) -> Trajectory:
+    """The tour as the plan's trajectory: no leg broadcasts (the beacon fires at the points)."""
+    path = placement.path
+    cells = serving_cells(result.graph, path)
+    return Trajectory(path, np.zeros(len(path) - 1, bool), cells, np.zeros((0, 3), np.int64))
+
+
+def _share_as_written(plan: MissionPlan, scene: Scene, settings: LocalizeSettings) -> float:
+    """The localizable share as `mission-gen localize --mission` measures the written sorties:
+    beacons predicted from the items (mission.localize.mission_beacons), the scene's nodes."""
+    beacons = [mission_beacons(m, plan.frame) for m in plan.missions]
+    report = localize(Workspace.from_scene(scene, plan.frame), np.vstack(beacons), settings)
+    return report.localizable_share or 0.0
+
+
+def _plan_to_share(
+    scene: Scene,
+    options: MissionOptions,
+    target: float,
+    progress: Progress | None,
+) -> MissionPlan:
+    """The shortest plan whose localizable share reaches `target`
+    (planning.target.search), each candidate planned and measured as plan_mission does; a
+    grid angle "auto" is searched once, for the first candidate (r does not change it)."""
+    plans: dict[tuple[float, float | None], MissionPlan] = {}
+    p, beacon = options.planning, options.beacon
+    angle = options.grid_angle
+
+    def evaluate(r: float, every: float | None) -> Candidate:
+        nonlocal angle
+        spaced = beacon if every is None else replace(beacon, every=every)
+        chosen = replace(
+            options,
+            planning=replace(p, resolution=r),
+            beacon=spaced,
+            target_share=None,
+            grid_angle=angle,
+        )
+        plans[r, every] = mission = plan_mission(scene, chosen)
+        angle = mission.frame.rotation
+        share = _share_as_written(mission, scene, options.localization)
+        return Candidate(r, every, mission.report.mission.length_m, share)
+
+    pairs = candidates(p.cell_size, p.resolution, fixed_spacing=beacon.every is not None)
+    tried = progress(pairs, "target share", len(pairs)) if progress else pairs
+    choice = search(tried, target, evaluate)
+    best = plans[choice.chosen.resolution_m, choice.chosen.beacon_every_m]
+    return replace(best, report=replace(best.report, target=choice))

@@ -36,6 +36,8 @@ from mission.plan import (
     ALTITUDE_CEILING_M,
     DEFAULT_HOME_AMSL_M,
     MAX_SPEED_M_S,
+    PLACEMENTS,
+    LocalizeSettings,
     MissionOptions,
     SizeLimits,
     home_amsl,
@@ -201,6 +203,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=bc.script_id,
         help=f"script: message id (default {bc.script_id})",
     )
+    loc = parser.add_argument_group("localization (the report's model, and what to plan for)")
+    loc.add_argument(
+        "--range",
+        type=positive,
+        default=DEFAULTS.localization.range_m,
+        metavar="M",
+        help=f"radio range R in 3-D, metres (default {DEFAULTS.localization.range_m:g})",
+    )
+    loc.add_argument(
+        "--target-share",
+        type=finite,
+        metavar="S",
+        help="choose the resolution (from the cell size down to --resolution) and the beacon "
+        "spacing of the shortest mission whose localizable share reaches S, e.g. 0.99",
+    )
+    loc.add_argument(
+        "--placement",
+        choices=PLACEMENTS,
+        default=DEFAULTS.placement,
+        help="trajectory: broadcast along the complete trajectory (default); localize (with "
+        "--beacon points): choose virtual beacon points that every useful node hears 3 of, "
+        "non-collinear, and fly the shortest obstacle-free tour through them",
+    )
     size = parser.add_argument_group("size limits (checked on an estimate before planning)")
     size.add_argument(
         "--max-cells",
@@ -249,6 +274,9 @@ def options(args: argparse.Namespace) -> MissionOptions:
         allow_high=args.allow_high,
         home_amsl=args.home_amsl,
         grid_angle=args.grid_angle,
+        localization=LocalizeSettings(range_m=args.range),
+        target_share=args.target_share,
+        placement=args.placement,
     )
 
 
@@ -281,13 +309,15 @@ def summary(report: PlanReport) -> str:
         f"{p.source}: {c.empty} empty / {c.mixed} mixed / {c.full} full cells at "
         f"{p.cell_size_m:g} m; {p.localizable_nodes} of {p.nodes} nodes localizable",
         f"trajectory: {p.planner} + {p.local} r = {p.resolution_m:g} m, "
-        f"{p.complete_length_m:.0f} m",
+        f"{p.complete_length_m:.0f} m"
+        + (" (not flown: placement localize)" if report.placement else ""),
         f"mission: {len(m.sorties)} sortie(s), {m.items} items, {m.length_m:.0f} m, about "
         f"{_duration(m.time_s)} at {m.speed_m_s:g} m/s; "
         f"beacon {m.beacon.mode}: {m.beacon.count} broadcasts",
     ]
     if report.localization is not None:
         lines.append(_localization_line(report.localization))
+    lines += _target_lines(report)
     lines.append(_clearance_line(m.clearance))
     angle = grid_angle_line(p.data["grid"])
     if angle:
@@ -319,6 +349,28 @@ def _localization_line(loc: LocalizationReport) -> str:
         return f"localization: {loc.localized} of {loc.useful} useful nodes localized {heard}"
     share = 0.0 if loc.localized_share is None else loc.localized_share
     return f"localization: {share:.1%} of the covered area localized {heard}"
+
+
+def _target_lines(report: PlanReport) -> list[str]:
+    """What target_share chose, or what placement localize placed (nothing otherwise)."""
+    loc, t, pl = report.localization, report.target, report.placement
+    share = "-" if loc is None or loc.localizable_share is None else f"{loc.localizable_share:.1%}"
+    lines = []
+    if t is not None:
+        c = t.chosen
+        every = "" if c.beacon_every_m is None else f", beacon every {c.beacon_every_m:g} m"
+        lines.append(
+            f"target share {t.target:g}: {'chose' if t.reached else 'not reached; best'} r = "
+            f"{c.resolution_m:g} m{every}, {share} localizable, {c.length_m:.0f} m "
+            f"({len(t.tried)} candidate(s) tried)"
+        )
+    if pl is not None:
+        lines.append(
+            f"placement localize: {len(pl.points)} virtual beacon points (of {pl.candidates} "
+            f"candidates {pl.lattice_m:g} m apart), tour {pl.length_m:.0f} m; {share} of the "
+            f"{pl.targets} {pl.subject if pl.subject == 'nodes' else 'area samples'} localizable"
+        )
+    return lines
 
 
 def _clearance_line(c: Clearance) -> str:
