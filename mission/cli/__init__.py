@@ -25,6 +25,7 @@ COMMANDS = {
         "mission.cli.localize",
         "measure which nodes a mission's virtual beacons localize",
     ),
+    "sweep": ("mission.cli.sweep", "plan many cell sizes, planners and patterns; the Pareto front"),
 }
 
 
