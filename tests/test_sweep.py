@@ -150,10 +150,24 @@ def test_without_dask_scheduler_is_one_line_naming_the_extra(capsys, paper_scene
     assert err.count("\n") == 1 and "mission-gen[dask]" in err
 
 
+@pytest.mark.parametrize(
+    "address, problem", [("nonsense", "not a scheduler address"), ("tcp://127.0.0.1:1", "connect")]
+)
+def test_a_scheduler_that_is_not_there_is_one_line(
+    capsys, paper_scene_path, monkeypatch, address, problem
+):
+    pytest.importorskip("distributed")
+    monkeypatch.setattr("mission.sweep.run.DASK_CONNECT_S", 2)
+    rc, out, err = run(capsys, str(paper_scene_path), "--cell-size", "60", "--scheduler", address)
+    assert rc == 2 and out == ""
+    assert err.count("\n") == 1 and address in err and problem in err
+
+
 @pytest.mark.parametrize("suffix", [".png", ".svg"])
 def test_plot_draws_length_and_share(capsys, paper_scene_path, tmp_path, suffix):
     picture = tmp_path / f"sweep{suffix}"
-    rc, _, err = run(capsys, str(paper_scene_path), *SWEEP, "--plot", str(picture))
+    sweep = ("--cell-size", "50", "60", "--planner", "greedy", "dfs")
+    rc, _, err = run(capsys, str(paper_scene_path), *sweep, "--plot", str(picture))
     assert rc == 0, err
     if suffix == ".svg":
         text = picture.read_text()

@@ -162,9 +162,17 @@ def _on_dask(
         raise InputError(
             f"--scheduler {address}: needs Dask: pip install 'mission-gen[dask]'"
         ) from None
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    try:  # before a Client: one made of a bad address hangs in its __del__
+        scheme, location = parse_address(address)
+        if scheme in ("tcp", "tls"):
+            parse_host_port(location)
+    except ValueError as exc:
+        raise InputError(f"--scheduler {address}: not a scheduler address: {exc}") from None
     try:
         client = distributed.Client(address, timeout=DASK_CONNECT_S, set_as_default=False)
-    except (OSError, ValueError) as exc:  # refused, timed out, or not an address
+    except OSError as exc:  # refused or timed out
         raise InputError(f"--scheduler {address}: cannot connect: {exc}") from None
     with client:
         futures = client.map(plan_row, combinations, pure=False)
