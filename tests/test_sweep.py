@@ -213,3 +213,5 @@ def test_recommendation_needs_the_target_with_every_seed():
     rec = recommend(rows, 0.99)
     assert rec.row is not None and rec.row.cell_size == 20.0 and rec.row.seed == 1
     assert recommend(rows, 0.999).row is None
+    rows[0] = Row(20.0, 5.0, "greedy", "scan", 0, problem="cannot")  # 20 m fails with seed 0
+    assert recommend(rows, 0.99).row is None

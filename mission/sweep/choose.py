@@ -51,14 +51,17 @@ def recommend(rows: Sequence[Row], target_share: float = DEFAULT_TARGET_SHARE) -
     order of the sweep."""
     worst: dict[tuple, Row] = {}
     for r in rows:
-        if planned(r):
-            seen = worst.get(r.key)
-            if seen is None or r.localizable_share < seen.localizable_share:  # type: ignore[operator]
-                worst[r.key] = r
-        else:  # a seed that cannot be planned disqualifies the plan
+        seen = worst.get(r.key)
+        # a seed that cannot be planned disqualifies the plan
+        if seen is None or (planned(seen) and _share(r) < _share(seen)):
             worst[r.key] = r
     plans = [r for r in worst.values() if planned(r)]
-    reaching = [r for r in plans if r.localizable_share >= target_share]  # type: ignore[operator]
-    best = max((r.localizable_share for r in plans), default=None)  # type: ignore[type-var]
+    reaching = [r for r in plans if _share(r) >= target_share]
+    best = max((_share(r) for r in plans), default=None)
     chosen = min(reaching, key=lambda r: (r.complete_length_m, r.sorties), default=None)
     return Recommendation(target_share, chosen, best)
+
+
+def _share(row: Row) -> float:
+    """The localizable share; -inf for a row without one (below every target)."""
+    return -np.inf if row.localizable_share is None else row.localizable_share
