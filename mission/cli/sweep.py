@@ -221,7 +221,7 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         from mission.sweep.plot import plot
 
-        plot(rows, args.plot, f"{scene.source}: {len(rows)} combinations")
+        plot(rows, args.plot, f"{scene.source}: {len(rows)} combinations", args.target_share)
     if args.json:
         emit_report(report(scene.source, axes, rows, front, choice, command), True)
     else:

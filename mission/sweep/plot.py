@@ -1,8 +1,9 @@
 """The sweep as a picture: complete length and localizable share against cell size.
 
 Two panels over one cell-size axis, one line per combination of the other swept values, so the
-trade-off the table lists is visible at a glance. matplotlib is imported here only, with the
-Agg backend (no display needed), and the file appears whole or not at all.
+trade-off the table lists is visible at a glance. matplotlib is imported here only, its Figure
+drawn without pyplot (no display, no backend chosen for the caller), and the file appears whole
+or not at all.
 """
 
 from __future__ import annotations
@@ -31,12 +32,10 @@ def _label(row: Row, varied: Sequence[str]) -> str:
     return ", ".join(names[k].format(getattr(row, k)) for k in varied) or "sweep"
 
 
-def plot(rows: Sequence[Row], path: str | Path, title: str) -> None:
-    """Write the picture of `rows` to `path` (.png or .svg, by its extension)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib.figure import Figure
+def plot(rows: Sequence[Row], path: str | Path, title: str, target_share: float) -> None:
+    """Write the picture of `rows` to `path` (.png or .svg, by its extension), the target share
+    as a dashed line."""
+    from matplotlib.figure import Figure  # no pyplot: no display, no global backend
 
     varied = [
         k
@@ -54,6 +53,7 @@ def plot(rows: Sequence[Row], path: str | Path, title: str) -> None:
         sizes = [r.cell_size for r in group]
         top.plot(sizes, [r.complete_length_m / 1000 for r in group], marker="o", label=label)
         bottom.plot(sizes, [100 * r.localizable_share for r in group], marker="o", label=label)
+    bottom.axhline(100 * target_share, color="grey", linestyle="--", label="target")
     top.set_ylabel("complete trajectory (km)")
     bottom.set_ylabel("localizable share (%)")
     bottom.set_xlabel("cell size l (m)")
