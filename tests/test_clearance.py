@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 from pyproj import CRS, Transformer
 from shapely.geometry import box, shape
@@ -270,6 +270,8 @@ def _broadcast_legs(
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(aligned_scenes())
+# an empty cell closed in by two obstacles that touch at a corner: an unreachable pocket
+@example((box(0, 0, 50, 40), [box(20, 0, 35, 10), box(0, 0, 5, 5), box(35, 10, 50, 15)], 0.0))
 def test_random_aligned_scenes_keep_the_clearance_and_cover_every_empty_cell(case):
     area, boxes, clearance = case
     frame = LocalFrame(36.0, 120.12)
@@ -310,11 +312,15 @@ def test_random_aligned_scenes_keep_the_clearance_and_cover_every_empty_cell(cas
         inside = shapely.contains_properly(obstacles, pts)
         gap[inside] = -shapely.distance(pts[inside], obstacles.boundary)
         assert gap.min() >= clearance - FLOWN_SLACK_M
-    # Every empty cell is swept: no point of it farther than r/2 (plus the simplification's
-    # 0.5 m) from the legs flown with the trigger on.
+    # Every empty cell is planned or left out in a pocket the report names (one C_free cannot
+    # reach: obstacles touching at a corner close it at clearance 0), and every planned one is
+    # swept: no point of it farther than r/2 (plus the simplification's 0.5 m) from the legs
+    # flown with the trigger on.
     swept = shapely.union_all(np.concatenate(lit))
     grid = result.grid
-    for x0, y0, x1, y1 in grid.bounds(grid.ids_with(EMPTY)):
+    left_out = sum(p["cells"] for p in result.report["components"]["pockets"])
+    assert len(grid.ids_with(EMPTY)) == result.graph.n + left_out
+    for x0, y0, x1, y1 in grid.bounds(result.graph.cells):
         gx, gy = np.meshgrid(np.linspace(x0, x1, 7), np.linspace(y0, y1, 7))
         reach = shapely.distance(shapely.points(gx.ravel(), gy.ravel()), swept).max()
         assert reach <= RESOLUTION / 2 + 0.5 + 1e-6
