@@ -19,10 +19,14 @@ from planning.patterns import PATTERNS
 from planning.routes import PLANNERS, Number
 from planning.routes.shortest import shortest_backtracks
 from planning.trajectory import Trajectory, complete_trajectory
+from planning.transects import plan_transects
 from planning.transits import default_home, entry
 from planning.workspace import Workspace
 
 BACKTRACKS = ("parent", "shortest")  # the paper's chain of parents; shortest paths in G
+# cells: the paper's global walk with a local pattern per empty cell; transects: lanes r apart
+# across all of C_free, each flown whole (planning.transects)
+COVERAGES = ("cells", "transects")
 
 
 @dataclass(frozen=True)
@@ -40,6 +44,7 @@ class PlanOptions:
     planner_params: tuple[tuple[str, float], ...] = ()
     min_pocket: float = 0.0  # m^2: smaller components of empty cells are left out
     backtrack: str = "parent"  # the paper's chain of parents; "shortest": shortest paths in G
+    coverage: str = "cells"  # one of COVERAGES
 
 
 @dataclass(frozen=True)
@@ -75,6 +80,10 @@ def _check(options: PlanOptions, source: str) -> dict[str, Number]:
     if options.backtrack not in BACKTRACKS:
         raise InputError(
             f"{source}: unknown backtrack {options.backtrack!r} (one of {', '.join(BACKTRACKS)})"
+        )
+    if options.coverage not in COVERAGES:
+        raise InputError(
+            f"{source}: unknown coverage {options.coverage!r} (one of {', '.join(COVERAGES)})"
         )
     if not options.resolution > 0:
         raise InputError(f"{source}: resolution {options.resolution} m must be > 0")
@@ -127,6 +136,8 @@ def plan(
     params = _check(options, source)
     d = decomposed or decomposition(workspace, options, source)
     grid, graph = d.grid, d.graph
+    if options.coverage == "transects":
+        return _plan_transects(workspace, options, d, source)
     timing = {"plan": 0.0, "complete": 0.0}
     planned, walk, trajectory, components, start_rule = _plan_components(
         workspace, options, params, graph, source, timing
@@ -151,6 +162,41 @@ def plan(
         "timing_s": {**d.timing_s, **timing},
     }
     return PlanResult(grid, planned, walk, trajectory, report)
+
+
+def _plan_transects(
+    ws: Workspace, options: PlanOptions, d: Decomposition, source: str
+) -> PlanResult:
+    """The transects coverage (planning.transects) in the report's shape: no global walk."""
+    trajectory, walk, section = plan_transects(ws, d.graph, options.resolution)
+    legs = trajectory.leg_lengths
+    report = {
+        "source": source,
+        "cell_size_m": d.grid.cell_size,
+        "adjacency": d.graph.adjacency,
+        "coverage": "transects",
+        "planner": "transects",
+        "local": "transects",
+        "resolution_m": options.resolution,
+        "tolerance_m": options.tolerance,
+        "cells": d.grid.counts(),
+        "nodes": node_counts(ws, d.grid),
+        "components": {"planned": 1, "min_pocket_m2": 0.0, "join_length_m": 0.0, "pockets": []},
+        "transects": section,
+        "complete": {
+            "length_m": float(legs.sum()),
+            "local_length_m": float(legs[trajectory.broadcast].sum()),
+            "transit_length_m": float(legs[~trajectory.broadcast].sum()),
+            "points": len(trajectory.points),
+        },
+        "grid": {
+            "origin_local_m": list(d.grid.origin),
+            "ncols": d.grid.ncols,
+            "nrows": d.grid.nrows,
+        },
+        "timing_s": {**d.timing_s, "transects": section["seconds"]},
+    }
+    return PlanResult(d.grid, d.graph, walk, trajectory, report)
 
 
 def _plan_components(

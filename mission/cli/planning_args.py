@@ -12,7 +12,7 @@ from geo.scene import Scene, load_scene
 from mission.cli.common import add_obstacles_argument, non_negative, positive
 from mission.plan import DEFAULT_CLEARANCE_M, MissionOptions
 from planning.patterns import PATTERNS, Pattern
-from planning.pipeline import BACKTRACKS, PlanOptions
+from planning.pipeline import BACKTRACKS, COVERAGES, PlanOptions
 from planning.routes import PLANNERS, Planner
 from planning.workspace import Workspace
 
@@ -109,6 +109,15 @@ def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = F
         help="smallest component of empty cells worth covering, in square metres (default "
         f"{DEFAULTS.min_pocket:g}: all that C_free reaches); smaller ones are listed as pockets",
     )
+    if not several:  # compare tabulates the paper's cells; transects have no global walk
+        parser.add_argument(
+            "--coverage",
+            choices=COVERAGES,
+            default=DEFAULTS.coverage,
+            help="cells: the global trajectory with a local trajectory in each empty cell (the "
+            "paper's, default); transects: lanes r apart across the whole free space after the "
+            "clearance, each flown whole, joined by shortest paths inside it",
+        )
     add_obstacles_argument(parser)
     parser.add_argument(
         "--area-from-bounds",
@@ -182,6 +191,7 @@ def plan_options(args: argparse.Namespace) -> PlanOptions:
         planner_params=params,
         min_pocket=args.min_pocket,
         backtrack=args.backtrack,
+        coverage=getattr(args, "coverage", DEFAULTS.coverage),
     )
 
 

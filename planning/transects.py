@@ -1,0 +1,286 @@
+"""Coverage by long transects: lanes r apart across the whole of C_free, each flown whole.
+
+Why: SCAN inside each cell costs l^2/r + (l - r) per cell, 9-25 % above the sweep limit
+area(C_free) / r (planning.coverage) before any transit, and the cells leave the free space of
+mixed cells uncovered. Lanes r apart across all of C_free (after the clearance), the first r/2
+inside its edge (planning.patterns.lanes.offsets), clipped to C_free, give lane segments whose
+total is the sweep limit; what remains is to fly them in an order that keeps the connections
+short. The segments' ends and home are the cities of one closed tour (fast-tsp) in which each
+segment's two ends are joined at no cost and every other pair costs a constant more than its
+shortest C_free distance, so the tour flies each segment whole; ends are joined straight where
+C_free holds the straight leg, else by the shortest path through C_free (planning.freepaths),
+so the route keeps the clearance everywhere. The lanes run along the angle that gives the
+shortest route among a few (along x, along y, along the sides of C_free's minimum rotated
+rectangle).
+
+In the paper's vocabulary: every empty cell a broadcast leg passes is covered (the spans say
+by which leg), each point serves the empty cell it lies in (else the nearest one in its part of
+C_free), so the mission stage builds sorties and ways home from it unchanged. Parts of C_free
+other than the one holding home cannot be reached without leaving C_free and are left out.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import shapely
+from shapely import affinity
+from shapely.geometry import Point, Polygon
+
+from geo.errors import InputError
+from planning.coverage import sweep_limit
+from planning.freepaths import FreePaths, free_paths
+from planning.graph import ConnectivityGraph
+from planning.patterns.lanes import offsets
+from planning.trajectory import Trajectory
+from planning.transits import default_home, segments_between
+from planning.workspace import Workspace
+
+SHORTEST_LANE_M = 1e-2  # shorter clipped pieces are touching points, not lanes
+# Lane ends are pulled this far inside C_free along the lane: an end computed on the boundary may
+# lie a rounding error outside it, and a connection along a boundary edge would then be refused.
+LANE_INSET_M = 1e-3
+TSP_SECONDS = 1.0  # fast-tsp's budget per lane angle (it stops earlier once converged)
+_UNITS = 65535  # fast-tsp's largest distance
+_BLOCK = 4_000_000  # floats per block of the min-plus products (memory, not speed)
+
+
+@dataclass(frozen=True)
+class Route:
+    """A closed route from home over every lane segment: the points after home in flying order,
+    which legs broadcast, and the lane angle in degrees."""
+
+    points: np.ndarray  # (N, 2)
+    broadcast: np.ndarray  # (N - 1,)
+    angle: float
+    segments: int
+    lanes_m: float
+
+    @property
+    def length(self) -> float:
+        return float(np.hypot(*np.diff(self.points, axis=0).T).sum())
+
+
+def _rotate(xy: np.ndarray, degrees: float) -> np.ndarray:
+    a = math.radians(degrees)
+    c, s = math.cos(a), math.sin(a)
+    return np.asarray(xy, float) @ np.array([[c, s], [-s, c]])
+
+
+def lane_segments(space: Polygon, r: float, angle: float) -> np.ndarray:
+    """(S, 2, 2) ends of the lanes at `angle` degrees clipped to `space`: lanes r apart, the
+    first and last r/2 inside the space's extent across them (lanes.offsets closes the gap)."""
+    turned = affinity.rotate(space, -angle, origin=(0.0, 0.0))
+    x0, y0, x1, y1 = turned.bounds
+    ys = np.array(offsets(y0, y1, r, y0))
+    lines = shapely.linestrings(
+        np.stack([np.column_stack([np.full_like(ys, x0 - 1), ys]),
+                  np.column_stack([np.full_like(ys, x1 + 1), ys])], axis=1)
+    )  # fmt: skip
+    parts = shapely.get_parts(shapely.intersection(lines, turned))
+    parts = parts[(shapely.get_type_id(parts) == 1) & (shapely.length(parts) > SHORTEST_LANE_M)]
+    b = shapely.bounds(parts).reshape(-1, 4)
+    y = (b[:, 1] + b[:, 3]) / 2
+    ends = np.stack([np.column_stack([b[:, 0] + LANE_INSET_M, y]),
+                     np.column_stack([b[:, 2] - LANE_INSET_M, y])], axis=1)  # fmt: skip
+    return _rotate(ends.reshape(-1, 2), angle).reshape(-1, 2, 2)
+
+
+class _Distances:
+    """Shortest C_free distances between points (lane ends, home) and the paths behind them:
+    straight where C_free covers the segment, else through the visibility graph's nodes."""
+
+    def __init__(self, space: Polygon, paths: FreePaths, pts: np.ndarray) -> None:
+        from scipy import sparse
+        from scipy.sparse import csgraph
+
+        self.space, self.pts, self.nodes = space, pts, paths.nodes
+        n, v = len(pts), len(paths.nodes)
+        i, j = np.triu_indices(n, 1)
+        straight = np.zeros((n, n), bool)
+        straight[i, j] = self._sees(paths, pts[i], pts[j])
+        straight |= straight.T
+        euclid = np.hypot(*(pts[:, None, :] - pts[None, :, :]).T).T
+        r, c, w = paths.edges
+        graph = sparse.csr_matrix((w, (r, c)), shape=(v, v))
+        self.node_dist, self.pred = csgraph.dijkstra(graph, return_predecessors=True)
+        pi, ni = np.repeat(np.arange(n), v), np.tile(np.arange(v), n)
+        sees = self._sees(paths, pts[pi], self.nodes[ni]).reshape(n, v)
+        self.to_nodes = np.where(sees, np.hypot(*(pts[:, None] - self.nodes[None]).T).T, np.inf)
+        # via[i, m]: the shortest way from point i to node m through a node it sees
+        self.via, self.via_k = self._min_plus(self.to_nodes, self.node_dist)
+        around, self.last = self._min_plus(self.via, self.to_nodes.T)
+        self.dist = np.where(straight, euclid, around)
+        self.straight = straight
+
+    def _sees(self, paths: FreePaths, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Whether C_free holds each segment a[k] -> b[k]: covered (a lane along the edge), or
+        clear of the boundary (an end a rounding off the edge, as lane ends are)."""
+        return shapely.covers(self.space, segments_between(a, b)) | paths.clear(a, b)
+
+    @staticmethod
+    def _min_plus(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(min_k a[i, k] + b[k, j], its argmin k), in row blocks."""
+        out = np.empty((a.shape[0], b.shape[1]))
+        arg = np.empty((a.shape[0], b.shape[1]), np.int64)
+        rows = max(1, _BLOCK // max(1, a.shape[1] * b.shape[1]))
+        for s in range(0, a.shape[0], rows):
+            total = a[s : s + rows, :, None] + b[None, :, :]
+            arg[s : s + rows] = np.argmin(total, axis=1) if a.shape[1] else 0
+            out[s : s + rows] = (
+                np.take_along_axis(total, arg[s : s + rows, None], 1)[:, 0]
+                if a.shape[1]
+                else np.inf
+            )
+        return out, arg
+
+    def path(self, i: int, j: int) -> np.ndarray:
+        """The points strictly between point i and point j on their shortest C_free way."""
+        if self.straight[i, j]:
+            return np.zeros((0, 2))
+        m = int(self.last[i, j])
+        k = int(self.via_k[i, m])
+        chain = [m]
+        while chain[-1] != k:
+            chain.append(int(self.pred[k, chain[-1]]))
+        return self.nodes[chain[::-1]]
+
+
+def _tour(dist: np.ndarray, pairs: int, seconds: float) -> np.ndarray:
+    """A closed tour over the cities (2 per segment, then home) that flies each segment whole:
+    the two ends of a segment cost 0, every other pair a constant more than its distance."""
+    import fast_tsp  # here, not at import: start-up (bench/startup.py)
+
+    n = len(dist)
+    top = float(dist[np.isfinite(dist)].max(initial=1.0))
+    scale = (_UNITS / 3) / max(top, 1.0)
+    cities = np.where(np.isfinite(dist), np.rint(dist * scale), _UNITS / 3 + 1) + _UNITS // 3
+    ends = np.arange(pairs)
+    cities[2 * ends, 2 * ends + 1] = cities[2 * ends + 1, 2 * ends] = 0
+    np.fill_diagonal(cities, 0)
+    cities = np.minimum(cities, _UNITS).astype(np.int64)
+    tour = np.asarray(
+        fast_tsp.find_tour(cities, seconds, stop_when_converged=True) if n > 3 else np.arange(n)
+    )
+    at = int(np.flatnonzero(tour == n - 1)[0])
+    order = np.roll(tour, -at)[1:]  # home first, then dropped
+    if np.any(order[0::2] // 2 != order[1::2] // 2):
+        raise ValueError("the tour split a lane segment")  # the constant was too small
+    return order
+
+
+def route(ws: Workspace, space: Polygon, home: np.ndarray, r: float, angle: float) -> Route:
+    """The closed route from home over the lanes at `angle`, every leg inside `space`."""
+    seg = lane_segments(space, r, angle)
+    if not len(seg):
+        raise InputError(f"{ws.source}: no lane of {r:g} m fits the free space")
+    pts = np.vstack([seg.reshape(-1, 2), home[None, :]])
+    d = _Distances(space, free_paths(ws.free), pts)
+    order = _tour(d.dist, len(seg), TSP_SECONDS)
+    pieces, flags = [pts[order[:1]]], []
+    for k in range(1, len(order)):
+        a, b = int(order[k - 1]), int(order[k])
+        lane = k % 2 == 1
+        inner = np.zeros((0, 2)) if lane else d.path(a, b)
+        pieces += [inner, pts[[b]]]
+        flags += [lane or bool(d.straight[a, b])] * (len(inner) + 1)
+    lanes_m = float(np.hypot(*(seg[:, 1] - seg[:, 0]).T).sum())
+    return Route(np.vstack(pieces), np.array(flags, bool), angle, len(seg), lanes_m)
+
+
+def candidate_angles(space: Polygon) -> list[float]:
+    """Along x, along y and along the sides of the minimum rotated rectangle (degrees, [0, 180))."""
+    box = np.asarray(shapely.minimum_rotated_rectangle(space).exterior.coords)
+    sides = np.degrees(np.arctan2(*(box[1:3] - box[0:2])[:, ::-1].T)) % 180.0
+    out: list[float] = []
+    for a in [0.0, 90.0, *np.round(sides, 6).tolist()]:
+        if all(abs(a - b) > 1e-6 for b in out):
+            out.append(float(a))
+    return out
+
+
+def _part_of(ws: Workspace, home: np.ndarray) -> Polygon:
+    """The part of C_free the beacon reaches from home (the nearest one to an outside home)."""
+    parts = shapely.get_parts(ws.free)
+    part = parts[int(np.argmin(shapely.distance(parts, Point(home))))]
+    shapely.prepare(part)
+    return part
+
+
+def best_route(ws: Workspace, r: float, angle: float | None = None) -> Route:
+    """The shortest route among the candidate angles (or at `angle`)."""
+    home = np.asarray(ws.home or default_home(ws), dtype=float)
+    space = _part_of(ws, home)
+    near = np.asarray(shapely.shortest_line(space, Point(home)).coords[0])
+    angles = candidate_angles(space) if angle is None else [angle]
+    routes = [route(ws, space, near, r, a) for a in angles]
+    return min(routes, key=lambda t: t.length + _gap(home, t.points[0]) + _gap(t.points[-1], home))
+
+
+def _gap(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.hypot(*(np.asarray(b) - np.asarray(a))))
+
+
+def served_cells(graph: ConnectivityGraph, space: Polygon, points: np.ndarray) -> np.ndarray:
+    """(N,) the empty cell each point serves: its own, else the one nearest to it whose centre
+    lies in the same part of C_free (that cell's way home reaches it through C_free)."""
+    v = graph.vertex_of(graph.grid.cell_of(points))
+    centres = graph.centres()
+    mine = np.flatnonzero(shapely.contains_xy(space, centres[:, 0], centres[:, 1]))
+    pool = mine if len(mine) else np.arange(graph.n)
+    lost = np.flatnonzero(v < 0)
+    if len(lost):
+        gap = np.hypot(*(points[lost, None] - centres[None, pool]).transpose(2, 0, 1))
+        v[lost] = pool[np.argmin(gap, axis=1)]
+    return graph.cells[v]
+
+
+def spans(graph: ConnectivityGraph, points: np.ndarray, broadcast: np.ndarray) -> np.ndarray:
+    """(K, 3) each empty cell a broadcast leg passes, in the order first passed: (cell id, the
+    leg's first point, its last)."""
+    legs = np.flatnonzero(broadcast)
+    boxes = graph.grid.boxes(graph.cells)
+    hit_leg, hit_v = shapely.STRtree(boxes).query(
+        segments_between(points[legs], points[legs + 1]), predicate="intersects"
+    )
+    order = np.lexsort((hit_v, hit_leg))
+    vs, first = np.unique(hit_v[order], return_index=True)
+    leg = legs[hit_leg[order][first]]
+    seq = np.argsort(leg, kind="stable")
+    return np.column_stack([graph.cells[vs[seq]], leg[seq], leg[seq] + 1]).astype(np.int64)
+
+
+def plan_transects(
+    ws: Workspace, graph: ConnectivityGraph, r: float, angle: float | None = None
+) -> tuple[Trajectory, np.ndarray, dict[str, Any]]:
+    """The transect route as a complete trajectory (from the lane end nearest home's side back
+    to it), the empty cells in the order it covers them (vertices) and its report section."""
+    t0 = time.perf_counter()
+    home = np.asarray(ws.home or default_home(ws), dtype=float)
+    try:
+        best = best_route(ws, r, angle)
+    except ValueError as exc:
+        raise InputError(f"{ws.source}: transects: {exc}") from None
+    space = _part_of(ws, home)
+    pts = best.points
+    covered = spans(graph, pts, best.broadcast)
+    trajectory = Trajectory(pts, best.broadcast, served_cells(graph, space, pts), covered)
+    legs = trajectory.leg_lengths
+    limit = sweep_limit(ws, r)
+    report = {
+        "angle_deg": best.angle,
+        "segments": best.segments,
+        "lanes_m": best.lanes_m,
+        "sweep_limit_m": limit,
+        "length_over_sweep_limit": float(legs.sum()) / limit,
+        "free_part_m2": float(space.area),
+        "free_left_out_m2": float(ws.free.area - space.area),
+        "covered_empty_cells": len(covered),
+        "seconds": time.perf_counter() - t0,
+    }
+    walk = graph.vertex_of(covered[:, 0])
+    return trajectory, walk, report
