@@ -71,3 +71,8 @@ def measure(paths: Sequence[tuple[np.ndarray, np.ndarray]], ws: Workspace, r: fl
         min_to_fence_m=c.min_to_fence_m,
         inside_obstacles_m=inside,
     )
+
+
+def cells_sweep_limit(n: int, l: float, r: float) -> float:
+    """n l^2 / r: the sweep limit of n empty cells of side l, what eqs. (3)-(5) are measured on."""
+    return n * l * l / r

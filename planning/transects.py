@@ -40,10 +40,15 @@ from planning.trajectory import Trajectory
 from planning.transits import default_home, segments_between
 from planning.workspace import Workspace
 
-SHORTEST_LANE_M = 1e-2  # shorter clipped pieces are touching points, not lanes
-# Lane ends are pulled this far inside C_free along the lane: an end computed on the boundary may
-# lie a rounding error outside it, and a connection along a boundary edge would then be refused.
+# Lanes end this far inside C_free. Why: a multicopter passes a waypoint on an arc that starts one
+# acceptance radius before it (ArduPilot's WPNAV_RADIUS default, 2 m; mission/fly/vehicle.py), and
+# on the sharp turn at a lane end beside a slanted edge the kinematic vehicle swings out by about
+# that much: a lane ending on the clearance itself would be flown up to 2 m inside it.
+TURN_MARGIN_M = 2.0
+# Lane ends are pulled this far along the lane inside the margin: an end computed on its boundary
+# may lie a rounding error outside it.
 LANE_INSET_M = 1e-3
+SHORTEST_LANE_M = 1e-2  # shorter clipped pieces are tips, covered from around them
 TSP_SECONDS = 1.0  # fast-tsp's budget per lane angle (it stops earlier once converged)
 _UNITS = 65535  # fast-tsp's largest distance
 _BLOCK = 4_000_000  # floats per block of the min-plus products (memory, not speed)
@@ -72,17 +77,19 @@ def _rotate(xy: np.ndarray, degrees: float) -> np.ndarray:
 
 
 def lane_segments(space: Polygon, r: float, angle: float) -> np.ndarray:
-    """(S, 2, 2) ends of the lanes at `angle` degrees clipped to `space`: lanes r apart, the
-    first and last r/2 inside the space's extent across them (lanes.offsets closes the gap)."""
+    """(S, 2, 2) ends of the lanes at `angle` degrees: lanes r apart, the first and last r/2
+    inside the space's extent across them (lanes.offsets closes the gap), clipped to the space
+    shrunk by TURN_MARGIN_M."""
     turned = affinity.rotate(space, -angle, origin=(0.0, 0.0))
     x0, y0, x1, y1 = turned.bounds
     ys = np.array(offsets(y0, y1, r, y0))
+    turned = shapely.buffer(turned, -TURN_MARGIN_M)
     lines = shapely.linestrings(
         np.stack([np.column_stack([np.full_like(ys, x0 - 1), ys]),
                   np.column_stack([np.full_like(ys, x1 + 1), ys])], axis=1)
     )  # fmt: skip
     parts = shapely.get_parts(shapely.intersection(lines, turned))
-    parts = parts[(shapely.get_type_id(parts) == 1) & (shapely.length(parts) > SHORTEST_LANE_M)]
+    parts = parts[(shapely.get_type_id(parts) == 1) & (shapely.length(parts) >= SHORTEST_LANE_M)]
     b = shapely.bounds(parts).reshape(-1, 4)
     y = (b[:, 1] + b[:, 3]) / 2
     ends = np.stack([np.column_stack([b[:, 0] + LANE_INSET_M, y]),
