@@ -35,9 +35,7 @@ from _root import ROOT  # noqa: I001  (first: puts the checkout ahead of bench/)
 
 from geo.frame import LocalFrame  # noqa: E402
 from geo.scene import load_scene  # noqa: E402
-from mission import commands as cmd  # noqa: E402
-from mission.formats import read_mission  # noqa: E402
-from mission.localize import _path  # noqa: E402
+from mission.coverage import measure_files  # noqa: E402
 from mission.plan import DEFAULT_CLEARANCE_M, MissionOptions  # noqa: E402
 from planning import metrics  # noqa: E402
 from planning.coverage import Coverage, cells_sweep_limit, measure  # noqa: E402
@@ -53,25 +51,6 @@ GOAL_B = 1.10
 PAPER_CELLS = (50.0, 25.0, 20.0, 10.0)
 
 
-def written_paths(files: list[Path], frame: LocalFrame) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Each sortie as (points from home to home in the frame, which legs broadcast): a leg is
-    on from the waypoint after which DO_SET_CAM_TRIGG_DIST(d > 0) runs until one with d = 0."""
-    out = []
-    for f in files:
-        points, _, events = _path(read_mission(f), frame)
-        state = np.zeros(len(points), dtype=np.int8)  # -1 off, 1 on, 0 unchanged at that point
-        for at, command, p in events:
-            if command == cmd.DO_SET_CAM_TRIGG_DIST:
-                state[at] = 1 if p[0] > 0 else -1
-        marks = np.flatnonzero(state)
-        on = np.zeros(len(points), dtype=bool)
-        if len(marks):
-            last = np.maximum.accumulate(np.where(state != 0, np.arange(len(points)), -1))
-            on = (last >= 0) & (state[np.maximum(last, 0)] == 1)
-        out.append((points, on[:-1]))
-    return out
-
-
 def plan_row(ws: Workspace, frame: LocalFrame, cell: float, *extra: str) -> dict:
     """Plan and write the scene through the CLI; the measures of the written sorties."""
     with tempfile.TemporaryDirectory() as d:
@@ -82,7 +61,7 @@ def plan_row(ws: Workspace, frame: LocalFrame, cell: float, *extra: str) -> dict
         )  # fmt: skip
         report = json.loads(out.stdout)
         files = [Path(s["files"][0]) for s in report["mission"]["sorties"]]
-        c = measure(written_paths(files, frame), ws, R)
+        c = measure_files(files, ws, frame, R)
     return {"sorties": len(files), **_figures(c)}
 
 
