@@ -51,7 +51,8 @@ LANE_INSET_M = 1e-3
 SHORTEST_LANE_M = 1e-2  # shorter clipped pieces are tips, covered from around them
 TSP_SECONDS = 1.0  # fast-tsp's budget per lane angle (it stops earlier once converged)
 _UNITS = 65535  # fast-tsp's largest distance
-_BLOCK = 4_000_000  # floats per block of the min-plus products (memory, not speed)
+NEAREST = 12  # lane ends tested for a straight joint to each (_Distances)
+DETOUR = 2.0  # how much longer than straight a joint around an obstacle is guessed to be
 
 
 @dataclass(frozen=True)
@@ -98,63 +99,37 @@ def lane_segments(space: Polygon, r: float, angle: float) -> np.ndarray:
 
 
 class _Distances:
-    """Shortest C_free distances between points (lane ends, home) and the paths behind them:
-    straight where C_free covers the segment, else through the visibility graph's nodes."""
+    """C_free distances between points (lane ends, home) for ordering them, and the paths the
+    chosen joints fly. Each point's NEAREST nearest points are tested for a straight leg inside
+    C_free; a pair without one costs DETOUR times its distance (a guess that keeps the tour off
+    it), and a joint the tour takes anyway is flown on the shortest C_free path (FreePaths.path),
+    so a leg never leaves C_free whatever the guess."""
 
     def __init__(self, space: Polygon, paths: FreePaths, pts: np.ndarray) -> None:
-        from scipy import sparse
-        from scipy.sparse import csgraph
+        from scipy.spatial import cKDTree  # here, not at import: start-up (bench/startup.py)
 
-        self.space, self.pts, self.nodes = space, pts, paths.nodes
-        n, v = len(pts), len(paths.nodes)
-        i, j = np.triu_indices(n, 1)
-        straight = np.zeros((n, n), bool)
-        straight[i, j] = self._sees(paths, pts[i], pts[j])
-        straight |= straight.T
+        self.pts, self.paths = pts, paths
+        n = len(pts)
+        near = cKDTree(pts).query(pts, k=min(n, NEAREST + 1))[1].reshape(n, -1)
+        pairs = np.sort(np.column_stack([np.repeat(np.arange(n), near.shape[1]), near.ravel()]), 1)
+        i, j = np.unique(pairs[pairs[:, 0] != pairs[:, 1]], axis=0).reshape(-1, 2).T
+        a, b = pts[i], pts[j]
+        # covered: a joint along the boundary; clear: an end a rounding error off it
+        ok = shapely.covers(space, segments_between(a, b)) | paths.clear(a, b)
+        self.straight = np.zeros((n, n), bool)
+        self.straight[i[ok], j[ok]] = True
+        self.straight |= self.straight.T
         euclid = np.hypot(*(pts[:, None, :] - pts[None, :, :]).T).T
-        r, c, w = paths.edges
-        graph = sparse.csr_matrix((w, (r, c)), shape=(v, v))
-        self.node_dist, self.pred = csgraph.dijkstra(graph, return_predecessors=True)
-        pi, ni = np.repeat(np.arange(n), v), np.tile(np.arange(v), n)
-        sees = self._sees(paths, pts[pi], self.nodes[ni]).reshape(n, v)
-        self.to_nodes = np.where(sees, np.hypot(*(pts[:, None] - self.nodes[None]).T).T, np.inf)
-        # via[i, m]: the shortest way from point i to node m through a node it sees
-        self.via, self.via_k = self._min_plus(self.to_nodes, self.node_dist)
-        around, self.last = self._min_plus(self.via, self.to_nodes.T)
-        self.dist = np.where(straight, euclid, around)
-        self.straight = straight
-
-    def _sees(self, paths: FreePaths, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Whether C_free holds each segment a[k] -> b[k]: covered (a lane along the edge), or
-        clear of the boundary (an end a rounding off the edge, as lane ends are)."""
-        return shapely.covers(self.space, segments_between(a, b)) | paths.clear(a, b)
-
-    @staticmethod
-    def _min_plus(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(min_k a[i, k] + b[k, j], its argmin k), in row blocks."""
-        out = np.empty((a.shape[0], b.shape[1]))
-        arg = np.empty((a.shape[0], b.shape[1]), np.int64)
-        rows = max(1, _BLOCK // max(1, a.shape[1] * b.shape[1]))
-        for s in range(0, a.shape[0], rows):
-            total = a[s : s + rows, :, None] + b[None, :, :]
-            arg[s : s + rows] = np.argmin(total, axis=1) if a.shape[1] else 0
-            out[s : s + rows] = (
-                np.take_along_axis(total, arg[s : s + rows, None], 1)[:, 0]
-                if a.shape[1]
-                else np.inf
-            )
-        return out, arg
+        self.dist = np.where(self.straight, euclid, DETOUR * euclid)
 
     def path(self, i: int, j: int) -> np.ndarray:
-        """The points strictly between point i and point j on their shortest C_free way."""
+        """The points strictly between point i and point j on the joint flown between them."""
         if self.straight[i, j]:
             return np.zeros((0, 2))
-        m = int(self.last[i, j])
-        k = int(self.via_k[i, m])
-        chain = [m]
-        while chain[-1] != k:
-            chain.append(int(self.pred[k, chain[-1]]))
-        return self.nodes[chain[::-1]]
+        way = self.paths.path(self.pts[i], self.pts[j])
+        if way is None:
+            raise ValueError("C_free does not connect two lane ends of one part")
+        return way[1:-1]
 
 
 def _tour(dist: np.ndarray, pairs: int, seconds: float) -> np.ndarray:
