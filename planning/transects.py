@@ -3,13 +3,13 @@
 Why: SCAN inside each cell costs l^2/r + (l - r) per cell, 9-25 % above the sweep limit
 area(C_free) / r (planning.coverage) before any transit, and the cells leave the free space of
 mixed cells uncovered. Lanes r apart across all of C_free (after the clearance), the first r/2
-inside its edge (planning.patterns.lanes.offsets), clipped to C_free, give lane segments whose
-total is the sweep limit; what remains is to fly them in an order that keeps the connections
-short. The segments' ends and home are the cities of one closed tour (fast-tsp) in which each
-segment's two ends are joined at no cost and every other pair costs a constant more than its
-shortest C_free distance, so the tour flies each segment whole; ends are joined straight where
-C_free holds the straight leg, else by the shortest path through C_free (planning.freepaths),
-so the route keeps the clearance everywhere. The lanes run along the angle that gives the
+inside its edge (planning.patterns.lanes.offsets), clipped to C_free less a turn margin, give
+lane segments whose total is about the sweep limit; what remains is to fly them in an order that
+keeps the joints short. The segments' ends and home are the cities of one closed tour (fast-tsp)
+in which each segment's two ends are joined at no cost and every other pair costs a constant
+more than its (estimated) C_free distance, so the tour flies each segment whole; ends are joined
+straight where C_free holds the straight leg, else by the shortest path through C_free
+(planning.freepaths), so the route keeps the clearance everywhere. The lanes run along the angle that gives the
 shortest route among a few (along x, along y, along the sides of C_free's minimum rotated
 rectangle).
 
@@ -138,9 +138,8 @@ def _tour(dist: np.ndarray, pairs: int, seconds: float) -> np.ndarray:
     import fast_tsp  # here, not at import: start-up (bench/startup.py)
 
     n = len(dist)
-    top = float(dist[np.isfinite(dist)].max(initial=1.0))
-    scale = (_UNITS / 3) / max(top, 1.0)
-    cities = np.where(np.isfinite(dist), np.rint(dist * scale), _UNITS / 3 + 1) + _UNITS // 3
+    scale = (_UNITS / 3) / max(float(dist.max()), 1.0)
+    cities = np.rint(dist * scale) + _UNITS // 3
     ends = np.arange(pairs)
     cities[2 * ends, 2 * ends + 1] = cities[2 * ends + 1, 2 * ends] = 0
     np.fill_diagonal(cities, 0)
@@ -193,13 +192,10 @@ def _part_of(ws: Workspace, home: np.ndarray) -> Polygon:
     return part
 
 
-def best_route(ws: Workspace, r: float, angle: float | None = None) -> Route:
-    """The shortest route among the candidate angles (or at `angle`)."""
-    home = np.asarray(ws.home or default_home(ws), dtype=float)
-    space = _part_of(ws, home)
+def best_route(ws: Workspace, space: Polygon, home: np.ndarray, r: float) -> Route:
+    """The shortest route, home to home, among the candidate angles."""
     near = np.asarray(shapely.shortest_line(space, Point(home)).coords[0])
-    angles = candidate_angles(space) if angle is None else [angle]
-    routes = [route(ws, space, near, r, a) for a in angles]
+    routes = [route(ws, space, near, r, a) for a in candidate_angles(space)]
     return min(routes, key=lambda t: t.length + _gap(home, t.points[0]) + _gap(t.points[-1], home))
 
 
@@ -237,17 +233,18 @@ def spans(graph: ConnectivityGraph, points: np.ndarray, broadcast: np.ndarray) -
 
 
 def plan_transects(
-    ws: Workspace, graph: ConnectivityGraph, r: float, angle: float | None = None
+    ws: Workspace, graph: ConnectivityGraph, r: float
 ) -> tuple[Trajectory, np.ndarray, dict[str, Any]]:
-    """The transect route as a complete trajectory (from the lane end nearest home's side back
-    to it), the empty cells in the order it covers them (vertices) and its report section."""
+    """The transect route as a complete trajectory (its first lane end to its last; the mission
+    adds the ways from and to home), the empty cells in the order it covers them (vertices) and
+    its report section."""
     t0 = time.perf_counter()
     home = np.asarray(ws.home or default_home(ws), dtype=float)
+    space = _part_of(ws, home)
     try:
-        best = best_route(ws, r, angle)
+        best = best_route(ws, space, home, r)
     except ValueError as exc:
         raise InputError(f"{ws.source}: transects: {exc}") from None
-    space = _part_of(ws, home)
     pts = best.points
     covered = spans(graph, pts, best.broadcast)
     trajectory = Trajectory(pts, best.broadcast, served_cells(graph, space, pts), covered)
@@ -258,7 +255,7 @@ def plan_transects(
         "segments": best.segments,
         "lanes_m": best.lanes_m,
         "sweep_limit_m": limit,
-        "length_over_sweep_limit": float(legs.sum()) / limit,
+        "length_over_sweep_limit": float(legs.sum()) / limit,  # without the ways from home
         "free_part_m2": float(space.area),
         "free_left_out_m2": float(ws.free.area - space.area),
         "covered_empty_cells": len(covered),
