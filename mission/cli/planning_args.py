@@ -113,10 +113,11 @@ def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = F
         parser.add_argument(
             "--coverage",
             choices=COVERAGES,
-            default=DEFAULTS.coverage,
-            help="cells: the global trajectory with a local trajectory in each empty cell (the "
-            "paper's, default); transects: lanes r apart across the whole free space after the "
-            "clearance, each flown whole, joined by shortest paths inside it",
+            default=MISSION_DEFAULTS.planning.coverage,
+            help=f"coverage (default {MISSION_DEFAULTS.planning.coverage}): cells: the paper's "
+            "global trajectory with a local trajectory in each empty cell; transects: lanes r "
+            "apart across the whole free space after the clearance, each flown whole, joined by "
+            "shortest paths inside it",
         )
     add_obstacles_argument(parser)
     parser.add_argument(
@@ -191,7 +192,7 @@ def plan_options(args: argparse.Namespace) -> PlanOptions:
         planner_params=params,
         min_pocket=args.min_pocket,
         backtrack=args.backtrack,
-        coverage=getattr(args, "coverage", DEFAULTS.coverage),
+        coverage=getattr(args, "coverage", DEFAULTS.coverage),  # compare: the paper's cells
     )
 
 
