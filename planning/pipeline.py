@@ -168,7 +168,7 @@ def _plan_transects(
     ws: Workspace, options: PlanOptions, d: Decomposition, source: str
 ) -> PlanResult:
     """The transects coverage (planning.transects) in the report's shape: no global walk."""
-    trajectory, walk, section = plan_transects(ws, d.graph, options.resolution)
+    planned, trajectory, walk, section, pockets = plan_transects(ws, d.graph, options.resolution)
     legs = trajectory.leg_lengths
     report = {
         "source": source,
@@ -181,7 +181,12 @@ def _plan_transects(
         "tolerance_m": options.tolerance,
         "cells": d.grid.counts(),
         "nodes": node_counts(ws, d.grid),
-        "components": {"planned": 1, "min_pocket_m2": 0.0, "join_length_m": 0.0, "pockets": []},
+        "components": {
+            "planned": planned.components()[0],
+            "min_pocket_m2": 0.0,
+            "join_length_m": 0.0,
+            "pockets": [p.report() for p in pockets],
+        },
         "transects": section,
         "complete": {
             "length_m": float(legs.sum()),
@@ -196,7 +201,7 @@ def _plan_transects(
         },
         "timing_s": {**d.timing_s, "transects": section["seconds"]},
     }
-    return PlanResult(d.grid, d.graph, walk, trajectory, report)
+    return PlanResult(d.grid, planned, walk, trajectory, report)
 
 
 def _plan_components(

@@ -32,12 +32,13 @@ from shapely import affinity
 from shapely.geometry import Point, Polygon
 
 from geo.errors import InputError
+from planning.components import Pocket, select, subgraph
 from planning.coverage import sweep_limit
 from planning.freepaths import FreePaths, free_paths
 from planning.graph import ConnectivityGraph
 from planning.patterns.lanes import offsets
 from planning.trajectory import Trajectory
-from planning.transits import default_home, segments_between
+from planning.transits import default_home, entry, segments_between
 from planning.workspace import Workspace
 
 # Lanes end this far inside C_free. Why: a multicopter passes a waypoint on an arc that starts one
@@ -185,7 +186,7 @@ def candidate_angles(space: Polygon) -> list[float]:
 
 
 def _part_of(ws: Workspace, home: np.ndarray) -> Polygon:
-    """The part of C_free the beacon reaches from home (the nearest one to an outside home)."""
+    """The part of C_free that holds (or, outside it, is nearest to) a point."""
     parts = shapely.get_parts(ws.free)
     part = parts[int(np.argmin(shapely.distance(parts, Point(home))))]
     shapely.prepare(part)
@@ -234,20 +235,25 @@ def spans(graph: ConnectivityGraph, points: np.ndarray, broadcast: np.ndarray) -
 
 def plan_transects(
     ws: Workspace, graph: ConnectivityGraph, r: float
-) -> tuple[Trajectory, np.ndarray, dict[str, Any]]:
+) -> tuple[ConnectivityGraph, Trajectory, np.ndarray, dict[str, Any], list[Pocket]]:
     """The transect route as a complete trajectory (its first lane end to its last; the mission
-    adds the ways from and to home), the empty cells in the order it covers them (vertices) and
-    its report section."""
+    adds the ways from and to home) on the planned graph (the components of G that C_free
+    reaches from home's entry cell; the others are pockets, as the cells mode lists them), the
+    empty cells in the order it covers them (vertices of the planned graph), its report
+    section and the pockets."""
     t0 = time.perf_counter()
     home = np.asarray(ws.home or default_home(ws), dtype=float)
-    space = _part_of(ws, home)
+    start = graph.centres()[entry(ws, graph, home)[0]]
+    keep, pockets = select(graph, free_paths(ws.free), start, 0.0)
+    planned = subgraph(graph, np.sort(np.concatenate(keep)))
+    space = _part_of(ws, start)
     try:
         best = best_route(ws, space, home, r)
     except ValueError as exc:
         raise InputError(f"{ws.source}: transects: {exc}") from None
     pts = best.points
-    covered = spans(graph, pts, best.broadcast)
-    trajectory = Trajectory(pts, best.broadcast, served_cells(graph, space, pts), covered)
+    covered = spans(planned, pts, best.broadcast)
+    trajectory = Trajectory(pts, best.broadcast, served_cells(planned, space, pts), covered)
     legs = trajectory.leg_lengths
     limit = sweep_limit(ws, r)
     report = {
@@ -261,5 +267,5 @@ def plan_transects(
         "covered_empty_cells": len(covered),
         "seconds": time.perf_counter() - t0,
     }
-    walk = graph.vertex_of(covered[:, 0])
-    return trajectory, walk, report
+    walk = planned.vertex_of(covered[:, 0])
+    return planned, trajectory, walk, report, pockets

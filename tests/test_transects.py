@@ -95,7 +95,8 @@ def test_each_segment_is_flown_whole_and_every_leg_stays_in_c_free() -> None:
     ws = _workspace(box(0, 0, 120, 80), [box(30, 20, 50, 60), box(70, 10, 90, 30)], (1.5, 1.5))
     grid = decompose(ws, 10.0)
     graph = build_graph(grid)
-    trajectory, walk, section = plan_transects(ws, graph, R)
+    planned, trajectory, walk, section, _ = plan_transects(ws, graph, R)
+    assert planned.n == graph.n
     pts = trajectory.points
     for a, b in lane_segments(transects._part_of(ws, np.array(ws.home)), R, section["angle_deg"]):
         hit = np.flatnonzero(np.all(np.isclose(pts, a), axis=1))
@@ -113,9 +114,11 @@ def test_a_part_of_c_free_home_cannot_reach_is_left_out_and_reported() -> None:
     wall = box(58, -1, 62, 81)  # splits the area in two
     ws = _workspace(box(0, 0, 120, 80), [wall], (1.5, 1.5))
     graph = build_graph(decompose(ws, 10.0))
-    trajectory, _, section = plan_transects(ws, graph, R)
+    planned, trajectory, _, section, pockets = plan_transects(ws, graph, R)
     assert trajectory.points[:, 0].max() < 58
     assert section["free_left_out_m2"] == pytest.approx(ws.free.area / 2, rel=0.01)
+    assert (planned.centres()[:, 0] < 58).all() and 0 < planned.n < graph.n
+    assert [p.reason for p in pockets] == ["unreachable"]
 
 
 def test_an_unknown_coverage_is_refused_in_one_line(capsys) -> None:
