@@ -212,6 +212,14 @@ class PlanningReport:
     pockets: tuple[Pocket, ...]
     data: Mapping[str, Any]  # the pipeline's report, pockets with lat/lon: the JSON's top level
 
+    @property
+    def method(self) -> str:
+        """How the area is covered, as summaries name it: "best + scan r = 5 m" (a global walk
+        and a local pattern), or "transects r = 5 m"."""
+        how = "transects" if self.data.get("coverage") == "transects" else None
+        how = how or f"{self.planner} + {self.local}"
+        return f"{how} r = {self.resolution_m:g} m"
+
     @classmethod
     def from_pipeline(cls, report: Mapping[str, Any], frame: LocalFrame) -> PlanningReport:
         cells, nodes = report["cells"], report["nodes"]

@@ -13,7 +13,7 @@ from mission.cli.common import add_obstacles_argument, non_negative, positive, p
 from mission.plan import DEFAULT_CLEARANCE_M, MissionOptions
 from planning.gridangle import FittedFrame, fitted_frame, parse_grid_angle
 from planning.patterns import PATTERNS, Pattern
-from planning.pipeline import BACKTRACKS, PlanOptions
+from planning.pipeline import BACKTRACKS, COVERAGES, PlanOptions
 from planning.routes import PLANNERS, Planner
 from planning.workspace import Workspace
 
@@ -118,6 +118,16 @@ def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = F
         help="turn the grid's rows DEG degrees counter-clockwise from east, or auto: the angle "
         "with the fewest mixed cells (default 0, axis-aligned)",
     )
+    if not several:  # compare tabulates the paper's cells; transects have no global walk
+        parser.add_argument(
+            "--coverage",
+            choices=COVERAGES,
+            default=MISSION_DEFAULTS.planning.coverage,
+            help=f"coverage (default {MISSION_DEFAULTS.planning.coverage}): cells: the paper's "
+            "global trajectory with a local trajectory in each empty cell; transects: lanes r "
+            "apart across the whole free space after the clearance, each flown whole, joined by "
+            "shortest paths inside it",
+        )
     add_obstacles_argument(parser)
     parser.add_argument(
         "--area-from-bounds",
@@ -201,6 +211,7 @@ def plan_options(args: argparse.Namespace) -> PlanOptions:
         planner_params=params,
         min_pocket=args.min_pocket,
         backtrack=args.backtrack,
+        coverage=getattr(args, "coverage", DEFAULTS.coverage),  # compare: the paper's cells
     )
 
 

@@ -288,7 +288,7 @@ def _title(report: Any) -> str:
     c = p.cells
     lines = [
         f"{Path(p.source).name}: {c.empty} empty / {c.mixed} mixed / {c.full} full cells at "
-        f"{p.cell_size_m:g} m, {p.planner} + {p.local} r = {p.resolution_m:g} m",
+        f"{p.cell_size_m:g} m, {p.method}",
         f"complete trajectory {p.complete_length_m / 1000:.1f} km; mission "
         f"{m.length_m / 1000:.1f} km in {len(m.sorties)} sortie(s)",
     ]
