@@ -3,8 +3,8 @@
     python bench/coverage.py [--cell-size 25 50 20] [--json]
 
 Scene: examples/paper_fig2.geojson at plan's default clearance (3 m) and r = 5 m. Rows:
-  cells       `python -m mission AREA -o DIR/x.plan --cell-size L` (plan's defaults: best + scan);
-  transects   the same with --coverage transects;
+  cells       `python -m mission AREA -o DIR/x.plan --cell-size L --coverage cells` (best + scan);
+  transects   the same with --coverage transects (plan's default);
   peer        coverage-path-planner (pip, a bench-only tool, not a dependency of mission-gen):
               boustrophedon lines r apart, at 12 sweep angles, on the scene (the area with its
               obstacles as holes) and on C_free (the free space after the clearance), home to
@@ -104,14 +104,14 @@ def peer_rows(ws: Workspace, home: np.ndarray) -> list[dict]:
 
 
 def paper_rows(scene, frame: LocalFrame) -> list[dict]:
-    """(b): best + scan at each paper cell size with plan's defaults: the complete length over
-    n l^2 / r plus its transits, beside eq. (5) over n l^2 / r."""
+    """(b): best + scan at each paper cell size with plan's cells-mode defaults: the complete
+    length over n l^2 / r plus its transits, beside eq. (5) over n l^2 / r."""
     defaults = MissionOptions()
     ws = Workspace.from_scene(scene, frame, defaults.clearance)
     ws = replace(ws, home=ws.home or default_home(ws))
     rows = []
     for cell in PAPER_CELLS:
-        result = plan(ws, replace(defaults.planning, cell_size=cell))
+        result = plan(ws, replace(defaults.planning, cell_size=cell, coverage="cells"))
         n, c = result.graph.n, result.report["complete"]
         limit = cells_sweep_limit(n, cell, R)
         rows.append({
@@ -137,7 +137,10 @@ def main() -> int:
     home = np.asarray(ws.home or default_home(ws), dtype=float)
     rows = []
     for cell in args.cell_size:
-        for mode, extra in (("cells", ()), ("transects", ("--coverage", "transects"))):
+        for mode, extra in (
+            ("cells", ("--coverage", "cells")),
+            ("transects", ("--coverage", "transects")),
+        ):
             print(f"planning {mode} at {cell:g} m ...", file=sys.stderr)
             rows.append({"mode": f"{mode} {cell:g} m", **plan_row(ws, frame, cell, *extra)})
     print("peer ...", file=sys.stderr)
@@ -160,7 +163,7 @@ def main() -> int:
             ok = r["ratio"] <= GOAL_A and r["covered_pct"] >= 98.0 and r["inside_obstacles_m"] == 0
             print(f"goal (a) {r['mode']}: {'met' if ok else 'MISSED'}")
     print(
-        "(b) best + scan, plan's defaults: complete / (n l^2 / r + transits); eq. (5) / (n l^2 / r)"
+        "(b) best + scan, plan's cells mode: complete / (n l^2 / r + transits); eq. (5) / (n l^2 / r)"
     )
     for p in paper:
         mark = (

@@ -96,8 +96,11 @@ PLACEMENTS = ("trajectory", "localize")
 class MissionOptions:
     """Everything a user chooses; each field's defaults are those of `mission-gen plan`."""
 
-    # backtracks fly shortest paths (the paper's planners as written: PlanOptions' "parent")
-    planning: PlanOptions = field(default_factory=lambda: PlanOptions(backtrack="shortest"))
+    # backtracks fly shortest paths (the paper's planners as written: PlanOptions' "parent");
+    # transects cover C_free within 1.05 x its sweep limit (bench/coverage.py), cells do not
+    planning: PlanOptions = field(
+        default_factory=lambda: PlanOptions(backtrack="shortest", coverage="transects")
+    )
     flight: FlightSettings = field(default_factory=FlightSettings)
     beacon: BeaconSettings = field(default_factory=BeaconSettings)  # every: None = resolution
     limits: Limits = field(default_factory=Limits)  # max_items: None = the firmware's store

@@ -29,14 +29,13 @@ R = 5.0
 
 @pytest.fixture(scope="module")
 def written(tmp_path_factory) -> tuple[list[Path], dict, Workspace]:
-    """The paper scene planned with transects at plan's defaults: the sortie files, the report
-    and the workspace they were planned on (its frame is the scene's)."""
+    """The paper scene planned at plan's defaults (transects, issue 11's default mission): the
+    sortie files, the report and the workspace they were planned on (its frame is the scene's)."""
     base = tmp_path_factory.mktemp("transects") / "paper"
     out = base.with_suffix(".json")
-    assert (
-        main([str(EXAMPLE), "--coverage", "transects", "-o", str(base), "--report", str(out)]) == 0
-    )
+    assert main([str(EXAMPLE), "-o", str(base), "--report", str(out)]) == 0
     report = json.loads(out.read_text())
+    assert report["coverage"] == "transects"
     files = [Path(s["files"][0]) for s in report["mission"]["sorties"]]
     scene = load_scene(EXAMPLE)
     return files, report, Workspace.from_scene(scene, scene.frame(), DEFAULT_CLEARANCE_M)
@@ -125,3 +124,15 @@ def test_an_unknown_coverage_is_refused_in_one_line(capsys) -> None:
     assert main([str(EXAMPLE), "--coverage", "zigzag"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--coverage" in err[0] and "transects" in err[0]
+
+
+@pytest.mark.parametrize("coverage", ["transects", "cells"])
+def test_options_only_cells_use_are_noted_when_transects_ignore_them(coverage, capsys) -> None:
+    argv = [str(EXAMPLE), "--cell-size", "50", "--planner", "dfs", "--local", "hilbert"]
+    assert main([*argv, "--min-pocket", "10", "--coverage", coverage, "--dry-run"]) == 0
+    notes = [line for line in capsys.readouterr().err.splitlines() if "note:" in line]
+    if coverage == "cells":
+        assert notes == []
+    else:
+        assert len(notes) == 1
+        assert all(flag in notes[0] for flag in ("--planner", "--local", "--min-pocket"))

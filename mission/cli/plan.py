@@ -39,6 +39,7 @@ from mission.plan import (
     PLACEMENTS,
     LocalizeSettings,
     MissionOptions,
+    PlanOptions,
     SizeLimits,
     home_amsl,
     plan_mission,
@@ -403,6 +404,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.map:
         map_format(args.map)
     scene = read_scene(args)
+    _note_cells_only(chosen.planning)
     plan = plan_mission(scene, chosen, progress)
     report = plan.write(base, formats, inputs) if formats else plan.report
     if args.map:
@@ -422,3 +424,26 @@ def _run(args: argparse.Namespace) -> int:
     if not args.json:
         print(summary(report))
     return 0
+
+
+def _note_cells_only(chosen: PlanOptions) -> None:
+    """Transects have no global trajectory, local pattern or pockets of empty cells: a user who
+    set those options should hear that they shaped nothing."""
+    if chosen.coverage != "transects":
+        return
+    unused = [
+        flag
+        for flag, value, default in (
+            ("--planner", chosen.planner, DEFAULTS.planning.planner),
+            ("--planner-param", chosen.planner_params, DEFAULTS.planning.planner_params),
+            ("--local", chosen.local, DEFAULTS.planning.local),
+            ("--min-pocket", chosen.min_pocket, DEFAULTS.planning.min_pocket),
+        )
+        if value != default
+    ]
+    if unused:
+        print(
+            f"mission-gen plan: note: {', '.join(unused)} only shape --coverage cells; the "
+            "transects coverage ignores them",
+            file=sys.stderr,
+        )

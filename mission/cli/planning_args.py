@@ -126,7 +126,8 @@ def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = F
             help=f"coverage (default {MISSION_DEFAULTS.planning.coverage}): cells: the paper's "
             "global trajectory with a local trajectory in each empty cell; transects: lanes r "
             "apart across the whole free space after the clearance, each flown whole, joined by "
-            "shortest paths inside it",
+            "shortest paths inside it (--planner, --local and --min-pocket then do nothing: "
+            "plan says so on stderr)",
         )
     add_obstacles_argument(parser)
     parser.add_argument(

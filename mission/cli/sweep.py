@@ -1,6 +1,7 @@
 """`mission-gen sweep AREA.geojson --cell-size 10:60:5 ...`: plan every combination, tabulate.
 
-Takes plan's planning options; --cell-size, --resolution, --planner, --local and --seed take
+Takes plan's planning options, but sweeps the cells mode unless --coverage transects (what it
+varies shapes only that mode's plan); --cell-size, --resolution, --planner, --local and --seed take
 lists or ranges A:B:S (B included when it falls on the grid) and every combination is one
 plan_mission call (mission.sweep.run): here, in --jobs processes or on a Dask cluster
 (--scheduler). Prints the table with the Pareto-optimal rows marked and the `plan` command line
@@ -32,6 +33,7 @@ from mission.sweep.choose import DEFAULT_TARGET_SHARE, Recommendation, pareto, p
 from mission.sweep.run import DETERMINISTIC, Axes, Row, run_sweep
 from planning.localize import LocalizeSettings
 from planning.patterns import PATTERNS
+from planning.pipeline import COVERAGES
 from planning.routes import PLANNERS
 
 MAX_VALUES = 1000  # values one range may expand to: a typo like 10:60:0.001 is refused
@@ -136,6 +138,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=[DEFAULTS.local],
         help=f"local patterns (default {DEFAULTS.local})",
     )
+    parser.add_argument_group("coverage").add_argument(  # a group takes "resolve"
+        "--coverage",
+        choices=COVERAGES,
+        default="cells",
+        help="coverage (default cells, unlike plan: cell sizes, planners and local patterns "
+        "only shape the cells mode's plan); transects: as plan's default",
+    )
     axes.add_argument(
         "--seed",
         type=SEEDS,
@@ -236,7 +245,7 @@ def plan_command(args: argparse.Namespace, row: Row) -> str:
     plan's defaults, and the swept values)."""
     words = ["mission-gen", "plan", args.area, "--cell-size", f"{row.cell_size:g}"]
     words += ["--resolution", f"{row.resolution:g}", "--planner", row.planner]
-    words += ["--local", row.local]
+    words += ["--local", row.local, "--coverage", args.coverage]  # plan's default differs
     chosen = {
         "--clearance": (args.clearance, MISSION_DEFAULTS.clearance),
         "--backtrack": (args.backtrack, MISSION_DEFAULTS.planning.backtrack),
