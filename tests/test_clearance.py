@@ -108,7 +108,9 @@ def _flown_points(plan_path: Path, frame: OwnFrame) -> np.ndarray:
 @pytest.mark.parametrize("size", [25.0, 20.0])
 def test_paper_sorties_keep_5_m_from_obstacles_and_fence(tmp_path, paper_scene_path, size):
     out = tmp_path / "p.plan"
-    report = _plan(paper_scene_path, out, "--cell-size", str(size), "--clearance", "5")
+    # a small store splits plan's default mission: every sortie and its joins keep 5 m
+    argv = ["--cell-size", str(size), "--clearance", "5", "--max-items", "200"]
+    report = _plan(paper_scene_path, out, *argv)
     frame = OwnFrame(paper_scene_path)
     files = _sortie_files(report)
     assert len(files) >= 2
@@ -144,17 +146,21 @@ def _pinch_scene(tmp_path: Path) -> Path:
     )
 
 
+@pytest.mark.parametrize("coverage", ["transects", "cells"])
 @pytest.mark.parametrize("clearance", [0.0, 3.0])
-def test_pinch_corner_scene_keeps_a_gap(tmp_path, clearance):
+def test_pinch_corner_scene_keeps_a_gap(tmp_path, clearance, coverage):
     scene = _pinch_scene(tmp_path)
     out = tmp_path / "pinch.plan"
-    report = _plan(scene, out, "--cell-size", "25", "--clearance", str(clearance))
+    argv = ["--cell-size", "25", "--clearance", str(clearance), "--coverage", coverage]
+    report = _plan(scene, out, *argv)
     frame = OwnFrame(scene)
     for path in _sortie_files(report):
         to_obstacles, to_fence = frame.gaps(frame.written_legs(json.loads(path.read_text())))
         assert to_obstacles > 0.1 and to_obstacles >= clearance and to_fence >= clearance
         flown = frame.signed_to_obstacles(_flown_points(path, frame))
         assert flown.min() > 0.0 and flown.min() >= clearance - FLOWN_SLACK_M
+    if coverage == "transects":  # no global trajectory: the gap above is the whole property
+        return
     walk = report["global"]["walk"]
     pinch = {1 * 4 + 2, 2 * 4 + 1}
     if clearance == 0.0:  # both pinch cells are empty and planned, but never one after the other

@@ -98,7 +98,8 @@ def test_courtyard_is_listed_as_a_pocket(tmp_path: Path, capsys) -> None:
 
 def test_only_an_area_with_nothing_reachable_is_refused(tmp_path: Path, capsys) -> None:
     path = write_scene(tmp_path / "yard.geojson", box(0, 0, 100, 100), WALLS)
-    assert main(["plan", str(path), "--cell-size", "10", "--min-pocket", "1e9"]) == 2
+    argv = ["plan", str(path), "--cell-size", "10", "--min-pocket", "1e9", "--coverage", "cells"]
+    assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert str(path) in err and "--min-pocket" in err and "\n" not in err and "cell " not in err
 
@@ -116,6 +117,8 @@ def test_mumbai_plans_with_pockets_listed(tmp_path: Path, capsys) -> None:
         "0",
         "--min-pocket",
         "500",
+        "--coverage",
+        "cells",  # --min-pocket shapes the cells mode only
         "--no-fence",
         "-o",
         str(out),  # the fence: tests/test_fence.py

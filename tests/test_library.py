@@ -126,8 +126,9 @@ def test_the_cli_prints_the_library_report(tmp_path: Path, capsys) -> None:
     """`plan --json` is plan_mission + write: the same report, the same files."""
     base = tmp_path / "lib" / "m"
     base.parent.mkdir()
-    # greedy: deterministic (best's fast-tsp search is time-budgeted, so its tour may vary)
-    planning = replace(FAST, planner="greedy")
+    # cells + greedy: deterministic (fast-tsp's search, in best and in the transects' lane
+    # order, is time-budgeted, so its tour may vary from run to run)
+    planning = replace(FAST, planner="greedy", coverage="cells")
     options = MissionOptions(planning=planning, flight=FlightSettings(altitude=42.0), fence=False)
     library = plan_mission(EXAMPLE, options).write(base, ("plan", "waypoints")).to_json()
     out = tmp_path / "cli" / "m.plan"
@@ -147,6 +148,8 @@ def test_the_cli_prints_the_library_report(tmp_path: Path, capsys) -> None:
                 "--no-fence",
                 "--planner",
                 "greedy",
+                "--coverage",
+                "cells",
                 "--format",
                 "plan",
                 "waypoints",

@@ -16,8 +16,9 @@ from mission.render.picture import picture
 from tests.geojson_util import write_scene
 from tests.paths import ROOT
 
-# DFS has backtracks at 50 m (best may have none), so the double lines are drawn
-FAST = ["--cell-size", "50", "--planner", "dfs"]
+# the cells mode's picture (global trajectory, backtracks): DFS has backtracks at 50 m (best may
+# have none), so the double lines are drawn
+FAST = ["--cell-size", "50", "--planner", "dfs", "--coverage", "cells"]
 
 
 @pytest.fixture(scope="module")

@@ -82,7 +82,8 @@ def check_legs_free(scene: Scene, plan: dict) -> int:
 
 @pytest.fixture(scope="module")
 def paper_runs(tmp_path_factory, paper_scene_path: Path) -> dict[float, tuple[Path, dict]]:
-    """The paper scenario planned at 50, 25 and 20 m into .plan + .waypoints + .geojson."""
+    """The paper scenario planned at 50, 25 and 20 m into .plan + .waypoints + .geojson, split
+    into several sorties by a 300-item store (plan's default mission fits 650 items)."""
     runs = {}
     for size in (50.0, 25.0, 20.0):
         out = tmp_path_factory.mktemp(f"paper{size:g}")
@@ -93,6 +94,8 @@ def paper_runs(tmp_path_factory, paper_scene_path: Path) -> dict[float, tuple[Pa
                 str(out / "paper.plan"),
                 "--cell-size",
                 str(size),
+                "--max-items",
+                "300",
                 "--format",
                 "plan",
                 "waypoints",
@@ -238,7 +241,7 @@ def assert_every_empty_cell_has_a_beacon(
 
 def test_every_empty_cell_gets_a_virtual_beacon(paper_runs) -> None:
     for size, (_out, report) in paper_runs.items():
-        assert len(report["mission"]["sorties"]) > 1  # 650 items do not hold the paper's mission
+        assert len(report["mission"]["sorties"]) > 1  # 300 items do not hold the paper's mission
         mission = report["mission"]
         assert_every_empty_cell_has_a_beacon(
             report["source"], size, mission["sorties"], mission["clearance"]["required_m"]
@@ -264,13 +267,15 @@ def test_points_mode_beacons_follow_their_waypoints(tmp_path: Path, paper_scene_
             "px4",
             "--clearance",
             "0",
+            "--max-items",
+            "500",
             "--report",
             str(tmp_path / "r.json"),
         ]
     )
     assert code == 0
     report = json.loads((tmp_path / "r.json").read_text())
-    assert len(report["mission"]["sorties"]) == 2  # px4: 2000 items each
+    assert len(report["mission"]["sorties"]) == 2  # about 800 items, 500 a sortie
     scene = Scene(paper_scene_path)
     captures = 0
     for sortie, path in zip(report["mission"]["sorties"], _files(report, ".plan")):
@@ -420,6 +425,8 @@ def test_unwritable_output_exits_2(tmp_path: Path, paper_scene_path: Path, capsy
                 "50",
                 "--clearance",
                 "0",
+                "--max-items",
+                "100",
             ]
         )
         == 2
@@ -452,7 +459,10 @@ def test_json_report_is_compare_report_plus_mission(
     tmp_path: Path, paper_scene_path: Path, capsys
 ) -> None:
     assert (
-        main([str(paper_scene_path), "-o", str(tmp_path / "m.plan"), "--cell-size", "50", "--json"])
+        main(
+            [str(paper_scene_path), "-o", str(tmp_path / "m.plan"), "--cell-size", "50", "--json"]
+            + ["--coverage", "cells"]  # compare tabulates the cells mode
+        )
         == 0
     )
     report = json.loads(capsys.readouterr().out)

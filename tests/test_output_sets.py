@@ -33,7 +33,10 @@ def _fail_on_write(monkeypatch: pytest.MonkeyPatch, nth: int) -> None:
 
 
 def _plan(out: Path, *options: str) -> int:
-    return main([str(EXAMPLE), "--cell-size", "25", "-o", str(out / "paper.plan"), *options])
+    """The paper scene split into a set of several sorties by a small store (a later
+    --max-items wins): plan's transects mission would fit one 650-item store."""
+    argv = [str(EXAMPLE), "--cell-size", "25", "-o", str(out / "paper.plan"), "--max-items", "100"]
+    return main([*argv, *options])
 
 
 def test_a_full_disk_mid_set_leaves_exactly_the_old_set(tmp_path, monkeypatch, capsys) -> None:
@@ -57,7 +60,7 @@ def test_a_failure_with_no_earlier_outputs_leaves_nothing(tmp_path, monkeypatch,
 def test_a_shorter_split_replaces_the_whole_longer_one(tmp_path, capsys) -> None:
     assert _plan(tmp_path) == 0
     old = _snapshot(tmp_path)
-    assert _plan(tmp_path, "--max-items", "1500") == 0
+    assert _plan(tmp_path, "--max-items", "250") == 0
     new = _snapshot(tmp_path)
     assert len(new) > 1 and len(new) < len(old)
     assert sorted(new) == sorted(f"paper_{k}.plan" for k in range(1, len(new) + 1))

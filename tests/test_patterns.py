@@ -214,7 +214,7 @@ def test_every_pattern_stays_in_the_empty_cells_of_the_paper_scene(workspace, na
 def test_every_pattern_plans_and_compares(name, tmp_path, capsys, paper_scene_path):
     area = tmp_path / "paper.geojson"
     area.write_text(paper_scene_path.read_text())
-    rc, out, err = run(capsys, "plan", str(area), "--local", name, "--json")
+    rc, out, err = run(capsys, "plan", str(area), "--local", name, "--coverage", "cells", "--json")
     assert rc == 0, err
     report = json.loads(out)
     assert report["local"] == name and report["complete"]["local_length_m"] > 0

@@ -110,8 +110,10 @@ def test_a_registered_planner_plans_and_compares_at_the_papers_cell_sizes(
         "50",
         "--clearance",
         "0",
+        "--coverage",
+        "cells",
         "--json",
-    )  # fmt: skip  (the paper's grid)
+    )  # fmt: skip  (the paper's grid; planners walk the cells mode's graph)
     assert rc == 0, err
     report = json.loads(out)
     grid = paper_grids(paper_scene_path, (50.0,))[50.0]
@@ -169,7 +171,8 @@ def test_a_registered_planner_takes_its_parameters(toy, capsys, paper_scene_path
 def test_a_registered_local_pattern_plans_and_compares(toy, tmp_path, capsys, paper_scene_path):
     area = tmp_path / "paper.geojson"
     area.write_text(paper_scene_path.read_text())
-    rc, out, err = run(capsys, "plan", str(area), "--local", "diag", "--cell-size", "50", "--json")
+    argv = ["plan", str(area), "--local", "diag", "--cell-size", "50", "--coverage", "cells"]
+    rc, out, err = run(capsys, *argv, "--json")
     assert rc == 0, err
     report = json.loads(out)
     n = report["cells"]["empty"]
@@ -224,7 +227,7 @@ def homed_scene(tmp_path: Path, home: tuple[float, float]) -> Path:
 def test_plan_starts_at_homes_cell(tmp_path, capsys, home, rule, fence, planner):
     path = homed_scene(tmp_path, home)
     rc, out, err = run(capsys, "plan", str(path), "--planner", planner, "--cell-size", "20",
-                       "--clearance", "0", "--json", *fence)  # fmt: skip
+                       "--clearance", "0", "--coverage", "cells", "--json", *fence)  # fmt: skip
     assert rc == 0, err
     report = json.loads(out)
     scene = load_scene(path)

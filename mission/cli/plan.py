@@ -404,8 +404,8 @@ def _run(args: argparse.Namespace) -> int:
     if args.map:
         map_format(args.map)
     scene = read_scene(args)
-    _note_cells_only(chosen.planning)
     plan = plan_mission(scene, chosen, progress)
+    _note_cells_only(chosen.planning)  # after planning: a refused option gets one line only
     report = plan.write(base, formats, inputs) if formats else plan.report
     if args.map:
         write_map(plan, args.map)
