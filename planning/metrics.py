@@ -9,10 +9,13 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import shapely
 
+from planning.cells import EMPTY, MIXED, Grid
 from planning.graph import ConnectivityGraph
 from planning.routes.walk import walk_length
 from planning.trajectory import Trajectory
+from planning.workspace import Workspace
 
 
 def lower_bound(n: int, l: float) -> float:
@@ -114,4 +117,24 @@ def complete_report(
         "paper_excess_pct": 100.0 * (paper - lower) / lower,
         "excess_pct": 100.0 * (length - lower) / lower,
         "points": len(trajectory.points),
+    }
+
+
+def coverage_report(ws: Workspace, grid: Grid, trajectory: Trajectory) -> dict[str, Any]:
+    """Cells that got a local trajectory, by state, and the useful nodes lying in them: the
+    paper's localizable count is "in an empty cell", this one is "in a covered cell", so it
+    leaves out pockets and counts mixed cells that `--mixed cover` flew."""
+    covered = np.unique(trajectory.spans[:, 0])
+    states = grid.states[covered]
+    pts = shapely.points(ws.nodes) if len(ws.nodes) else np.array([], dtype=object)
+    useful = shapely.covers(ws.scene_free, pts) if len(pts) else np.zeros(0, dtype=bool)
+    inside = np.isin(grid.cell_of(ws.nodes), covered) & useful
+    total = int(np.count_nonzero(useful))
+    return {
+        "cells": {
+            "empty": int(np.count_nonzero(states == EMPTY)),
+            "mixed": int(np.count_nonzero(states == MIXED)),
+        },
+        "useful_nodes_in_covered_cells": int(np.count_nonzero(inside)),
+        "useful_share_in_covered_cells": inside.sum() / total if total else None,
     }

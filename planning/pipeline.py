@@ -15,6 +15,7 @@ from planning.cells import Grid, decompose, node_counts
 from planning.components import join, select, subgraph
 from planning.freepaths import free_paths
 from planning.graph import ConnectivityGraph, build_graph
+from planning.mixed import MIXED_MODES, extend
 from planning.patterns import PATTERNS
 from planning.routes import PLANNERS, Number
 from planning.routes.shortest import shortest_backtracks
@@ -40,6 +41,7 @@ class PlanOptions:
     planner_params: tuple[tuple[str, float], ...] = ()
     min_pocket: float = 0.0  # m^2: smaller components of empty cells are left out
     backtrack: str = "parent"  # the paper's chain of parents; "shortest": shortest paths in G
+    mixed: str = "skip"  # the paper's; "cover": a clipped local trajectory in mixed cells too
 
 
 @dataclass(frozen=True)
@@ -75,6 +77,10 @@ def _check(options: PlanOptions, source: str) -> dict[str, Number]:
     if options.backtrack not in BACKTRACKS:
         raise InputError(
             f"{source}: unknown backtrack {options.backtrack!r} (one of {', '.join(BACKTRACKS)})"
+        )
+    if options.mixed not in MIXED_MODES:
+        raise InputError(
+            f"{source}: unknown mixed-cell mode {options.mixed!r} (one of {', '.join(MIXED_MODES)})"
         )
     if not options.resolution > 0:
         raise InputError(f"{source}: resolution {options.resolution} m must be > 0")
@@ -131,6 +137,9 @@ def plan(
     planned, walk, trajectory, components, start_rule = _plan_components(
         workspace, options, params, graph, source, timing
     )
+    t0 = time.perf_counter()
+    trajectory, mixed = extend(options.mixed, workspace, grid, trajectory, options.resolution)
+    timing["mixed"] = time.perf_counter() - t0
     report = {
         "source": source,
         "cell_size_m": grid.cell_size,
@@ -144,6 +153,8 @@ def plan(
         "tolerance_m": options.tolerance,
         "cells": grid.counts(),
         "nodes": node_counts(workspace, grid),
+        "mixed": mixed,
+        "coverage": metrics.coverage_report(workspace, grid, trajectory),
         "components": components,
         "global": metrics.global_report(planned, walk),
         "complete": metrics.complete_report(planned, walk, trajectory, options.resolution),

@@ -247,6 +247,18 @@ def _duration(seconds: float) -> str:
     return f"{minutes // 60} h {minutes % 60:02d} min"
 
 
+def _coverage_line(coverage: dict, mixed: dict) -> str:
+    """Cells that got a local trajectory, and the share of useful nodes in them."""
+    c, share = coverage["cells"], coverage["useful_share_in_covered_cells"]
+    small = mixed.get("skipped_too_small")
+    return (
+        f"covered cells: {c['empty']} empty + {c['mixed']} mixed (--mixed {mixed['mode']}"
+        + (f"; {small} too small" if small else "")
+        + f"), {coverage['useful_nodes_in_covered_cells']} useful nodes in them"
+        + (f" ({100 * share:.1f} %)" if share is not None else "")
+    )
+
+
 def summary(report: PlanReport) -> str:
     """The few lines `plan` prints without --json."""
     p, m = report.planning, report.mission
@@ -260,6 +272,7 @@ def summary(report: PlanReport) -> str:
         f"{_duration(m.time_s)} at {m.speed_m_s:g} m/s; "
         f"beacon {m.beacon.mode}: {m.beacon.count} broadcasts",
     ]
+    lines.append(_coverage_line(p.data["coverage"], p.data["mixed"]))
     lines.append(_clearance_line(m.clearance))
     if m.fence.polygons:
         f = m.fence

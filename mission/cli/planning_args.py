@@ -11,6 +11,7 @@ from geo.frame import LocalFrame
 from geo.scene import Scene, load_scene
 from mission.cli.common import add_obstacles_argument, non_negative, positive
 from mission.plan import DEFAULT_CLEARANCE_M, MissionOptions
+from planning.mixed import MIXED_MODES
 from planning.patterns import PATTERNS, Pattern
 from planning.pipeline import BACKTRACKS, PlanOptions
 from planning.routes import PLANNERS, Planner
@@ -63,6 +64,14 @@ def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = F
         help="how a backtrack flies to the next new cell: parent (the paper's chain of parents"
         + (", default)" if several else ")")
         + " or shortest (a shortest path in the connectivity graph"
+        + (")" if several else ", default)"),
+    )
+    parser.add_argument(
+        "--mixed",
+        choices=MIXED_MODES,
+        default="skip" if several else MISSION_DEFAULTS.planning.mixed,
+        help="mixed cells: skip (the paper's" + (", default)" if several else ")") + " or cover "
+        "(SCAN lanes clipped to each mixed cell's free part, joined through C_free"
         + (")" if several else ", default)"),
     )
     parser.add_argument(
@@ -182,6 +191,7 @@ def plan_options(args: argparse.Namespace) -> PlanOptions:
         planner_params=params,
         min_pocket=args.min_pocket,
         backtrack=args.backtrack,
+        mixed=args.mixed,
     )
 
 
