@@ -17,6 +17,8 @@ Mumbai rows (mumbai_rows, each cell size in its own process): the OpenStreetMap 
 ratio is what the fence per sortie costs), sorties, the largest sortie fence against ArduPilot's
 storage, and the coverage of the reachable free area (share of C_free within r/2 of the legs flown
 with the trigger on, read back from the written files).
+Mixed rows (`--mixed` prints only these): `--mixed cover` against skip on the paper's scenario
+at 50 / 25 / 20 / 10 m, clearance 3 m: seconds, length and the useful nodes in covered cells.
 Goals on this machine: large decompose + graph + greedy < 10 s total and < 1.5 GB peak; the ant
 colony on the paper scenario at 20 m < 5 s; best < 3 s at each paper cell size; huge: decompose +
 graph + best < 60 s, < 2 GB peak, best within 5 % of (n - 1) l. Baseline, measured in the same run on the same graph:
@@ -217,15 +219,56 @@ def print_local_pattern_rows(rows: list[dict]) -> None:
         )
 
 
+def mixed_rows(r: float = 5.0) -> list[dict]:
+    """`--mixed cover` against `--mixed skip` (the baseline, same run, same scene) on the paper's
+    scenario at plan's 3 m clearance: planning seconds, complete length, and the share of the
+    useful nodes in covered cells."""
+    from planning.pipeline import PlanOptions, plan
+
+    scene = load_scene(ROOT / "examples" / "paper_fig2.geojson")
+    ws = Workspace.from_scene(scene, scene.frame(), 3.0)
+    rows = []
+    for cell_size in (50.0, 25.0, 20.0, 10.0):
+        row: dict = {"cell_size": cell_size}
+        for mode in ("skip", "cover"):
+            options = PlanOptions(cell_size=cell_size, planner="greedy", resolution=r, mixed=mode)
+            t = time.perf_counter()
+            res = plan(ws, options)
+            row[mode] = {
+                "seconds": time.perf_counter() - t,
+                "length_m": res.trajectory.length,
+                "share": res.report["coverage"]["useful_share_in_covered_cells"],
+                "mixed": res.report["coverage"]["cells"]["mixed"],
+            }
+        rows.append(row)
+    return rows
+
+
+def print_mixed_rows(rows: list[dict]) -> None:
+    print("mixed cells (paper scenario, greedy, clearance 3 m; cover against skip, same run):")
+    for row in rows:
+        s, c = row["skip"], row["cover"]
+        print(
+            f"  {row['cell_size']:4g} m  cover {c['seconds']:6.2f} s = {c['seconds'] / s['seconds']:4.2f}"
+            f" x skip, length {c['length_m'] / s['length_m']:.2f} x, {c['mixed']} mixed cells"
+            f" covered, useful nodes in covered cells {100 * c['share']:.1f} %"
+            f" (skip {100 * s['share']:.1f} %)"
+        )
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--case", choices=("paper", "large", "huge"), help="run one case here and print JSON"
     )
+    parser.add_argument("--mixed", action="store_true", help="print only the mixed-cell rows")
     parser.add_argument("--mumbai", nargs=2, metavar=("CELL", "FENCE"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.case:
         print(json.dumps(run_case(args.case)))
+        return 0
+    if args.mixed:
+        print_mixed_rows(mixed_rows())
         return 0
     if args.mumbai:
         print(json.dumps(run_mumbai(float(args.mumbai[0]), args.mumbai[1] == "fence")))
@@ -273,6 +316,7 @@ def main() -> int:
         label = f"{case}: peak RSS"
         print(f"  {label:<36} {peak:8.0f} MB goal {goal:g} MB  ratio {peak / goal:.2f}")
     print_local_pattern_rows(local_pattern_rows())
+    print_mixed_rows(mixed_rows())
     mumbai_rows()
     return 0
 

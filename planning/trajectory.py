@@ -24,8 +24,11 @@ class Trajectory:
     points:    (N, 2) float, local metres (x east, y north), in flying order.
     broadcast: (N-1,) bool, leg i (points[i] -> points[i+1]) belongs to a local trajectory, so
                the beacon broadcasts on it; transit and backtrack legs are False.
-    cells:     (N,) int, the cell id each point lies in (the cell being covered or passed).
-    spans:     (K, 3) int, one row per empty cell in the order it is covered:
+    cells:     (N,) int, the empty cell each point is served from: the cell it lies in (being
+               covered or passed), or for the points of a join or of a mixed cell's excursion
+               (planning.mixed) the empty cell they leave from, where the ways home start.
+    spans:     (K, 3) int, one row per covered cell in the order it is covered (the empty cells,
+               and with `--mixed cover` the mixed cells too):
                (cell id, index of the first point of its local trajectory, index of its last).
     """
 

@@ -192,8 +192,12 @@ def fence_polygons(fence: Fence, frame: LocalFrame) -> tuple[FencePolygon, ...]:
 # from a sortie's path to its own fence (at most 2/3 of the clearance, see sortie_fence).
 FENCE_MARGIN_M = 2.0  # ArduPilot FENCE_MARGIN default (libraries/AC_Fence/AC_Fence.h)
 _ARC_SEGS = 2  # segments per quarter circle of the buffers a sortie fence starts from
-# A buffer's chords come closer than its distance; by this factor more they keep the distance.
-_CHORD = 1.0 / math.cos(math.pi / (4 * _ARC_SEGS))
+# The path's margin, which the fence must keep off, is a finer buffer: its chords come closer than
+# its distance, and GEOS rounds a turn's arc to the nearest whole number of segments (a 66 degree
+# turn gets one chord at quad_segs 2: 19 % closer), so a chord spans up to 3/4 of a quarter circle
+# / quad_segs; by this factor more they keep the distance.
+_KEEP_SEGS = 8
+_CHORD = 1.0 / math.cos(0.75 * math.pi / (2 * _KEEP_SEGS))
 
 
 def _ccw_ring(polygon: Polygon) -> np.ndarray:
@@ -268,7 +272,7 @@ def sortie_fence(
     if margin <= 0 or len(path) < 2:
         return None
     line = shapely.linestrings(path)
-    keep = shapely.buffer(line, margin * _CHORD, quad_segs=_ARC_SEGS)  # the margin, chords too
+    keep = shapely.buffer(line, margin * _CHORD, quad_segs=_KEEP_SEGS)  # the margin, chords too
     outline = _largest(shapely.buffer(line, (margin + clearance) / 2, quad_segs=_ARC_SEGS))
     inclusion = Polygon(simplify_between(_ccw_ring(outline), keep, room))
     holes = np.array([Polygon(r) for r in outline.interiors], dtype=object)
