@@ -19,7 +19,7 @@ exact. A free part in a component of C_free the planned trajectory never enters 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -30,16 +30,23 @@ from planning.components import concatenate
 from planning.freepaths import FreePaths
 from planning.patterns.lanes import offsets
 from planning.trajectory import Trajectory
+from planning.transits import segments_between
 from planning.workspace import Workspace
 
 MIXED_MODES = ("skip", "cover")  # the paper's; a clipped local trajectory in every mixed cell
-# The free part is shrunk by this much before the lanes are clipped: 5 cm is far below any
-# resolution, far above round-off, so lane ends never lie on C_free's boundary.
-INSET_M = 0.05
+# The free part is shrunk by this much before the lanes are clipped, and the ways between lane
+# pieces keep as far inside C_free where they can: a multicopter turns within its acceptance
+# radius of a waypoint (WPNAV_RADIUS, mission.fly.dynamics.VehicleParams), and one that comes off a
+# short leg too fast to brake swings that far out of the turn; a lane end on C_free's boundary
+# would swing it into the clearance.
+INSET_M = 2.0
 # A free part holds the beacon when one clipped lane piece is at least this long: a shorter
 # piece is a sliver the vehicle would not fly as a lane (a waypoint pair closer than its
 # acceptance radius).
 MIN_LANE_M = 1.0
+# Points of an excursion are served from (their ways home end at) one of this many nearest empty
+# cells whose centre sees them.
+SERVING = 8
 # A way around an obstacle is first searched within this many cell sizes of its two ends.
 WINDOW = 1.0
 
@@ -54,12 +61,11 @@ class Lanes:
     too_small: int  # mixed cells whose free part holds no lane piece of MIN_LANE_M
 
 
-def free_parts(ws: Workspace, grid: Grid, ids: np.ndarray) -> np.ndarray:
-    """The cells' boxes within C_free: the planning area minus the grown obstacles that an
-    STRtree finds on each box, one obstacle rank at a time (never a cell against all of C_free)."""
-    boxes = grid.boxes(ids)
+def free_parts(ws: Workspace, boxes: np.ndarray) -> np.ndarray:
+    """The boxes within C_free: the planning area minus the grown obstacles that an STRtree
+    finds on each box, one obstacle rank at a time (never a cell against all of C_free)."""
     parts = shapely.intersection(boxes, ws.planning_area)
-    if len(ws.grown) == 0 or len(ids) == 0:
+    if len(ws.grown) == 0 or len(boxes) == 0:
         return parts
     c, o = shapely.STRtree(ws.grown).query(boxes, predicate="intersects")
     order = np.lexsort((o, c))
@@ -99,7 +105,10 @@ def _clip(parts: np.ndarray, owner: np.ndarray, lines: np.ndarray) -> tuple[np.n
 def mixed_lanes(ws: Workspace, grid: Grid, r: float) -> Lanes:
     """The lane pieces of every mixed cell, lanes along whichever axis cuts fewer pieces."""
     ids = grid.ids_with(MIXED)
-    parts = shapely.buffer(free_parts(ws, grid, ids), -INSET_M, join_style="mitre")
+    b = grid.bounds(ids)
+    around = shapely.box(b[:, 0] - INSET_M, b[:, 1] - INSET_M, b[:, 2] + INSET_M, b[:, 3] + INSET_M)
+    inner = shapely.buffer(free_parts(ws, around), -INSET_M, join_style="mitre")
+    parts = shapely.intersection(inner, grid.boxes(ids))  # INSET_M off C_free's boundary only
     nonempty = np.flatnonzero(~shapely.is_empty(parts))
     bounds = grid.bounds(ids[nonempty])
     got, count = [], []
@@ -137,18 +146,28 @@ class _Way:
 
     def __init__(self, ws: Workspace, paths: FreePaths, cell_size: float) -> None:
         self.free, self.paths, self.margin = ws.free, paths, WINDOW * cell_size
+        self.inner = shapely.buffer(ws.free, -INSET_M, join_style="mitre")
+        shapely.prepare(self.inner)
 
     def between(self, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
         """The inner points of a way a .. b ((0, 2) when straight), None if there is none."""
         if np.array_equal(a, b) or shapely.covers(self.free, shapely.linestrings([a, b])):
             return np.zeros((0, 2))
-        lo, hi = np.minimum(a, b) - self.margin, np.maximum(a, b) + self.margin
-        near = shapely.intersection(self.free, shapely.box(*lo, *hi))
-        parts = shapely.get_parts(near)
-        mine = parts[shapely.dwithin(parts, shapely.points(a), 1e-6)]
-        way = FreePaths(mine[0]).path(a, b) if len(mine) else None
-        way = self.paths.path(a, b) if way is None else way
+        ends = shapely.points([a, b])
+        spaces = [self.inner] if shapely.covers(self.inner, ends).all() else []
+        for space in [*spaces, self.free]:
+            way = self._near(space, a, b)
+            if way is not None:
+                return way[1:-1]
+        way = self.paths.path(a, b)
         return None if way is None else way[1:-1]
+
+    def _near(self, space: shapely.Geometry, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+        """The shortest way a .. b through the part of `space` within the window around them."""
+        lo, hi = np.minimum(a, b) - self.margin, np.maximum(a, b) + self.margin
+        parts = shapely.get_parts(shapely.intersection(space, shapely.box(*lo, *hi)))
+        mine = parts[shapely.dwithin(parts, shapely.points(a), 1e-6)]
+        return FreePaths(mine[0]).path(a, b) if len(mine) else None
 
 
 def _cell_pattern(pieces: np.ndarray, here: np.ndarray, way: _Way) -> np.ndarray | None:
@@ -274,9 +293,33 @@ def cover(ws: Workspace, grid: Grid, traj: Trajectory, r: float, paths: FreePath
     if cut < len(traj.points):
         out.append(_slice(traj, cut, len(traj.points) - 1))
     covered = concatenate(out)
+    covered = replace(covered, cells=_served_from(ws, grid, covered, traj.spans[:, 0]))
     return Covered(
         covered, np.array(done, np.int64), lanes.mixed, lanes.too_small, len(unreached_cells) + lost
     )
+
+
+def _served_from(ws: Workspace, grid: Grid, traj: Trajectory, empty: np.ndarray) -> np.ndarray:
+    """The cells each point is served from, each point that its cell's centre does not see in
+    C_free moved to one of the SERVING nearest empty cells (`empty`, planned) whose centre does:
+    a way home then ends with a straight leg, not a search of all of C_free per point."""
+    from scipy.spatial import cKDTree  # here, not at import: scipy costs start-up
+
+    cells = traj.cells.copy()
+    blind = np.flatnonzero(
+        ~shapely.covers(ws.free, segments_between(grid.centres(cells), traj.points))
+    )
+    if not len(blind):
+        return cells
+    centres = grid.centres(empty)
+    k = min(SERVING, len(empty))
+    near = cKDTree(centres).query(traj.points[blind], k=k)[1].reshape(len(blind), k)
+    for j in range(k):
+        lines = segments_between(centres[near[:, j]], traj.points[blind])
+        seen = shapely.covers(ws.free, lines)
+        cells[blind[seen]] = empty[near[seen, j]]
+        blind, near = blind[~seen], near[~seen]
+    return cells
 
 
 def extend(

@@ -82,7 +82,8 @@ def test_cover_puts_97_percent_of_the_useful_nodes_in_covered_cells(paper, cell)
     covered = np.unique(res.trajectory.spans[:, 0])
     share = _useful_share_in(paper, res, covered)
     assert share >= 0.97, share
-    assert len(mixed) >= 0.9 * res.report["cells"]["mixed"]
+    # most mixed cells: a free part narrower than 2 INSET_M (planning.mixed) holds no lane
+    assert len(mixed) >= 0.8 * res.report["cells"]["mixed"]
     before = _useful_share_in(paper, res, res.grid.ids_with(EMPTY))
     assert share > before  # the paper's "in an empty cell" is lower
     reported = res.report["coverage"]
