@@ -293,10 +293,12 @@ def test_the_estimate_counts_the_grid_and_bounds_the_trajectory(cell: float, r: 
 
 def test_altitude_above_the_ceiling_plans_with_allow_high(capsys, tmp_path: Path) -> None:
     out = tmp_path / "high.plan"
-    assert main(["plan", str(BASE_SCENE), "-o", str(out), "--altitude", "150", "--allow-high"]) == 0
-    capsys.readouterr()
-    items = json.loads(out.read_text())["mission"]["items"]
-    assert max(it["params"][6] for it in items if it["frame"] == 3) == 150
+    argv = ["plan", str(BASE_SCENE), "-o", str(out), "--altitude", "150", "--allow-high", "--json"]
+    assert main(argv) == 0
+    sorties = json.loads(capsys.readouterr().out)["mission"]["sorties"]  # one or several files
+    for f in (Path(s["files"][0]) for s in sorties):
+        items = json.loads(f.read_text())["mission"]["items"]
+        assert max(it["params"][6] for it in items if it["frame"] == 3) == 150
 
 
 @pytest.mark.parametrize(
