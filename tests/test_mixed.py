@@ -122,17 +122,18 @@ def test_an_unknown_mode_is_refused_by_name(paper):
         plan(paper, PlanOptions(cell_size=50.0, mixed="all"))
 
 
-def test_plan_covers_and_compare_skips_by_default(tmp_path, capsys):
-    assert main(["plan", str(EXAMPLE), "--cell-size", "50", "-o", str(tmp_path / "p.plan"),
-                 "--json"]) == 0  # fmt: skip
+def test_plan_and_compare_take_mixed(tmp_path, capsys):
+    argv = ["plan", str(EXAMPLE), "--cell-size", "50", "-o", str(tmp_path / "p.plan"), "--json"]
+    assert main([*argv, "--mixed", "cover"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["mixed"]["mode"] == "cover" and report["coverage"]["cells"]["mixed"] > 0
-    argv = ["compare", str(EXAMPLE), "--cell-size", "50", "--planner", "dfs", "--json"]
+    c = report["mission"]["clearance"]
+    assert min(c["min_to_obstacles_m"], c["min_to_fence_m"]) >= c["required_m"] - 1e-6
     assert main(argv) == 0
-    rows = json.loads(capsys.readouterr().out)
-    rows = rows if isinstance(rows, list) else rows["plans"]
-    assert all(r["mixed"] == {"mode": "skip"} for r in rows)
-    assert main([*argv, "--mixed", "cover"]) == 0
-    rows = json.loads(capsys.readouterr().out)
-    rows = rows if isinstance(rows, list) else rows["plans"]
-    assert all(r["mixed"]["mode"] == "cover" for r in rows)
+    assert json.loads(capsys.readouterr().out)["mixed"] == {"mode": "skip"}  # the paper's
+    argv = ["compare", str(EXAMPLE), "--cell-size", "50", "--planner", "dfs", "--json"]
+    for extra, mode in (([], "skip"), (["--mixed", "cover"], "cover")):
+        assert main([*argv, *extra]) == 0
+        rows = json.loads(capsys.readouterr().out)
+        rows = rows if isinstance(rows, list) else rows["plans"]
+        assert all(r["mixed"]["mode"] == mode for r in rows)

@@ -76,7 +76,7 @@ def test_json_reports_one_per_cell_size_and_planner(capsys, paper_scene_path):
             "gap_to_bound_pct",
         }
         assert set(r["complete"]) >= {"length_m", "paper_length_m", "paper_lower_bound_m"}
-        assert set(r["timing_s"]) == {"decompose", "graph", "plan", "complete"}
+        assert set(r["timing_s"]) == {"decompose", "graph", "plan", "complete", "mixed"}
         assert r["grid"]["ncols"] * r["cell_size_m"] == pytest.approx(500, abs=r["cell_size_m"])
         assert len(r["global"]["walk"]) == r["global"]["moves"] + 1
         assert len(set(r["global"]["walk"])) == r["cells"]["empty"]

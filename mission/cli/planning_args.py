@@ -69,10 +69,9 @@ def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = F
     parser.add_argument(
         "--mixed",
         choices=MIXED_MODES,
-        default="skip" if several else MISSION_DEFAULTS.planning.mixed,
-        help="mixed cells: skip (the paper's" + (", default)" if several else ")") + " or cover "
-        "(SCAN lanes clipped to each mixed cell's free part, joined through C_free"
-        + (")" if several else ", default)"),
+        default=DEFAULTS.mixed,
+        help=f"mixed cells (default {DEFAULTS.mixed}, the paper's): skip, or cover (SCAN lanes "
+        "clipped to each mixed cell's free part, joined through C_free)",
     )
     parser.add_argument(
         "--local",
