@@ -96,7 +96,8 @@ PLACEMENTS = ("trajectory", "localize")
 class MissionOptions:
     """Everything a user chooses; each field's defaults are those of `mission-gen plan`."""
 
-    # backtracks fly shortest paths (the paper's planners as written: PlanOptions' "parent")
+    # backtracks fly shortest paths (the paper's planners as written: PlanOptions' "parent");
+    # mixed cells stay skipped until the flown audits pass with "cover" (planning.mixed)
     planning: PlanOptions = field(default_factory=lambda: PlanOptions(backtrack="shortest"))
     flight: FlightSettings = field(default_factory=FlightSettings)
     beacon: BeaconSettings = field(default_factory=BeaconSettings)  # every: None = resolution
