@@ -102,6 +102,28 @@ def _interior_hits(cells: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
     return hit
 
 
+def _free_areas(cells: np.ndarray, ws: Workspace) -> np.ndarray:
+    """Area of each cell's intersection with C_free, from the obstacles that touch the cell only.
+
+    Why: intersecting a cell with the whole of C_free costs the vertices of every obstacle in the
+    area, which grow with it (quadratic at 10^6 cells). The connected parts of the obstacle union
+    are disjoint, so the covered area of a cell is the sum of its overlaps with the parts an
+    STRtree finds for it; free area = (cell within the planning area) - covered area.
+    """
+    area = ws.planning_area
+    shapely.prepare(area)
+    clipped = cells.copy()
+    out = ~shapely.covers(area, cells)
+    clipped[out] = shapely.intersection(cells[out], area)
+    free = shapely.area(clipped)
+    parts = shapely.get_parts(ws.obstacle_union)
+    if len(parts) == 0:
+        return free
+    c, o = shapely.STRtree(parts).query(clipped, predicate="intersects")
+    covered = shapely.area(shapely.intersection(clipped[c], parts[o]))
+    return free - np.bincount(c, weights=covered, minlength=len(cells))
+
+
 def _open_corners(grid: Grid, ws: Workspace, gap: float) -> np.ndarray:
     """Which corners shared by two diagonal empty cells lie in C_free, more than `gap` from its
     boundary (the others are all left open: no move passes through them)."""
@@ -161,7 +183,7 @@ def decompose(ws: Workspace, cell_size: float, tolerance: float = 0.01) -> Grid:
     rest = np.flatnonzero(in_c & ~empty)
     if len(rest):
         # Full = the cell's intersection with C_free has no area.
-        free_area = shapely.area(shapely.intersection(cells[rest], ws.free))
+        free_area = _free_areas(cells[rest], ws)
         states[rest] = np.where(free_area <= AREA_EPS, FULL, MIXED)
     grid = Grid(grid.origin, grid.cell_size, ncols, nrows, states)
     corners = _open_corners(grid, ws, corner_gap)

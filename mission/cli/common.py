@@ -55,7 +55,10 @@ def dumps(report: Any) -> str:
 
 
 def emit_report(report: Any, as_json: bool, report_file: str | None = None) -> None:
-    """Print the machine-readable report on stdout (--json) and/or into a file (--report)."""
+    """Print the machine-readable report on stdout (--json) and/or into a file (--report); a
+    report nobody asked for is not serialized (it is a good part of a big plan's time)."""
+    if not (as_json or report_file):
+        return
     text = dumps(report)
     if report_file:
         atomic_write(report_file, text + "\n")
