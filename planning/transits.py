@@ -30,6 +30,8 @@ _ENTRY_CANDIDATES = 16  # nearest empty cells an outside home tries to reach
 # over 3 minutes each way on it, a fifth of a 30-minute battery before any cell is covered, and a
 # home farther out is almost surely a wrong file (another site, or lat/lon swapped).
 MAX_HOME_DISTANCE_M = 1000.0
+# String pulling tests every later point within this many, and points at doubling steps beyond.
+TAUT_WINDOW = 64
 
 
 def segments(start: np.ndarray, ends: np.ndarray) -> np.ndarray:
@@ -132,6 +134,7 @@ class Transits:
         )
         self.dist = dist + length(way_in)
         self.hops = self._hops(dist)
+        self._ways: dict[tuple[int, float, float], np.ndarray] = {}
 
     def _bridges(self) -> dict[tuple[int, int], np.ndarray]:
         """A shortest C_free path from home's cell to the nearest cell of each other component."""
@@ -148,15 +151,21 @@ class Transits:
         return {(self.home_v, r): w for r, w in zip(reps, ways)}
 
     def _hops(self, dist: np.ndarray) -> np.ndarray:
-        """Number of waypoints on the way home from each vertex (-1: unreachable)."""
-        hops = np.full(self.graph.n, -1, dtype=np.int64)
-        hops[self.home_v] = 1
-        for v in np.argsort(dist, kind="stable"):
-            p = self.pred[v]
-            if p >= 0 and np.isfinite(dist[v]):
-                bridge = self.bridges.get((p, v), self.bridges.get((v, p), np.zeros((2, 2))))
-                hops[v] = hops[p] + 1 + len(bridge) - 2
-        return hops
+        """Number of waypoints on the way home from each vertex (-1: unreachable): each vertex's
+        depth in the shortest-path tree, a bridge counting its inner points, by pointer doubling
+        (log n numpy passes instead of a Python step per vertex)."""
+        n = self.graph.n
+        reached = np.isfinite(dist)
+        up = np.where(reached & (self.pred >= 0), self.pred, np.arange(n))
+        step = (up != np.arange(n)).astype(np.int64)
+        for (a, b), bridge in self.bridges.items():
+            for u, p in ((a, b), (b, a)):
+                if up[u] == p:
+                    step[u] += len(bridge) - 2
+        hops = step  # hops[v]: steps from v up to up[v]; roots (home, unreached) have 0
+        while not np.array_equal(up[up], up):
+            hops, up = hops + hops[up], up[up]
+        return np.where(reached, hops + 1, -1)
 
     def _vertices(self, cells: np.ndarray) -> np.ndarray:
         v = self.graph.vertex_of(cells)
@@ -188,7 +197,14 @@ class Transits:
         return self.dist[v] + extra[0], self.hops[v] + extra[1] + len(self.entry)
 
     def path_from_home(self, xy: np.ndarray, cell: int) -> np.ndarray:
-        """Polyline home -> xy, obstacle-free, pulled taut."""
+        """Polyline home -> xy, obstacle-free, pulled taut; kept, as the split and the sorties
+        ask for the same ways (read-only: do not modify the returned array)."""
+        key = (int(cell), float(xy[0]), float(xy[1]))
+        if key not in self._ways:
+            self._ways[key] = self._path_from_home(np.asarray(xy, dtype=float), int(cell))
+        return self._ways[key]
+
+    def _path_from_home(self, xy: np.ndarray, cell: int) -> np.ndarray:
         v = int(self._vertices(np.array([cell]))[0])
         chain = [v]
         while chain[-1] != self.home_v:
@@ -206,12 +222,19 @@ class Transits:
 
     def _taut(self, pts: np.ndarray, first: int) -> np.ndarray:
         """String pulling: from each kept point, jump to the farthest later point seen in C_free.
-        The first `first` legs (an outside home's way in) stay as they are."""
+        The first `first` legs (an outside home's way in) stay as they are. Later points are
+        tried all within TAUT_WINDOW and at doubling steps beyond it, so a way across a large
+        area costs about TAUT_WINDOW + log(points) segment tests per kept point, not all points."""
         out = [pts[i] for i in range(first + 1)]
         i = first
         while i < len(pts) - 1:
-            seen = np.flatnonzero(shapely.covers(self.free, segments(pts[i], pts[i + 1 :])))
-            i = i + 1 + (int(seen[-1]) if len(seen) else 0)
+            rest = len(pts) - 1 - i
+            ahead = np.arange(1, min(rest, TAUT_WINDOW) + 1)
+            if rest > TAUT_WINDOW:
+                far = TAUT_WINDOW * 2 ** np.arange(1, int(np.log2(rest / TAUT_WINDOW)) + 1)
+                ahead = np.r_[ahead, far[far < rest], rest]
+            seen = np.flatnonzero(shapely.covers(self.free, segments(pts[i], pts[i + ahead])))
+            i = i + (int(ahead[seen[-1]]) if len(seen) else 1)
             out.append(pts[i])
         pts = np.array(out)
         keep = np.r_[True, np.any(np.diff(pts, axis=0) != 0, axis=1)]

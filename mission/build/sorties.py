@@ -169,61 +169,51 @@ def split(
 
     fixed_items: items every sortie has (takeoff, speed, end, home on ArduPilot);
     broadcast_items: items a sortie adds if it broadcasts (trigger on / off).
+
+    Each sortie ends at the farthest route point from which it still gets home within the limits.
+    The forward figures of every candidate end are numpy arrays over at most max_items points
+    (every point costs an item); the way home is bounded first by the graph's bound and only
+    where that is over by the string-pulled way the sortie will fly (Transits.path_from_home),
+    which does not grow with the number of cells on the way: so any area size splits.
     """
-    flight, max_items, endurance_s = ctx.flight, ctx.max_items, ctx.limits.endurance_s
-    v, a = flight.speed, ctx.limits.acceleration
-    stops = stop_flags(route.points, holds)
-    legs = route.leg_lengths
+    f = _Forward(route, ctx, point_items, holds)
     out_len, out_hops = transits.bounds(route.cells, route.points)
-    m = len(route)
-    lands = flight.end in ("rtl", "land")
+    m, max_items, endurance_s = len(route), ctx.max_items, ctx.limits.endurance_s
     slices: list[Slice] = []
-    taut: dict[int, tuple[int, float]] = {}
 
-    def fits(items: int, time_s: float) -> bool:
-        return items <= max_items and time_s <= endurance_s
-
-    def home_time(length: float, hops: int) -> float:
-        """The way home: `hops` waypoints, each leg at most L/v + v/a + a corner hold."""
-        return length / v + (hops + 1) * (v / a + CORNER_HOLD_S)
-
-    def way_home(e: int) -> tuple[int, float]:
-        """Waypoints and length of the way home the sortie flies (string-pulled, so it does not
-        grow with the number of cells on the way, as the graph's bound does)."""
-        if e not in taut:
-            path = transits.path_from_home(route.points[e], int(route.cells[e]))
-            taut[e] = max(len(path) - 2, 0), _length(path)
-        return taut[e]
+    def fits(items: np.ndarray, time_s: np.ndarray) -> np.ndarray:
+        return (items <= max_items) & (time_s <= endurance_s)
 
     s = 0
     while s < m - 1:
         way_in = transits.path_from_home(route.points[s], int(route.cells[s]))
         # A resumed sortie re-flies point s, whose beacon the previous sortie already fired.
-        items = fixed_items + max(len(way_in) - 2, 0) + (int(point_items[0]) if s == 0 else 1)
-        done_time = path_time(way_in, corner_holds(way_in, transits.free), v, a)
-        done_time += holds[0] if s == 0 else CORNER_HOLD_S  # a resumed sortie may stop at s
-        open_len, broadcasts, best, why = 0.0, False, -1, ""
-        for e in range(s + 1, m):
-            open_len += legs[e - 1]
-            items += int(point_items[e])
-            broadcasts = broadcasts or bool(route.broadcast[e - 1])
-            route_time = done_time + float(_leg_time(open_len, v, a)) + float(holds[e])
-            total_items = items + (broadcast_items if broadcasts else 0)
-            if e == m - 1 and flight.end != "rtl":
-                total_time = route_time + vertical_time(flight.altitude, flight.end == "land")
-            else:
-                total_time = route_time + vertical_time(flight.altitude, lands)
-                hops, home_len = int(out_hops[e]), float(out_len[e])
-                if not fits(total_items + hops, total_time + home_time(home_len, hops)):
-                    hops, home_len = way_home(e)  # the graph's bound is over: the taut way home
-                total_items += hops
-                total_time += home_time(home_len, hops)
-            if not fits(total_items, total_time):
-                why = "items" if total_items > max_items else "flight time"
+        items0 = fixed_items + max(len(way_in) - 2, 0) + (int(point_items[0]) if s == 0 else 1)
+        time0 = path_time(way_in, corner_holds(way_in, transits.free), f.v, f.a)
+        time0 += holds[0] if s == 0 else CORNER_HOLD_S  # a resumed sortie may stop at s
+        e = np.arange(s + 1, min(m, s + 1 + max_items))
+        items, time_s = f.ahead(s, e, items0, time0, broadcast_items)
+        home = f.homes(e)  # the end needs a way home
+        bound_ok = fits(items + out_hops[e], time_s + f.home_time(out_len[e], out_hops[e]))
+        bound_ok |= ~home & fits(items, time_s)
+        ok_ahead = fits(items, time_s + np.where(home, f.home_time(0.0, 0), 0.0))
+        best, why = -1, _over(items[0], max_items)
+        k = int(np.flatnonzero(ok_ahead)[-1]) if ok_ahead.any() else -1
+        while k >= 0 and best < 0:  # ok_ahead only falls along e: try the farthest first
+            if bound_ok[k]:
+                best = int(e[k])
                 break
-            best = e
-            if stops[e]:
-                done_time, open_len = route_time, 0.0
+            way = transits.path_from_home(route.points[e[k]], int(route.cells[e[k]]))
+            hops, length = _hops_length(way)
+            need = items[k] + hops
+            if fits(need, time_s[k] + f.home_time(length, hops)):
+                best = int(e[k])
+                break
+            why = _over(need, max_items) if k == 0 else why
+            # Each point dropped saves an item; a bound that fits below is as good an end.
+            below = np.flatnonzero(bound_ok[:k])
+            k_next = k - max(1, int(need - max_items))
+            k = max(k_next, int(below[-1])) if len(below) else k_next
         if best < 0:
             raise InputError(
                 f"limits.max_items {max_items} / limits.endurance_min "
@@ -233,6 +223,68 @@ def split(
         slices.append(Slice(s, best, best == m - 1))
         s = best
     return slices
+
+
+def _over(items: float, max_items: int) -> str:
+    return "items" if items > max_items else "flight time"
+
+
+def _hops_length(path: np.ndarray) -> tuple[int, float]:
+    """Waypoints and length of a way home (its ends are home and the route point)."""
+    return max(len(path) - 2, 0), _length(path)
+
+
+class _Forward:
+    """A sortie's figures from its first route point s to each candidate end e, as arrays:
+    items so far, and flight time with a stop-to-stop speed profile (holds included)."""
+
+    def __init__(
+        self, route: Route, ctx: SortieContext, point_items: np.ndarray, holds: np.ndarray
+    ) -> None:
+        flight = ctx.flight
+        self.v, self.a, self.flight, self.holds = (
+            flight.speed,
+            ctx.limits.acceleration,
+            flight,
+            holds,
+        )
+        self.m = len(route)
+        self.cum = np.r_[0.0, np.cumsum(route.leg_lengths)]
+        self.items = np.cumsum(point_items)
+        self.broadcast = np.r_[0, np.cumsum(route.broadcast)]
+        self.stop_ids = np.flatnonzero(stop_flags(route.points, holds))
+        seg = _leg_time(np.diff(self.cum[self.stop_ids]), self.v, self.a)
+        self.stop_time = np.r_[0.0, np.cumsum(seg + holds[self.stop_ids[1:]])]
+        self.lands = flight.end in ("rtl", "land")
+
+    def homes(self, e: np.ndarray) -> np.ndarray:
+        """Which ends fly home (all but the last point when the mission ends otherwise)."""
+        return (e != self.m - 1) | (self.flight.end == "rtl")
+
+    def home_time(self, length: np.ndarray | float, hops: np.ndarray | int) -> np.ndarray:
+        """The way home: `hops` waypoints, each leg at most L/v + v/a + a corner hold."""
+        return np.asarray(length) / self.v + (np.asarray(hops) + 1) * (
+            self.v / self.a + CORNER_HOLD_S
+        )
+
+    def ahead(
+        self, s: int, e: np.ndarray, items0: int, time0: float, broadcast_items: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Items and time of the sortie s..e for each e, without the way home."""
+        ids, cum, v, a = self.stop_ids, self.cum, self.v, self.a
+        first = int(ids[np.searchsorted(ids, s, side="right")])  # the first stop after s
+        k = np.searchsorted(ids, e, side="left") - 1  # the last stop before e
+        q = np.where(ids[k] > s, ids[k], s)
+        to_first = float(_leg_time(cum[first] - cum[s], v, a)) + self.holds[first]
+        kf = np.searchsorted(ids, first)
+        done = np.where(q > s, to_first + self.stop_time[k] - self.stop_time[kf], 0.0)
+        time_s = time0 + done + _leg_time(cum[e] - cum[q], v, a) + self.holds[e]
+        lands = np.where(self.homes(e), self.lands, self.flight.end == "land")
+        alt = self.flight.altitude
+        time_s = time_s + np.where(lands, vertical_time(alt, True), vertical_time(alt, False))
+        items = items0 + self.items[e] - self.items[s]
+        items = items + broadcast_items * (self.broadcast[e] - self.broadcast[s] > 0)
+        return items, time_s
 
 
 # --- sorties as missions ---------------------------------------------------------------------

@@ -21,6 +21,9 @@ from mission.model import FencePolygon, Mission, MissionItem
 
 GROUND_STATION = "mission-gen"
 _FIRMWARE_BY_AUTOPILOT = {fw.mav_autopilot: name for name, fw in FIRMWARES.items()}
+# Compact characters above which a .plan is written compact: about 550 items, 300 kB indented;
+# a plan of a large area is hundreds of such sorties, and compact is a third of the size.
+COMPACT_ABOVE = 100_000
 MAX_SPEED_M_S = 100.0  # no multirotor or small plane cruises faster; 1e308 overflows the vehicle
 # QGroundControl's AltMode (QGroundControlQmlGlobal.h) of each frame with an altitude:
 # Mixed 0 (globalPlanAltitudeMode only), Relative 1, Absolute 2, TerrainFrame 4.
@@ -94,9 +97,17 @@ def plan_document(mission: Mission) -> dict[str, Any]:
 
 
 def dumps_plan(mission: Mission) -> str:
-    """The .plan text; allow_nan=False guarantees no NaN / Infinity token ever reaches a file."""
+    """The .plan text; allow_nan=False guarantees no NaN / Infinity token ever reaches a file.
+
+    Indented as QGroundControl saves it up to COMPACT_ABOVE characters, compact above: Python
+    indents only with its pure-Python encoder, a good part of a big plan's time, and QGC and
+    MAVSDK parse either (any JSON whitespace)."""
+    doc = plan_document(mission)
     try:
-        return json.dumps(plan_document(mission), indent=4, allow_nan=False) + "\n"
+        text = json.dumps(doc, separators=(",", ":"), allow_nan=False)
+        if len(text) <= COMPACT_ABOVE:
+            text = json.dumps(doc, indent=4, allow_nan=False)
+        return text + "\n"
     except ValueError:
         where = mission.source or "mission"
         raise InputError(f"{where}: a value is infinite; cannot write a .plan") from None
