@@ -132,24 +132,33 @@ def trigger_distance(distance: float, now: bool = False) -> MissionItem:
 def trigger_positions(points: np.ndarray, every: float) -> np.ndarray:
     """Where DO_SET_CAM_TRIGG_DIST fires along a polyline: at its start (p3 = 1), then wherever
     the vehicle gets `every` metres (straight line, as ArduPilot and PX4 measure it) from the
-    previous trigger."""
-    points = np.asarray(points, dtype=float)
-    last = points[0]
-    fired = [last]
-    for a, b in zip(points[:-1], points[1:]):
-        d = b - a
-        dd = float(d @ d)
-        while dd > 0:
-            # Exit point of the circle of radius `every` around the last trigger: larger root in t.
-            w = a - last
-            half_b, c = float(d @ w), float(w @ w) - every * every
-            t = (-half_b + math.sqrt(max(half_b * half_b - dd * c, 0.0))) / dd
-            if t > 1.0:
-                break
-            last = a + t * d
-            fired.append(last)
-            a, d = last, b - last
-            dd = float(d @ d)
+    previous trigger. Each trigger depends on the one before, so this is a loop over the legs:
+    on Python floats (a numpy call per 2-vector costs more than its arithmetic), with the
+    triggers after the first on a leg placed at once (from a trigger on the leg, the next one
+    is `every` further along it)."""
+    pts = np.asarray(points, dtype=float)
+    lx, ly = float(pts[0, 0]), float(pts[0, 1])
+    fired = [(lx, ly)]
+    for (ax, ay), (bx, by) in zip(pts[:-1].tolist(), pts[1:].tolist()):
+        dx, dy = bx - ax, by - ay
+        dd = dx * dx + dy * dy
+        if dd <= 0:
+            continue
+        # Exit point of the circle of radius `every` around the last trigger: larger root in t.
+        wx, wy = ax - lx, ay - ly
+        half_b, c = dx * wx + dy * wy, wx * wx + wy * wy - every * every
+        t = (-half_b + math.sqrt(max(half_b * half_b - dd * c, 0.0))) / dd
+        if t > 1.0:
+            continue
+        lx, ly = ax + t * dx, ay + t * dy
+        fired.append((lx, ly))
+        ux, uy = bx - lx, by - ly
+        rest = math.hypot(ux, uy)
+        k = int(rest // every)
+        if k:
+            j = np.arange(1, k + 1) * (every / rest)
+            fired.extend(zip((lx + j * ux).tolist(), (ly + j * uy).tolist()))
+            lx, ly = fired[-1]
     return np.array(fired)
 
 
