@@ -17,7 +17,8 @@ Mumbai rows (mumbai_rows, each cell size in its own process): the OpenStreetMap 
 ratio is what the fence per sortie costs), sorties, the largest sortie fence against ArduPilot's
 storage, and the coverage of the reachable free area (share of C_free within r/2 of the legs flown
 with the trigger on, read back from the written files).
-Goals on this machine: large decompose + graph + greedy < 10 s total and < 1.5 GB peak; the ant
+Goals on this machine: large decompose + graph + greedy < 10 s total and < 1.5 GB peak, with best
+< 15 s; the ant
 colony on the paper scenario at 20 m < 5 s; best < 3 s at each paper cell size; huge: decompose +
 graph + best < 60 s, < 2 GB peak, best within 5 % of (n - 1) l. Baseline, measured in the same run on the same graph:
 scipy's compiled depth-first order (a lower bound for any traversal of the graph).
@@ -55,6 +56,7 @@ GOALS = {
     "paper: best (50 m)": 3.0,
     "paper: best (25 m)": 3.0,
     "paper: best (20 m)": 3.0,
+    "large: decompose+graph+best": 15.0,
     "huge: decompose+graph+best": 60.0,
 }
 MEMORY_GOAL_MB = {"large": 1536.0, "huge": 2048.0}
@@ -160,7 +162,7 @@ def run_case(case: str) -> dict:
     grid = timed("decompose", times, decompose, ws, cell_size)
     graph = timed("graph", times, build_graph, grid)
     baseline(graph, times)
-    backtracks, skipped = {}, {}
+    backtracks, skipped, over_lower = {}, {}, {}
     rows = best_rows(ws, times) if case == "paper" else {}
     for name, planner in PLANNERS.items():
         try:
@@ -169,6 +171,7 @@ def run_case(case: str) -> dict:
             skipped[name] = str(exc)
             continue
         backtracks[name] = len(walk) - graph.n
+        over_lower[name] = walk_length(graph, walk) / ((graph.n - 1) * cell_size)
         for local, pattern in PATTERNS.items():
             label = f"complete ({name}, {local})"
             timed(label, times, complete_trajectory, graph, walk, pattern, 5.0)
@@ -179,6 +182,7 @@ def run_case(case: str) -> dict:
         "vertices": graph.n,
         "counts": grid.counts(),
         "backtracks": backtracks,
+        "over_lower": over_lower,
         "skipped": skipped,
         "best": rows,
         "times_s": times,
@@ -251,6 +255,8 @@ def main() -> int:
             )
         if "best_over_lower" in r:
             print(f"  best: {r['best_over_lower']:.4f} x (n-1) l  goal {1 + BEST_GOAL:g}")
+        for name, ratio in r.get("over_lower", {}).items():
+            print(f"  {name:<36} {ratio:8.4f} x (n-1) l")
         for name, why in r["skipped"].items():
             print(f"  {name:<36} skipped: {why}")
         for label, seconds in t.items():
@@ -260,6 +266,7 @@ def main() -> int:
     huge = results["huge"]["times_s"]
     measured = {
         "large: decompose+graph+greedy": large["decompose"] + large["graph"] + large["greedy"],
+        "large: decompose+graph+best": large["decompose"] + large["graph"] + large["best"],
         "paper: aca": paper["aca"],
         **{f"paper: best ({s:g} m)": paper[f"best ({s:g} m)"] for s in (50.0, 25.0, 20.0)},
         "huge: decompose+graph+best": huge["decompose"] + huge["graph"] + huge["best"],
