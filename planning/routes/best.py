@@ -12,6 +12,8 @@ Above CLOSURE_MAX the closure does not fit (n^2 distances). The order is then bu
 a boustrophedon over the runs of consecutive empty cells of each row, depth first over the runs
 that touch each other, sweeping into the branch left behind before two branches merge again
 (the merge rule of the boustrophedon cell decomposition); moves between runs are shortest paths.
+Its pieces between jumps are then reordered and flipped by 2-opt on their ends (untangle); the
+shorter of the two flown walks is kept.
 
 DFS and greedy walks are candidates too: the result is never longer than either.
 """
@@ -24,13 +26,14 @@ import numpy as np
 
 from planning.graph import ConnectivityGraph
 from planning.routes import dfs, greedy
-from planning.routes.shortest import join
+from planning.routes.shortest import adjacent, grid_distance, join
 from planning.routes.walk import check_start, disconnected, walk_length
 
 CLOSURE_MAX = 2500  # the closure: n^2 float64 + int32 predecessors + uint16 TSP matrix ~ 90 MB
 EXACT_MAX = 19  # fast-tsp solves up to 20 cities (with D) exactly
 UNITS = 60000  # largest integer distance handed to fast-tsp (it takes uint16)
 BAND = 48  # columns per band of the sweep: branches around an obstacle stay this close
+UNTANGLE_PASSES = 8  # 2-opt passes over the sweep's pieces (each about pieces^2 numpy work)
 
 
 def plan(graph: ConnectivityGraph, start: int | None = None, *, seconds: float = 1.0) -> np.ndarray:
@@ -46,10 +49,11 @@ def plan(graph: ConnectivityGraph, start: int | None = None, *, seconds: float =
     if seconds <= 0:
         raise ValueError(f"parameter seconds={seconds:g} (fast-tsp's budget) must be > 0")
     if graph.n <= CLOSURE_MAX:
-        ours = closure_walk(graph, first, seconds)
+        ours = [closure_walk(graph, first, seconds)]
     else:
-        ours = join(graph, sweep_order(graph, first))
-    candidates = [ours, dfs.plan(graph, first), greedy.plan(graph, first)]
+        order = sweep_order(graph, first)
+        ours = [join(graph, order), join(graph, untangle(graph, order))]
+    candidates = [*ours, dfs.plan(graph, first), greedy.plan(graph, first)]
     return min(candidates, key=lambda w: walk_length(graph, w))
 
 
@@ -225,3 +229,40 @@ def _nearest_unvisited(runs: _Runs, seen: np.ndarray, band: int, row: int, col: 
         np.abs(runs.c0[left] - col), np.abs(runs.c1[left] - col)
     )
     return int(left[np.argmin(reach)])
+
+
+def untangle(
+    graph: ConnectivityGraph, order: np.ndarray, passes: int = UNTANGLE_PASSES
+) -> np.ndarray:
+    """The order's pieces between jumps (consecutive vertices not adjacent in G), reordered and
+    reversed by 2-opt on the grid distance between piece ends (a lower bound on the shortest path
+    the jump flies), the first piece kept first. Why: almost all of the sweep's excess over
+    (n - 1) l is its few thousand jumps; a piece-level 2-opt is numpy over pieces, not cells."""
+    order = np.asarray(order, dtype=np.int64)
+    jumps = np.flatnonzero(~adjacent(graph, order[:-1], order[1:]))
+    if jumps.size < 2:
+        return order
+    firsts, lasts = np.r_[0, jumps + 1], np.r_[jumps, len(order) - 1]
+    cells = graph.cells
+    head, tail = cells[order[firsts]].copy(), cells[order[lasts]].copy()  # in sequence order
+    seq, flip = np.arange(len(firsts)), np.zeros(len(firsts), dtype=bool)
+    k = len(seq)
+    for _ in range(passes):
+        improved = False
+        for i in range(k - 1):
+            c, d = tail[i + 1 :], np.r_[head[i + 2 :], -1]
+            a, b = tail[i], head[i + 1]
+            old = grid_distance(graph, a, b) + np.where(d >= 0, grid_distance(graph, c, d), 0.0)
+            new = grid_distance(graph, a, c) + np.where(d >= 0, grid_distance(graph, b, d), 0.0)
+            gain = old - new
+            j = int(np.argmax(gain))
+            if gain[j] <= 1e-9:
+                continue
+            lo, hi = i + 1, i + 2 + j  # reverse pieces lo .. hi - 1
+            seq[lo:hi], flip[lo:hi] = seq[lo:hi][::-1], ~flip[lo:hi][::-1]
+            head[lo:hi], tail[lo:hi] = tail[lo:hi][::-1].copy(), head[lo:hi][::-1].copy()
+            improved = True
+        if not improved:
+            break
+    pieces = [order[firsts[p] : lasts[p] + 1] for p in seq.tolist()]
+    return np.concatenate([q[::-1] if f else q for q, f in zip(pieces, flip.tolist())])
