@@ -17,7 +17,10 @@ Mumbai rows (mumbai_rows, each cell size in its own process): the OpenStreetMap 
 ratio is what the fence per sortie costs), sorties, the largest sortie fence against ArduPilot's
 storage, and the coverage of the reachable free area (share of C_free within r/2 of the legs flown
 with the trigger on, read back from the written files).
-Goals on this machine: large decompose + graph + greedy < 10 s total and < 1.5 GB peak; the ant
+Mixed rows (`--mixed` prints only these): `--mixed cover` against skip on the paper's scenario
+at 50 / 25 / 20 / 10 m, clearance 3 m: seconds, length and the useful nodes in covered cells.
+Goals on this machine: large decompose + graph + greedy < 10 s total and < 1.5 GB peak, with best
+< 15 s; the ant
 colony on the paper scenario at 20 m < 5 s; best < 3 s at each paper cell size; huge: decompose +
 graph + best < 60 s, < 2 GB peak, best within 5 % of (n - 1) l. Baseline, measured in the same run on the same graph:
 scipy's compiled depth-first order (a lower bound for any traversal of the graph).
@@ -55,6 +58,7 @@ GOALS = {
     "paper: best (50 m)": 3.0,
     "paper: best (25 m)": 3.0,
     "paper: best (20 m)": 3.0,
+    "large: decompose+graph+best": 15.0,
     "huge: decompose+graph+best": 60.0,
 }
 MEMORY_GOAL_MB = {"large": 1536.0, "huge": 2048.0}
@@ -160,7 +164,7 @@ def run_case(case: str) -> dict:
     grid = timed("decompose", times, decompose, ws, cell_size)
     graph = timed("graph", times, build_graph, grid)
     baseline(graph, times)
-    backtracks, skipped = {}, {}
+    backtracks, skipped, over_lower = {}, {}, {}
     rows = best_rows(ws, times) if case == "paper" else {}
     for name, planner in PLANNERS.items():
         try:
@@ -169,6 +173,7 @@ def run_case(case: str) -> dict:
             skipped[name] = str(exc)
             continue
         backtracks[name] = len(walk) - graph.n
+        over_lower[name] = walk_length(graph, walk) / ((graph.n - 1) * cell_size)
         for local, pattern in PATTERNS.items():
             label = f"complete ({name}, {local})"
             timed(label, times, complete_trajectory, graph, walk, pattern, 5.0)
@@ -179,6 +184,7 @@ def run_case(case: str) -> dict:
         "vertices": graph.n,
         "counts": grid.counts(),
         "backtracks": backtracks,
+        "over_lower": over_lower,
         "skipped": skipped,
         "best": rows,
         "times_s": times,
@@ -217,15 +223,56 @@ def print_local_pattern_rows(rows: list[dict]) -> None:
         )
 
 
+def mixed_rows(r: float = 5.0) -> list[dict]:
+    """`--mixed cover` against `--mixed skip` (the baseline, same run, same scene) on the paper's
+    scenario at plan's 3 m clearance: planning seconds, complete length, and the share of the
+    useful nodes in covered cells."""
+    from planning.pipeline import PlanOptions, plan
+
+    scene = load_scene(ROOT / "examples" / "paper_fig2.geojson")
+    ws = Workspace.from_scene(scene, scene.frame(), 3.0)
+    rows = []
+    for cell_size in (50.0, 25.0, 20.0, 10.0):
+        row: dict = {"cell_size": cell_size}
+        for mode in ("skip", "cover"):
+            options = PlanOptions(cell_size=cell_size, planner="greedy", resolution=r, mixed=mode)
+            t = time.perf_counter()
+            res = plan(ws, options)
+            row[mode] = {
+                "seconds": time.perf_counter() - t,
+                "length_m": res.trajectory.length,
+                "share": res.report["coverage"]["useful_share_in_covered_cells"],
+                "mixed": res.report["coverage"]["cells"]["mixed"],
+            }
+        rows.append(row)
+    return rows
+
+
+def print_mixed_rows(rows: list[dict]) -> None:
+    print("mixed cells (paper scenario, greedy, clearance 3 m; cover against skip, same run):")
+    for row in rows:
+        s, c = row["skip"], row["cover"]
+        print(
+            f"  {row['cell_size']:4g} m  cover {c['seconds']:6.2f} s = {c['seconds'] / s['seconds']:4.2f}"
+            f" x skip, length {c['length_m'] / s['length_m']:.2f} x, {c['mixed']} mixed cells"
+            f" covered, useful nodes in covered cells {100 * c['share']:.1f} %"
+            f" (skip {100 * s['share']:.1f} %)"
+        )
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--case", choices=("paper", "large", "huge"), help="run one case here and print JSON"
     )
+    parser.add_argument("--mixed", action="store_true", help="print only the mixed-cell rows")
     parser.add_argument("--mumbai", nargs=2, metavar=("CELL", "FENCE"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.case:
         print(json.dumps(run_case(args.case)))
+        return 0
+    if args.mixed:
+        print_mixed_rows(mixed_rows())
         return 0
     if args.mumbai:
         print(json.dumps(run_mumbai(float(args.mumbai[0]), args.mumbai[1] == "fence")))
@@ -251,6 +298,8 @@ def main() -> int:
             )
         if "best_over_lower" in r:
             print(f"  best: {r['best_over_lower']:.4f} x (n-1) l  goal {1 + BEST_GOAL:g}")
+        for name, ratio in r.get("over_lower", {}).items():
+            print(f"  {name:<36} {ratio:8.4f} x (n-1) l")
         for name, why in r["skipped"].items():
             print(f"  {name:<36} skipped: {why}")
         for label, seconds in t.items():
@@ -260,6 +309,7 @@ def main() -> int:
     huge = results["huge"]["times_s"]
     measured = {
         "large: decompose+graph+greedy": large["decompose"] + large["graph"] + large["greedy"],
+        "large: decompose+graph+best": large["decompose"] + large["graph"] + large["best"],
         "paper: aca": paper["aca"],
         **{f"paper: best ({s:g} m)": paper[f"best ({s:g} m)"] for s in (50.0, 25.0, 20.0)},
         "huge: decompose+graph+best": huge["decompose"] + huge["graph"] + huge["best"],
@@ -273,6 +323,7 @@ def main() -> int:
         label = f"{case}: peak RSS"
         print(f"  {label:<36} {peak:8.0f} MB goal {goal:g} MB  ratio {peak / goal:.2f}")
     print_local_pattern_rows(local_pattern_rows())
+    print_mixed_rows(mixed_rows())
     mumbai_rows()
     return 0
 

@@ -216,7 +216,7 @@ class PlanningReport:
     def method(self) -> str:
         """How the area is covered, as summaries name it: "best + scan r = 5 m" (a global walk
         and a local pattern), or "transects r = 5 m"."""
-        how = "transects" if self.data.get("coverage") == "transects" else None
+        how = "transects" if self.data.get("coverage_mode") == "transects" else None
         how = how or f"{self.planner} + {self.local}"
         return f"{how} r = {self.resolution_m:g} m"
 

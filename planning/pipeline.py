@@ -15,6 +15,7 @@ from planning.cells import Grid, decompose, node_counts
 from planning.components import join, select, subgraph
 from planning.freepaths import free_paths
 from planning.graph import ConnectivityGraph, build_graph
+from planning.mixed import MIXED_MODES, extend
 from planning.patterns import PATTERNS
 from planning.routes import PLANNERS, Number
 from planning.routes.shortest import shortest_backtracks
@@ -45,6 +46,7 @@ class PlanOptions:
     min_pocket: float = 0.0  # m^2: smaller components of empty cells are left out
     backtrack: str = "parent"  # the paper's chain of parents; "shortest": shortest paths in G
     coverage: str = "cells"  # one of COVERAGES
+    mixed: str = "skip"  # the paper's; "cover": a clipped local trajectory in mixed cells too
 
 
 @dataclass(frozen=True)
@@ -84,6 +86,10 @@ def _check(options: PlanOptions, source: str) -> dict[str, Number]:
     if options.coverage not in COVERAGES:
         raise InputError(
             f"{source}: unknown coverage {options.coverage!r} (one of {', '.join(COVERAGES)})"
+        )
+    if options.mixed not in MIXED_MODES:
+        raise InputError(
+            f"{source}: unknown mixed-cell mode {options.mixed!r} (one of {', '.join(MIXED_MODES)})"
         )
     if not options.resolution > 0:
         raise InputError(f"{source}: resolution {options.resolution} m must be > 0")
@@ -142,6 +148,9 @@ def plan(
     planned, walk, trajectory, components, start_rule = _plan_components(
         workspace, options, params, graph, source, timing
     )
+    t0 = time.perf_counter()
+    trajectory, mixed = extend(options.mixed, workspace, grid, trajectory, options.resolution)
+    timing["mixed"] = time.perf_counter() - t0
     report = {
         "source": source,
         "cell_size_m": grid.cell_size,
@@ -155,6 +164,9 @@ def plan(
         "tolerance_m": options.tolerance,
         "cells": grid.counts(),
         "nodes": node_counts(workspace, grid),
+        "coverage_mode": "cells",
+        "mixed": mixed,
+        "coverage": metrics.coverage_report(workspace, grid, trajectory),
         "components": components,
         "global": metrics.global_report(planned, walk),
         "complete": metrics.complete_report(planned, walk, trajectory, options.resolution),
@@ -174,7 +186,7 @@ def _plan_transects(
         "source": source,
         "cell_size_m": d.grid.cell_size,
         "adjacency": d.graph.adjacency,
-        "coverage": "transects",
+        "coverage_mode": "transects",
         "planner": "transects",
         "local": "transects",
         "resolution_m": options.resolution,

@@ -12,6 +12,7 @@ from geo.scene import Scene, load_scene
 from mission.cli.common import add_obstacles_argument, non_negative, positive, progress
 from mission.plan import DEFAULT_CLEARANCE_M, MissionOptions
 from planning.gridangle import FittedFrame, fitted_frame, parse_grid_angle
+from planning.mixed import MIXED_MODES
 from planning.patterns import PATTERNS, Pattern
 from planning.pipeline import BACKTRACKS, COVERAGES, PlanOptions
 from planning.routes import PLANNERS, Planner
@@ -65,6 +66,13 @@ def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = F
         + (", default)" if several else ")")
         + " or shortest (a shortest path in the connectivity graph"
         + (")" if several else ", default)"),
+    )
+    parser.add_argument(
+        "--mixed",
+        choices=MIXED_MODES,
+        default=DEFAULTS.mixed,
+        help=f"mixed cells (default {DEFAULTS.mixed}, the paper's): skip, or cover (SCAN lanes "
+        "clipped to each mixed cell's free part, joined through C_free)",
     )
     parser.add_argument(
         "--local",
@@ -213,6 +221,7 @@ def plan_options(args: argparse.Namespace) -> PlanOptions:
         min_pocket=args.min_pocket,
         backtrack=args.backtrack,
         coverage=getattr(args, "coverage", DEFAULTS.coverage),  # compare: the paper's cells
+        mixed=args.mixed,
     )
 
 
