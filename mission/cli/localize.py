@@ -16,8 +16,9 @@ from planning.localize import ErrorStats, LocalizationReport, LocalizeSettings
 DEFAULTS = LocalizeSettings()
 
 
-def add_radio_arguments(parser: argparse.ArgumentParser) -> None:
-    """--range, --range-noise, --seed: what `compare` shares with this command."""
+def add_radio_arguments(parser: argparse.ArgumentParser, seed: bool = True) -> None:
+    """--range, --range-noise and (unless the caller sweeps seeds itself) --seed: what
+    `compare` and `sweep` share with this command."""
     parser.add_argument(
         "--range",
         type=positive,
@@ -32,7 +33,8 @@ def add_radio_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="M",
         help="standard deviation of each measured range, metres (default 0)",
     )
-    parser.add_argument("--seed", type=int, default=0, help="seed of shadowing and range noise")
+    if seed:
+        parser.add_argument("--seed", type=int, default=0, help="seed of shadowing and range noise")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -18,8 +18,9 @@ from dataclasses import asdict
 from typing import Any
 
 from geo.errors import InputError
-from mission.cli.common import emit_report, finite, non_negative, positive, progress_bar
+from mission.cli.common import emit_report, finite, positive, progress_bar
 from mission.cli.compare import _table
+from mission.cli.localize import add_radio_arguments
 from mission.cli.planning_args import (
     DEFAULTS,
     MISSION_DEFAULTS,
@@ -146,20 +147,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="seeds of the radio's range noise (default 0; matters with --range-noise)",
     )
     radio = parser.add_argument_group("radio (as `localize` measures it)")
-    radio.add_argument(
-        "--range",
-        type=positive,
-        default=RADIO.range_m,
-        metavar="M",
-        help=f"radio range R in 3-D, metres (default {RADIO.range_m:g}, plan's)",
-    )
-    radio.add_argument(
-        "--range-noise",
-        type=non_negative,
-        default=RADIO.range_noise_m,
-        metavar="M",
-        help=f"standard deviation of each measured range, metres (default {RADIO.range_noise_m:g})",
-    )
+    add_radio_arguments(radio, seed=False)
     out = parser.add_argument_group("run and output")
     out.add_argument(
         "--target-share",
