@@ -77,14 +77,6 @@ def closure_walk(
     if start is not None:
         cities[n, :n] = cities[:n, n] = big
         cities[n, start] = cities[start, n] = 0
-    if n + 1 <= EXACT_MAX + 1:
-        tour = fast_tsp.solve_tsp_exact(cities.astype(np.int64).tolist())
-    else:
-        tour = fast_tsp.find_tour(cities, seconds, stop_when_converged=True)
-    k = tour.index(n)
-    order = np.array(tour[k + 1 :] + tour[:k], dtype=np.int64)
-    if start is not None:
-        order = _from(order, start, dist)
 
     def path(a: int, b: int) -> np.ndarray:
         out = [b]
@@ -92,7 +84,21 @@ def closure_walk(
             out.append(int(pred[a, out[-1]]))
         return np.array(out[::-1], dtype=np.int64)
 
-    return join(graph, order, path)
+    def solve() -> np.ndarray:
+        if n + 1 <= EXACT_MAX + 1:
+            tour = fast_tsp.solve_tsp_exact(cities.astype(np.int64).tolist())
+        else:
+            tour = fast_tsp.find_tour(cities, seconds, stop_when_converged=True)
+        k = tour.index(n)
+        order = np.array(tour[k + 1 :] + tour[:k], dtype=np.int64)
+        return join(graph, _from(order, start, dist) if start is not None else order, path)
+
+    walk = solve()
+    if len(walk) > n and n + 1 > EXACT_MAX + 1:
+        # A backtrack may be the time budget's, not the graph's: fast-tsp's search is bounded by
+        # wall-clock time, so on a busy machine it stops early. One more search, the shorter kept.
+        walk = min(walk, solve(), key=lambda w: walk_length(graph, w))
+    return walk
 
 
 def _from(order: np.ndarray, start: int, dist: np.ndarray) -> np.ndarray:
