@@ -252,11 +252,19 @@ class Body:
         return speed, accel
 
     def corner(
-        self, origin: Point, target: Point, after: Point, radius: float
+        self, origin: Point, target: Point, after: Point, radius: float, after_radius: float
     ) -> tuple[float, float]:
-        """(speed, radius) to pass `target` flying on to `after`: the turn is an arc tangent to
-        both legs `radius` metres from the corner (shrunk to half of either leg), flown at the
-        speed its lateral acceleration allows. (0, radius): stop at the waypoint."""
+        """(speed, radius) to pass `target` flying on to `after` (whose own radius is
+        `after_radius`): the turn is an arc tangent to both legs `radius` metres from the corner
+        (shrunk to half of either leg), flown at the speed its lateral acceleration allows and
+        no faster than the next leg can brake from before its own turn. (0, radius): stop.
+
+        Why the braking bound: ArduPilot plans every leg's S-curve to stop at its destination
+        and only blends the corner inside that plan (libraries/AC_WPNav/AC_WPNav.cpp,
+        set_wp_destination / advance_wp_target_along_track with SCurve::calculate_track), so a
+        short leg is entered slowly; entering it at the corner speed of a long lane overshoots
+        the next turn by metres.
+        """
         a = Leg(origin, target, 0.0)
         b = Leg(target, after, 0.0)
         ah, bh = horizontal(a), horizontal(b)
@@ -264,11 +272,15 @@ class Body:
             return 0.0, radius
         vmax = min(self.line_limits(a.u)[0], self.line_limits(b.u)[0])
         half = 0.5 * math.acos(max(-1.0, min(1.0, ah[0] * bh[0] + ah[1] * bh[1])))
-        if half < STRAIGHT:
-            return vmax, radius
-        radius = min(radius, 0.5 * ah[2], 0.5 * bh[2])
-        turn = radius / math.tan(half)
-        return min(vmax, math.sqrt(TURN_ACCEL_SHARE * self.params.accel * turn)), radius
+        if half >= STRAIGHT:
+            radius = min(radius, 0.5 * ah[2], 0.5 * bh[2])
+            turn = radius / math.tan(half)
+            vmax = min(vmax, math.sqrt(TURN_ACCEL_SHARE * self.params.accel * turn))
+        # The next leg starts `radius` past this corner and its own turn (or stop) begins at most
+        # min(after_radius, half the leg) before its end: brake to a standstill in between.
+        room = bh[2] - (radius if half >= STRAIGHT else 0.0) - min(after_radius, 0.5 * bh[2])
+        speed = min(vmax, math.sqrt(2.0 * self.line_limits(b.u)[1] * max(room, 0.0)))
+        return (speed if speed >= STOP_SPEED else 0.0), radius  # no crawling through a corner
 
     def _follow_leg(self, leg: Leg, est: list[float], h: float) -> tuple[float, ...]:
         u, o = leg.u, leg.origin

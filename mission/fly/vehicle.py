@@ -6,7 +6,7 @@ with the limits that shape a real flight: cruise speed, horizontal and vertical 
 and descent rates, a trapezoidal speed profile on every leg (sqrt-controller braking, as ArduPilot's
 position controller), turns cut on the inside (a waypoint without hold time is passed on an arc
 tangent to both legs, one acceptance radius from the corner, at the speed its lateral acceleration
-allows), constant wind that the velocity controller learns and fights, and GPS noise (a smooth
+allows and the next leg can brake from), constant wind that the velocity controller learns and fights, and GPS noise (a smooth
 Gauss-Markov drift of the position estimate, which navigation and telemetry both use).
 Integration: ticks of at most params.tick (0.1 s), cheap enough for > 1000x real time offline.
 
@@ -44,7 +44,8 @@ distance trigger in mission.fly.trigger; this module sequences the mission.
 
 Mission semantics (ArduPilot Copter unless noted): NAV_TAKEOFF climbs vertically; NAV_WAYPOINT
 flies a straight 3-D line from the previous destination, holds p1 seconds, uses p2 as acceptance
-radius when > 0 (it is reached once within that radius, and for a stop also below 0.3 m/s), and
+radius when > 0 (a stop is reached once within that radius and below 0.3 m/s, a fly-through once
+abreast of the point that radius before it, as AC_WPNav's "fast" waypoints are), and
 is flown through without stopping when it has no hold time and the next NAV item is a waypoint or
 loiter; lat = lon = 0 means "here", alt 0 (relative frames) "this altitude". At the end of the
 mission the vehicle hovers in AUTO (or stays landed, disarmed, after a LAND / RTL).
@@ -518,9 +519,7 @@ class Vehicle:
     def _check_progress(self) -> None:
         act = self._plan[0]
         if isinstance(act, Leg):
-            est, t = self._estimate(), act.target
-            d2 = (t[0] - est[0]) ** 2 + (t[1] - est[1]) ** 2 + (t[2] - est[2]) ** 2
-            if d2 > act.radius * act.radius:
+            if not self._leg_reached(act, self._estimate()):
                 return
             if (
                 act.stop
@@ -540,6 +539,24 @@ class Vehicle:
         elif isinstance(act, Hold) and self.time_s >= act.until:
             self._plan.pop(0)
             self._start_next_activity()
+
+    @staticmethod
+    def _leg_reached(leg: Leg, est: list[float]) -> bool:
+        """A fly-through leg is done once the vehicle is abreast of the point `radius` before
+        its target, wherever it is across the track; a stopping leg once within `radius`.
+
+        Why: ArduPilot completes a "fast" waypoint when the intermediate target reaches the
+        end of the track, never by the vehicle's distance to the waypoint (AC_WPNav.cpp,
+        advance_wp_target_along_track: "fast waypoints are complete once the intermediate point
+        reaches the destination"); a distance test alone lets a vehicle that passes wide of the
+        waypoint fly on past it forever.
+        """
+        t, o, u = leg.target, leg.origin, leg.u
+        if leg.v_end > 0.0 and leg.length > 1e-6:
+            s = (est[0] - o[0]) * u[0] + (est[1] - o[1]) * u[1] + (est[2] - o[2]) * u[2]
+            return s >= leg.length - leg.radius
+        d2 = (t[0] - est[0]) ** 2 + (t[1] - est[1]) ** 2 + (t[2] - est[2]) ** 2
+        return d2 <= leg.radius * leg.radius
 
     def _start_next_activity(self) -> None:
         if self._plan:
@@ -666,11 +683,7 @@ class Vehicle:
         origin = self._last_dest if self._last_dest is not None and not self.landed else here
         previous = self._last_leg if self._last_dest is not None and not self.landed else None
         self._last_dest = self._last_leg = None
-        radius = (
-            float(p[1])
-            if c in (cmd.NAV_WAYPOINT, cmd.NAV_SPLINE_WAYPOINT) and p[1] > 0.0
-            else self.params.acceptance_radius
-        )
+        radius = self._radius(seq)
         done_now = [Hold(here, 0.0, self.time_s)]
         if c == cmd.NAV_TAKEOFF:
             alt = self._targets[seq][2]
@@ -722,7 +735,15 @@ class Vehicle:
             return 0.0, radius
         if math.isnan(self._targets[nxt][0]):
             return 0.0, radius  # "hold here": the vehicle stops
-        return self.body.corner(origin, target, self._resolve(nxt, target), radius)
+        after = self._resolve(nxt, target)
+        return self.body.corner(origin, target, after, radius, self._radius(nxt))
+
+    def _radius(self, seq: int) -> float:
+        """Acceptance radius of NAV item seq: a waypoint's p2 when positive, else WPNAV_RADIUS."""
+        item = self.items[seq]
+        if item.command in (cmd.NAV_WAYPOINT, cmd.NAV_SPLINE_WAYPOINT) and item.params[1] > 0.0:
+            return float(item.params[1])
+        return self.params.acceptance_radius
 
     def _next_nav(self, seq: int) -> int | None:
         """The NAV item that follows seq (through DO_JUMPs still to be taken), without side effects."""
