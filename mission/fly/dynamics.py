@@ -279,8 +279,10 @@ class Body:
         # The next leg starts `radius` past this corner and its own turn (or stop) begins at most
         # min(after_radius, half the leg) before its end: brake to a standstill in between.
         room = bh[2] - (radius if half >= STRAIGHT else 0.0) - min(after_radius, 0.5 * bh[2])
-        speed = min(vmax, math.sqrt(2.0 * self.line_limits(b.u)[1] * max(room, 0.0)))
-        return (speed if speed >= STOP_SPEED else 0.0), radius  # no crawling through a corner
+        brake = math.sqrt(2.0 * self.line_limits(b.u)[1] * max(room, 0.0))
+        if brake < STOP_SPEED:  # no room to fly through: stop rather than crawl around the arc
+            return 0.0, radius
+        return min(vmax, brake), radius
 
     def _follow_leg(self, leg: Leg, est: list[float], h: float) -> tuple[float, ...]:
         u, o = leg.u, leg.origin
