@@ -487,8 +487,19 @@ class Session:
                 else:
                     self._clear(kind, Deadline(RESTORE_S))
                 holds[kind.name] = "old"
-            except LinkError:
-                holds[kind.name] = "unknown"
+            except LinkError:  # on a lossy link often only the final ack was lost: look
+                holds[kind.name] = self._which_held(kind, previous)
+
+    def _which_held(self, new: _Kind, previous: _Kind) -> str:
+        """After a failed restore: 'old' or 'new' as a download of the list shows, else
+        'unknown' (the download failed too, or the vehicle holds neither)."""
+        try:
+            held = self._download(new, Deadline(RESTORE_S), "check the vehicle's")
+        except LinkError:
+            return "unknown"
+        if _same(held, previous.items):
+            return "old"
+        return "new" if _same(held, new.items) else "unknown"
 
     def _clear(self, kind: _Kind, deadline: Deadline) -> None:
         """Empty a list the vehicle had empty before: MISSION_CLEAR_ALL (MAVSDK cannot upload
