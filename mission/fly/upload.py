@@ -467,13 +467,17 @@ class Session:
             )
         return items
 
+    def _held(self, kind: _Kind) -> list[Any] | None:
+        """After a failure: the list the vehicle holds now, None when it cannot be read."""
+        try:
+            return self._download(kind, Deadline(RESTORE_S), "check the vehicle's")
+        except LinkError:
+            return None
+
     def _holds_new(self, kind: _Kind) -> bool:
         """After a failed upload: does the vehicle hold the new list all the same?"""
-        try:
-            held = self._download(kind, Deadline(RESTORE_S), "check the vehicle's")
-        except LinkError:
-            return False
-        return _same(held, kind.items)
+        held = self._held(kind)
+        return held is not None and _same(held, kind.items)
 
     def _restore(
         self, changed: list[_Kind], old: dict[str, list[Any]], holds: dict[str, str]
@@ -493,13 +497,10 @@ class Session:
     def _which_held(self, new: _Kind, previous: _Kind) -> str:
         """After a failed restore: 'old' or 'new' as a download of the list shows, else
         'unknown' (the download failed too, or the vehicle holds neither)."""
-        try:
-            held = self._download(new, Deadline(RESTORE_S), "check the vehicle's")
-        except LinkError:
-            return "unknown"
-        if _same(held, previous.items):
+        held = self._held(new)
+        if held is not None and _same(held, previous.items):
             return "old"
-        return "new" if _same(held, new.items) else "unknown"
+        return "new" if held is not None and _same(held, new.items) else "unknown"
 
     def _clear(self, kind: _Kind, deadline: Deadline) -> None:
         """Empty a list the vehicle had empty before: MISSION_CLEAR_ALL (MAVSDK cannot upload
