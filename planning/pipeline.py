@@ -71,26 +71,16 @@ class PlanResult:
 
 def _check(options: PlanOptions, source: str) -> dict[str, Number]:
     """Refuse unknown names and bad values; the planner's parameter values for this plan."""
-    if options.planner not in PLANNERS:
-        raise InputError(
-            f"{source}: unknown planner {options.planner!r} (one of {', '.join(PLANNERS)})"
-        )
-    if options.local not in PATTERNS:
-        raise InputError(
-            f"{source}: unknown local pattern {options.local!r} (one of {', '.join(PATTERNS)})"
-        )
-    if options.backtrack not in BACKTRACKS:
-        raise InputError(
-            f"{source}: unknown backtrack {options.backtrack!r} (one of {', '.join(BACKTRACKS)})"
-        )
-    if options.coverage not in COVERAGES:
-        raise InputError(
-            f"{source}: unknown coverage {options.coverage!r} (one of {', '.join(COVERAGES)})"
-        )
-    if options.mixed not in MIXED_MODES:
-        raise InputError(
-            f"{source}: unknown mixed-cell mode {options.mixed!r} (one of {', '.join(MIXED_MODES)})"
-        )
+    names = (
+        ("planner", options.planner, PLANNERS),
+        ("local pattern", options.local, PATTERNS),
+        ("backtrack", options.backtrack, BACKTRACKS),
+        ("coverage", options.coverage, COVERAGES),
+        ("mixed-cell mode", options.mixed, MIXED_MODES),
+    )
+    for what, name, known in names:
+        if name not in known:
+            raise InputError(f"{source}: unknown {what} {name!r} (one of {', '.join(known)})")
     if not options.resolution > 0:
         raise InputError(f"{source}: resolution {options.resolution} m must be > 0")
     try:
