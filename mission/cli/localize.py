@@ -16,9 +16,8 @@ from planning.localize import ErrorStats, LocalizationReport, LocalizeSettings
 DEFAULTS = LocalizeSettings()
 
 
-def add_radio_arguments(parser: argparse.ArgumentParser, seed: bool = True) -> None:
-    """--range, --range-noise and (unless the caller sweeps seeds itself) --seed: what
-    `compare` and `sweep` share with this command."""
+def add_range_argument(parser: argparse.ArgumentParser) -> None:
+    """--range: the radio range R, as every command that measures localization reads it."""
     parser.add_argument(
         "--range",
         type=positive,
@@ -26,6 +25,12 @@ def add_radio_arguments(parser: argparse.ArgumentParser, seed: bool = True) -> N
         metavar="M",
         help=f"radio range R in 3-D, metres (default {DEFAULTS.range_m:g})",
     )
+
+
+def add_radio_arguments(parser: argparse.ArgumentParser, seed: bool = True) -> None:
+    """--range, --range-noise and (unless the caller sweeps seeds itself) --seed: what
+    `compare` and `sweep` share with this command."""
+    add_range_argument(parser)
     parser.add_argument(
         "--range-noise",
         type=non_negative,

@@ -25,6 +25,7 @@ from mission.cli.common import (
     progress,
     with_flags,
 )
+from mission.cli.localize import add_range_argument
 from mission.cli.planning_args import (
     add_planning_arguments,
     grid_angle_line,
@@ -204,13 +205,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help=f"script: message id (default {bc.script_id})",
     )
     loc = parser.add_argument_group("localization (the report's model, and what to plan for)")
-    loc.add_argument(
-        "--range",
-        type=positive,
-        default=DEFAULTS.localization.range_m,
-        metavar="M",
-        help=f"radio range R in 3-D, metres (default {DEFAULTS.localization.range_m:g})",
-    )
+    add_range_argument(loc)
     loc.add_argument(
         "--target-share",
         type=finite,
