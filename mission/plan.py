@@ -336,9 +336,10 @@ def plan_mission(
     sizes = [p.cell_size]
     fitted = fitted_frame(scene, workspace, options.grid_angle, sizes, p.tolerance, progress)
     frame, workspace = fitted.frame, fitted.workspace
+    if frame.rotation != 0.0:  # a turned grid spans another bounding box
+        estimate_mission(workspace, options)
     if workspace.home is None:  # a stated, stable home: the planners start at its cell
         workspace = replace(workspace, home=default_home(workspace))
-    estimate_mission(workspace, options)
     result = plan(workspace, p, scene.source)
     placement = None
     if options.placement == "localize":
