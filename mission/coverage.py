@@ -14,7 +14,7 @@ import numpy as np
 
 from geo.frame import LocalFrame
 from mission import commands as cmd
-from mission.localize import _path
+from mission.localize import written_path
 from mission.model import Mission
 from planning.coverage import Coverage, measure
 from planning.workspace import Workspace
@@ -23,7 +23,7 @@ from planning.workspace import Workspace
 def broadcast_path(mission: Mission, frame: LocalFrame) -> tuple[np.ndarray, np.ndarray]:
     """(points from home to home in the frame, which legs broadcast): a leg is on from the
     waypoint after which DO_SET_CAM_TRIGG_DIST(d > 0) runs until one with d = 0 runs."""
-    points, _, events = _path(mission, frame)
+    points, _, events = written_path(mission, frame)
     state = np.zeros(len(points), dtype=np.int8)  # 1 on, -1 off, 0 unchanged at that point
     for at, command, p in events:
         if command == cmd.DO_SET_CAM_TRIGG_DIST:

@@ -29,7 +29,7 @@ POINT_COMMANDS = frozenset({
 })  # fmt: skip
 
 
-def _path(mission: Mission, frame: LocalFrame) -> tuple[np.ndarray, np.ndarray, list[tuple]]:
+def written_path(mission: Mission, frame: LocalFrame) -> tuple[np.ndarray, np.ndarray, list[tuple]]:
     """The flown path (home first, then every NAV position), each point's altitude, and the
     broadcast items as (path index, command, params) in mission order."""
     lat, lon, alt = [mission.home[0]], [mission.home[1]], [0.0]
@@ -56,7 +56,7 @@ def mission_beacons(mission: Mission, frame: LocalFrame) -> np.ndarray:
     from mission.build.beacon import run_trigger_positions
     from mission.fly.dynamics import VehicleParams
 
-    points, alt, events = _path(mission, frame)
+    points, alt, events = written_path(mission, frame)
     radius = VehicleParams().acceptance_radius
     out = []
     trigger: tuple[int, float, bool] | None = None  # (from path index, every, fired at once)

@@ -159,7 +159,7 @@ def pattern_table(rows: list[PatternRow]) -> list[str]:
     )
     headers = ["pattern", "complete m", "mission m", "broadcasts", "localizable", "error m",
                "centroid m"]  # fmt: skip
-    return _table(title, headers, table, left=0)
+    return text_table(title, headers, table, left=0)
 
 
 def _paper(cell_size: float, resolution: float, reference: bool) -> dict[str, int] | None:
@@ -197,7 +197,7 @@ def _bracket(value: object | None) -> str:
     return "" if value is None else f"[{value}]"
 
 
-def _table(title: str, headers: list[str], rows: list[list[str]], left: int = 1) -> list[str]:
+def text_table(title: str, headers: list[str], rows: list[list[str]], left: int = 1) -> list[str]:
     """Columns as wide as their widest entry, right-aligned but for column `left`."""
     widths = [max(len(str(x)) for x in col) for col in zip(headers, *rows)]
 
@@ -231,7 +231,7 @@ def table1(reports: list[dict[str, Any]], reference: bool = False) -> list[str]:
         f"Table 1: cells and localizable nodes ({nodes['total']} nodes: {nodes['useful']} useful, "
         f"{nodes['useless']} useless)" + ("; [the paper's Table 1]" if reference else "")
     )
-    return _table(
+    return text_table(
         title, ["cell", "empty", "mixed", "full", "localizable", "of useful"], rows, left=0
     )
 
@@ -268,7 +268,7 @@ def table_global(reports: list[dict[str, Any]], reference: bool = False) -> list
         f"Global trajectory: moves, backtracks m{paper}, eq. (2) length "
         "(every move = l) and the true centre-to-centre length"
     )
-    return _table(title, ["cell", "planner", "moves", "m", "eq. (2) m", "true m"], rows)
+    return text_table(title, ["cell", "planner", "moves", "m", "eq. (2) m", "true m"], rows)
 
 
 def table2(reports: list[dict[str, Any]], reference: bool = False) -> list[str]:
@@ -321,7 +321,7 @@ def table2(reports: list[dict[str, Any]], reference: bool = False) -> list[str]:
         "transit m",
         "vs eq. (5)",
     ]
-    return _table(title, headers, rows)
+    return text_table(title, headers, rows)
 
 
 def shape_notes(reports: list[dict[str, Any]]) -> list[str]:

@@ -19,7 +19,7 @@ from typing import Any
 
 from geo.errors import InputError
 from mission.cli.common import emit_report, finite, positive, progress_bar
-from mission.cli.compare import _table
+from mission.cli.compare import text_table
 from mission.cli.localize import add_radio_arguments
 from mission.cli.planning_args import (
     DEFAULTS,
@@ -279,7 +279,7 @@ def table(source: str, rows: Sequence[Row], front: Sequence[bool]) -> list[str]:
         for r in rows
         if r.problem
     ]
-    return _table(title, headers, body, left=0) + ([""] + problems if problems else [])
+    return text_table(title, headers, body, left=0) + ([""] + problems if problems else [])
 
 
 def recommendation_lines(
