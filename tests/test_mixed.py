@@ -124,6 +124,7 @@ def test_an_unknown_mode_is_refused_by_name(paper):
 
 def test_plan_and_compare_take_mixed(tmp_path, capsys):
     argv = ["plan", str(EXAMPLE), "--cell-size", "50", "-o", str(tmp_path / "p.plan"), "--json"]
+    argv += ["--coverage", "cells"]  # mixed cells are the cells mode's
     assert main([*argv, "--mixed", "cover"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["mixed"]["mode"] == "cover" and report["coverage"]["cells"]["mixed"] > 0

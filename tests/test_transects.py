@@ -35,7 +35,7 @@ def written(tmp_path_factory) -> tuple[list[Path], dict, Workspace]:
     out = base.with_suffix(".json")
     assert main([str(EXAMPLE), "-o", str(base), "--report", str(out)]) == 0
     report = json.loads(out.read_text())
-    assert report["coverage"] == "transects"
+    assert report["coverage_mode"] == "transects"
     files = [Path(s["files"][0]) for s in report["mission"]["sorties"]]
     scene = load_scene(EXAMPLE)
     return files, report, Workspace.from_scene(scene, scene.frame(), DEFAULT_CLEARANCE_M)
