@@ -97,8 +97,10 @@ class MissionOptions:
     """Everything a user chooses; each field's defaults are those of `mission-gen plan`."""
 
     # backtracks fly shortest paths (the paper's planners as written: PlanOptions' "parent");
-    # mixed cells stay skipped until the flown audits pass with "cover" (planning.mixed)
-    planning: PlanOptions = field(default_factory=lambda: PlanOptions(backtrack="shortest"))
+    # transects cover C_free within 1.05 x its sweep limit (bench/coverage.py), cells do not
+    planning: PlanOptions = field(
+        default_factory=lambda: PlanOptions(backtrack="shortest", coverage="transects")
+    )
     flight: FlightSettings = field(default_factory=FlightSettings)
     beacon: BeaconSettings = field(default_factory=BeaconSettings)  # every: None = resolution
     limits: Limits = field(default_factory=Limits)  # max_items: None = the firmware's store

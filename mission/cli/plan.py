@@ -40,6 +40,7 @@ from mission.plan import (
     PLACEMENTS,
     LocalizeSettings,
     MissionOptions,
+    PlanOptions,
     SizeLimits,
     home_amsl,
     plan_mission,
@@ -413,6 +414,7 @@ def _run(args: argparse.Namespace) -> int:
         map_format(args.map)
     scene = read_scene(args)
     plan = plan_mission(scene, chosen, progress)
+    _note_cells_only(chosen.planning)  # after planning: a refused option gets one line only
     report = plan.write(base, formats, inputs) if formats else plan.report
     if args.map:
         write_map(plan, args.map)
@@ -431,3 +433,26 @@ def _run(args: argparse.Namespace) -> int:
     if not args.json:
         print(summary(report))
     return 0
+
+
+def _note_cells_only(chosen: PlanOptions) -> None:
+    """Transects have no global trajectory, local pattern or pockets of empty cells: a user who
+    set those options should hear that they shaped nothing."""
+    if chosen.coverage != "transects":
+        return
+    unused = [
+        flag
+        for flag, value, default in (
+            ("--planner", chosen.planner, DEFAULTS.planning.planner),
+            ("--planner-param", chosen.planner_params, DEFAULTS.planning.planner_params),
+            ("--local", chosen.local, DEFAULTS.planning.local),
+            ("--min-pocket", chosen.min_pocket, DEFAULTS.planning.min_pocket),
+        )
+        if value != default
+    ]
+    if unused:
+        print(
+            f"mission-gen plan: note: {', '.join(unused)} only shape --coverage cells; the "
+            "transects coverage ignores them",
+            file=sys.stderr,
+        )
