@@ -565,3 +565,23 @@ def test_no_fence_keeps_empty_fence_and_rally_sections(
     assert plan["rallyPoints"] == {"version": 2, "points": []}
     with offline_mission_raw() as mission_raw:
         assert len(import_plan(mission_raw, out).geofence_items) == 0
+
+
+@pytest.mark.parametrize("coverage", ["transects", "cells"])
+def test_summary_says_how_far_from_the_bound(
+    tmp_path: Path, paper_scene_path: Path, capsys, coverage: str
+) -> None:
+    """The summary's trajectory line puts the plan beside what no plan beats, with the report's
+    own numbers: the sweep limit for transects, the certified lower bound for the global walk."""
+    out, report = tmp_path / "m.plan", tmp_path / "m.json"
+    argv = [str(paper_scene_path), "-o", str(out), "--cell-size", "50", "--coverage", coverage]
+    assert main([*argv, "--report", str(report)]) == 0
+    line = next(s for s in capsys.readouterr().out.splitlines() if s.startswith("trajectory:"))
+    data = json.loads(report.read_text())
+    if coverage == "transects":
+        ratio = data["transects"]["length_over_sweep_limit"]
+        assert 1.0 <= ratio and f"{ratio:.3f} x the sweep limit" in line
+    else:
+        g = data["global"]
+        assert g["length_m"] >= g["certified_lower_bound_m"] >= g["lower_bound_m"]
+        assert f"{g['gap_to_bound_pct']:.1f} % above its certified lower bound" in line

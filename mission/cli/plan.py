@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 from geo.errors import InputError
 from mission.atomic import check_writable
@@ -309,6 +311,20 @@ def _coverage_line(coverage: dict, mixed: dict) -> str:
     )
 
 
+def _bound(data: Mapping[str, Any]) -> str:
+    """How far the plan is from what no plan beats: the sweep limit area(C_free) / r for
+    transects, the certified lower bound of the global trajectory for the cells mode."""
+    if "transects" in data:
+        return f" ({data['transects']['length_over_sweep_limit']:.3f} x the sweep limit area / r)"
+    g = data.get("global", {})
+    if "gap_to_bound_pct" not in g:
+        return ""
+    return (
+        f" (global {g['length_m']:.0f} m, {g['gap_to_bound_pct']:.1f} % above its certified "
+        f"lower bound {g['certified_lower_bound_m']:.0f} m)"
+    )
+
+
 def summary(report: PlanReport) -> str:
     """The few lines `plan` prints without --json."""
     p, m = report.planning, report.mission
@@ -317,7 +333,7 @@ def summary(report: PlanReport) -> str:
         f"{p.source}: {c.empty} empty / {c.mixed} mixed / {c.full} full cells at "
         f"{p.cell_size_m:g} m; {p.localizable_nodes} of {p.nodes} nodes localizable",
         f"trajectory: {p.method}, "
-        f"{p.complete_length_m:.0f} m"
+        f"{p.complete_length_m:.0f} m{_bound(p.data)}"
         + (" (not flown: placement localize)" if report.placement else ""),
         f"mission: {len(m.sorties)} sortie(s), {m.items} items, {m.length_m:.0f} m, about "
         f"{_duration(m.time_s)} at {m.speed_m_s:g} m/s; "
