@@ -585,3 +585,20 @@ def test_summary_says_how_far_from_the_bound(
         g = data["global"]
         assert g["length_m"] >= g["certified_lower_bound_m"] >= g["lower_bound_m"]
         assert f"{g['gap_to_bound_pct']:.1f} % above its certified lower bound" in line
+
+
+def test_a_sortie_longer_than_a_battery_is_noted(
+    tmp_path: Path, paper_scene_path: Path, capsys
+) -> None:
+    """The transects default fits the paper scene into one sortie of hours: plan says so and
+    names --endurance; with it, every sortie fits and nothing is said."""
+    out = tmp_path / "m.plan"
+    assert main([str(paper_scene_path), "-o", str(out), "--json"]) == 0
+    captured = capsys.readouterr()
+    longest = max(s["time_s"] for s in json.loads(captured.out)["mission"]["sorties"])
+    assert longest > 30 * 60 and "--endurance" in captured.err
+    assert main([str(paper_scene_path), "-o", str(out), "--json", "--endurance", "25"]) == 0
+    captured = capsys.readouterr()
+    sorties = json.loads(captured.out)["mission"]["sorties"]
+    assert len(sorties) > 1 and max(s["time_s"] for s in sorties) <= 25 * 60
+    assert "--endurance" not in captured.err

@@ -441,6 +441,7 @@ def _run(args: argparse.Namespace) -> int:
             "QGroundControl plans without terrain data",
             file=sys.stderr,
         )
+    _note_long_sorties(report)
     for path in report.mission.removed_stale_files:
         print(
             f"removed {path}: a sortie file of an earlier run under the same name", file=sys.stderr
@@ -449,6 +450,24 @@ def _run(args: argparse.Namespace) -> int:
     if not args.json:
         print(summary(report))
     return 0
+
+
+# A multirotor's battery: about half an hour; past it the flight needs --endurance or a resume.
+LONG_SORTIE_S = 30 * 60
+
+
+def _note_long_sorties(report: PlanReport) -> None:
+    """With no --endurance the mission store alone splits sorties, and the transects coverage
+    fits the paper scene's 42 km into one: say so, and how to get battery-sized sorties."""
+    m = report.mission
+    longest = max((s.time_s for s in m.sorties), default=0.0)
+    if m.limits.endurance_min is None and longest > LONG_SORTIE_S:
+        print(
+            f"mission-gen plan: note: the longest sortie flies {_duration(longest)}, more than "
+            f"one battery lasts on most multirotors; --endurance MIN splits the mission into "
+            "sorties of MIN minutes each",
+            file=sys.stderr,
+        )
 
 
 def _note_cells_only(chosen: PlanOptions) -> None:
