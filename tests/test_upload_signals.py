@@ -63,7 +63,15 @@ def _uploader(tmp_path: Path, plan: Path, port: int, *args: str) -> tuple[subpro
     argv = [sys.executable, "-m", "mission", "upload", str(plan), "--connect",
             f"udpin://127.0.0.1:{port}", "--timeout", "60", *args]  # fmt: skip
     with open(err, "w") as f:
-        return subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=f, cwd=ROOT), err
+        return subprocess.Popen(
+            argv, stdout=subprocess.DEVNULL, stderr=f, cwd=ROOT, preexec_fn=_default_sigint
+        ), err
+
+
+def _default_sigint() -> None:
+    """Ctrl-C's default in the uploader, whatever pytest inherited: a shell starts a background
+    job with SIGINT ignored, children inherit that, and Python then installs no handler."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _plan(tmp_path: Path, corners: int) -> Path:
