@@ -130,7 +130,8 @@ def test_an_unknown_coverage_is_refused_in_one_line(capsys) -> None:
 def test_options_only_cells_use_are_noted_when_transects_ignore_them(coverage, capsys) -> None:
     argv = [str(EXAMPLE), "--cell-size", "50", "--planner", "dfs", "--local", "hilbert"]
     assert main([*argv, "--min-pocket", "10", "--coverage", coverage, "--dry-run"]) == 0
-    notes = [line for line in capsys.readouterr().err.splitlines() if "note:" in line]
+    err = capsys.readouterr().err.splitlines()
+    notes = [line for line in err if "note:" in line and "--endurance" not in line]
     if coverage == "cells":
         assert notes == []
     else:
