@@ -97,8 +97,10 @@ class MissionOptions:
     """Everything a user chooses; each field's defaults are those of `mission-gen plan`."""
 
     # backtracks fly shortest paths (the paper's planners as written: PlanOptions' "parent");
-    # mixed cells stay skipped until the flown audits pass with "cover" (planning.mixed)
-    planning: PlanOptions = field(default_factory=lambda: PlanOptions(backtrack="shortest"))
+    # mixed cells get clipped SCAN lanes (PlanOptions' "skip" is the paper's; planning.mixed)
+    planning: PlanOptions = field(
+        default_factory=lambda: PlanOptions(backtrack="shortest", mixed="cover")
+    )
     flight: FlightSettings = field(default_factory=FlightSettings)
     beacon: BeaconSettings = field(default_factory=BeaconSettings)  # every: None = resolution
     limits: Limits = field(default_factory=Limits)  # max_items: None = the firmware's store

@@ -36,9 +36,8 @@ from planning.workspace import Workspace
 MIXED_MODES = ("skip", "cover")  # the paper's; a clipped local trajectory in every mixed cell
 # The free part is shrunk by this much before the lanes are clipped, and the ways between lane
 # pieces keep as far inside C_free where they can: a multicopter turns within its acceptance
-# radius of a waypoint (WPNAV_RADIUS, mission.fly.dynamics.VehicleParams), and one that comes off a
-# short leg too fast to brake swings that far out of the turn; a lane end on C_free's boundary
-# would swing it into the clearance.
+# radius of a waypoint (WPNAV_RADIUS, mission.fly.dynamics.VehicleParams), so a lane end on C_free's
+# boundary would put its turn into the clearance.
 INSET_M = 2.0
 # A free part holds the beacon when one clipped lane piece is at least this long: a shorter
 # piece is a sliver the vehicle would not fly as a lane (a waypoint pair closer than its

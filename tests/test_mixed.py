@@ -123,13 +123,14 @@ def test_an_unknown_mode_is_refused_by_name(paper):
 
 
 def test_plan_and_compare_take_mixed(tmp_path, capsys):
-    argv = ["plan", str(EXAMPLE), "--cell-size", "50", "-o", str(tmp_path / "p.plan"), "--json"]
-    assert main([*argv, "--mixed", "cover"]) == 0
+    out = str(tmp_path / "p.plan")
+    argv = ["plan", str(EXAMPLE), "--cell-size", "50", "--coverage", "cells", "-o", out, "--json"]
+    assert main(argv) == 0  # plan's default: cover
     report = json.loads(capsys.readouterr().out)
     assert report["mixed"]["mode"] == "cover" and report["coverage"]["cells"]["mixed"] > 0
     c = report["mission"]["clearance"]
     assert min(c["min_to_obstacles_m"], c["min_to_fence_m"]) >= c["required_m"] - 1e-6
-    assert main(argv) == 0
+    assert main([*argv, "--mixed", "skip"]) == 0
     assert json.loads(capsys.readouterr().out)["mixed"] == {"mode": "skip"}  # the paper's
     argv = ["compare", str(EXAMPLE), "--cell-size", "50", "--planner", "dfs", "--json"]
     for extra, mode in (([], "skip"), (["--mixed", "cover"], "cover")):

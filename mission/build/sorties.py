@@ -48,9 +48,6 @@ DEFAULT_MAX_ITEMS = {name: fw.mission_capacity for name, fw in FIRMWARES.items()
 # (AP_Mission.h: Mission_Command.p1 is a uint16_t, "delay at waypoint in seconds"): 1 s.
 CORNER_RADIUS_M = 2.0
 CORNER_HOLD_S = 1.0
-# Legs shorter than this give the vehicle no room to brake from cruise speed for the turn at their
-# end (5 m/s at 2 m/s^2 takes 6 m; the SCAN connectors of r = 5 m come off a turn, already slow).
-SHORT_LEG_M = 3.0
 
 
 @dataclass(frozen=True)
@@ -142,30 +139,15 @@ def path_time(points: np.ndarray, holds: np.ndarray, speed: float, accel: float)
 
 def corner_holds(points: np.ndarray, free: shapely.Geometry) -> np.ndarray:
     """Per point: the hold that stops the vehicle where a rounded turn would cut into the
-    clearance, or where it would come onto a run of short legs too fast (rushed), else 0."""
-    cut = cut_turns(points, free, CORNER_RADIUS_M)
-    return np.where(cut | rushed(points, cut), CORNER_HOLD_S, 0.0)
+    clearance, else 0.
 
-
-def rushed(points: np.ndarray, stops: np.ndarray) -> np.ndarray:
-    """The first points of the runs of legs shorter than SHORT_LEG_M that end in a turn sharper
-    than TURN_STOP_DEG or a stop, and the points within them. The vehicle sets its speed one
-    corner ahead (mission/fly/dynamics.py), so it comes onto such a run at cruise speed, cannot
-    brake on it and swings wide of the turn (metres, into the clearance beside an obstacle: the
-    short lane pieces and ways of mixed cells); stopping on them keeps it on the legs."""
-    pts = np.asarray(points, dtype=float).reshape(-1, 2)
-    flags = np.zeros(len(pts), dtype=bool)
-    if len(pts) < 3:
-        return flags
-    d = np.diff(pts, axis=0)
-    length = np.hypot(*d.T)
-    unit = d / np.maximum(length, 1e-12)[:, None]
-    ends = np.asarray(stops, dtype=bool).copy()
-    ends[1:-1] |= np.sum(unit[:-1] * unit[1:], axis=1) < math.cos(math.radians(TURN_STOP_DEG))
-    for first, last in true_runs(length < SHORT_LEG_M).tolist():
-        if ends[last + 1]:
-            flags[first : last + 1] = True
-    return flags
+    Short legs into sharp turns need no stop of their own: ArduPilot plans every leg's S-curve to
+    end at rest on its waypoint and starts the next leg only inside that braking, with the turn's
+    middle within WPNAV_RADIUS of the corner (libraries/AP_Math/SCurve.cpp, add_segments and
+    advance_target_along_track), and PX4 caps the speed towards a waypoint by what brakes to the
+    turn speed there (src/lib/mathlib/math/TrajMath.hpp, computeXYSpeedFromWaypoints); the
+    kinematic vehicle does the same (mission.fly.dynamics corner)."""
+    return np.where(cut_turns(points, free, CORNER_RADIUS_M), CORNER_HOLD_S, 0.0)
 
 
 def vertical_time(altitude: float, lands: bool) -> float:

@@ -70,9 +70,13 @@ def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = F
     parser.add_argument(
         "--mixed",
         choices=MIXED_MODES,
-        default=DEFAULTS.mixed,
-        help=f"mixed cells (default {DEFAULTS.mixed}, the paper's): skip, or cover (SCAN lanes "
-        "clipped to each mixed cell's free part, joined through C_free)",
+        default=DEFAULTS.mixed if several else MISSION_DEFAULTS.planning.mixed,
+        help="mixed cells"
+        + ("" if several else " (with --coverage cells)")
+        + ": skip (the paper's"
+        + (", default)" if several else ")")
+        + " or cover (SCAN lanes clipped to each mixed cell's free part, joined through C_free"
+        + (")" if several else ", default)"),
     )
     parser.add_argument(
         "--local",
