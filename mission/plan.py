@@ -97,9 +97,12 @@ class MissionOptions:
     """Everything a user chooses; each field's defaults are those of `mission-gen plan`."""
 
     # backtracks fly shortest paths (the paper's planners as written: PlanOptions' "parent");
-    # mixed cells get clipped SCAN lanes (PlanOptions' "skip" is the paper's; planning.mixed)
+    # transects cover C_free within 1.05 x its sweep limit (bench/coverage.py), cells do not;
+    # with cells, mixed cells get clipped SCAN lanes (PlanOptions' "skip" is the paper's)
     planning: PlanOptions = field(
-        default_factory=lambda: PlanOptions(backtrack="shortest", mixed="cover")
+        default_factory=lambda: PlanOptions(
+            backtrack="shortest", coverage="transects", mixed="cover"
+        )
     )
     flight: FlightSettings = field(default_factory=FlightSettings)
     beacon: BeaconSettings = field(default_factory=BeaconSettings)  # every: None = resolution

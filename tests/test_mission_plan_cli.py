@@ -82,7 +82,8 @@ def check_legs_free(scene: Scene, plan: dict) -> int:
 
 @pytest.fixture(scope="module")
 def paper_runs(tmp_path_factory, paper_scene_path: Path) -> dict[float, tuple[Path, dict]]:
-    """The paper scenario planned at 50, 25 and 20 m into .plan + .waypoints + .geojson."""
+    """The paper scenario planned at 50, 25 and 20 m into .plan + .waypoints + .geojson, split
+    into several sorties by a 300-item store (plan's default mission fits 650 items)."""
     runs = {}
     for size in (50.0, 25.0, 20.0):
         out = tmp_path_factory.mktemp(f"paper{size:g}")
@@ -93,6 +94,8 @@ def paper_runs(tmp_path_factory, paper_scene_path: Path) -> dict[float, tuple[Pa
                 str(out / "paper.plan"),
                 "--cell-size",
                 str(size),
+                "--max-items",
+                "300",
                 "--format",
                 "plan",
                 "waypoints",
@@ -238,7 +241,7 @@ def assert_every_empty_cell_has_a_beacon(
 
 def test_every_empty_cell_gets_a_virtual_beacon(paper_runs) -> None:
     for size, (_out, report) in paper_runs.items():
-        assert len(report["mission"]["sorties"]) > 1  # 650 items do not hold the paper's mission
+        assert len(report["mission"]["sorties"]) > 1  # 300 items do not hold the paper's mission
         mission = report["mission"]
         assert_every_empty_cell_has_a_beacon(
             report["source"], size, mission["sorties"], mission["clearance"]["required_m"]
@@ -264,13 +267,15 @@ def test_points_mode_beacons_follow_their_waypoints(tmp_path: Path, paper_scene_
             "px4",
             "--clearance",
             "0",
+            "--max-items",
+            "500",
             "--report",
             str(tmp_path / "r.json"),
         ]
     )
     assert code == 0
     report = json.loads((tmp_path / "r.json").read_text())
-    assert len(report["mission"]["sorties"]) == 2  # px4: 2000 items each
+    assert len(report["mission"]["sorties"]) == 2  # about 800 items, 500 a sortie
     scene = Scene(paper_scene_path)
     captures = 0
     for sortie, path in zip(report["mission"]["sorties"], _files(report, ".plan")):
@@ -420,6 +425,8 @@ def test_unwritable_output_exits_2(tmp_path: Path, paper_scene_path: Path, capsy
                 "50",
                 "--clearance",
                 "0",
+                "--max-items",
+                "100",
             ]
         )
         == 2
@@ -452,7 +459,10 @@ def test_json_report_is_compare_report_plus_mission(
     tmp_path: Path, paper_scene_path: Path, capsys
 ) -> None:
     assert (
-        main([str(paper_scene_path), "-o", str(tmp_path / "m.plan"), "--cell-size", "50", "--json"])
+        main(
+            [str(paper_scene_path), "-o", str(tmp_path / "m.plan"), "--cell-size", "50", "--json"]
+            + ["--coverage", "cells"]  # compare tabulates the cells mode
+        )
         == 0
     )
     report = json.loads(capsys.readouterr().out)
@@ -555,3 +565,40 @@ def test_no_fence_keeps_empty_fence_and_rally_sections(
     assert plan["rallyPoints"] == {"version": 2, "points": []}
     with offline_mission_raw() as mission_raw:
         assert len(import_plan(mission_raw, out).geofence_items) == 0
+
+
+@pytest.mark.parametrize("coverage", ["transects", "cells"])
+def test_summary_says_how_far_from_the_bound(
+    tmp_path: Path, paper_scene_path: Path, capsys, coverage: str
+) -> None:
+    """The summary's trajectory line puts the plan beside what no plan beats, with the report's
+    own numbers: the sweep limit for transects, the certified lower bound for the global walk."""
+    out, report = tmp_path / "m.plan", tmp_path / "m.json"
+    argv = [str(paper_scene_path), "-o", str(out), "--cell-size", "50", "--coverage", coverage]
+    assert main([*argv, "--report", str(report)]) == 0
+    line = next(s for s in capsys.readouterr().out.splitlines() if s.startswith("trajectory:"))
+    data = json.loads(report.read_text())
+    if coverage == "transects":
+        ratio = data["transects"]["length_over_sweep_limit"]
+        assert 1.0 <= ratio and f"{ratio:.3f} x the sweep limit" in line
+    else:
+        g = data["global"]
+        assert g["length_m"] >= g["certified_lower_bound_m"] >= g["lower_bound_m"]
+        assert f"{g['gap_to_bound_pct']:.1f} % above its certified lower bound" in line
+
+
+def test_a_sortie_longer_than_a_battery_is_noted(
+    tmp_path: Path, paper_scene_path: Path, capsys
+) -> None:
+    """The transects default fits the paper scene into one sortie of hours: plan says so and
+    names --endurance; with it, every sortie fits and nothing is said."""
+    out = tmp_path / "m.plan"
+    assert main([str(paper_scene_path), "-o", str(out), "--json"]) == 0
+    captured = capsys.readouterr()
+    longest = max(s["time_s"] for s in json.loads(captured.out)["mission"]["sorties"])
+    assert longest > 30 * 60 and "--endurance" in captured.err
+    assert main([str(paper_scene_path), "-o", str(out), "--json", "--endurance", "25"]) == 0
+    captured = capsys.readouterr()
+    sorties = json.loads(captured.out)["mission"]["sorties"]
+    assert len(sorties) > 1 and max(s["time_s"] for s in sorties) <= 25 * 60
+    assert "--endurance" not in captured.err

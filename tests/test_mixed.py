@@ -124,7 +124,8 @@ def test_an_unknown_mode_is_refused_by_name(paper):
 
 def test_plan_and_compare_take_mixed(tmp_path, capsys):
     out = str(tmp_path / "p.plan")
-    argv = ["plan", str(EXAMPLE), "--cell-size", "50", "--coverage", "cells", "-o", out, "--json"]
+    argv = ["plan", str(EXAMPLE), "--cell-size", "50", "-o", out, "--json"]
+    argv += ["--coverage", "cells"]  # mixed cells are the cells mode's
     assert main(argv) == 0  # plan's default: cover
     report = json.loads(capsys.readouterr().out)
     assert report["mixed"]["mode"] == "cover" and report["coverage"]["cells"]["mixed"] > 0

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 from geo.errors import InputError
 from mission.atomic import check_writable
@@ -40,6 +42,7 @@ from mission.plan import (
     PLACEMENTS,
     LocalizeSettings,
     MissionOptions,
+    PlanOptions,
     SizeLimits,
     home_amsl,
     plan_mission,
@@ -308,6 +311,20 @@ def _coverage_line(coverage: dict, mixed: dict) -> str:
     )
 
 
+def _bound(data: Mapping[str, Any]) -> str:
+    """How far the plan is from what no plan beats: the sweep limit area(C_free) / r for
+    transects, the certified lower bound of the global trajectory for the cells mode."""
+    if "transects" in data:
+        return f" ({data['transects']['length_over_sweep_limit']:.3f} x the sweep limit area / r)"
+    g = data.get("global", {})
+    if "gap_to_bound_pct" not in g:
+        return ""
+    return (
+        f" (global {g['length_m']:.0f} m, {g['gap_to_bound_pct']:.1f} % above its certified "
+        f"lower bound {g['certified_lower_bound_m']:.0f} m)"
+    )
+
+
 def summary(report: PlanReport) -> str:
     """The few lines `plan` prints without --json."""
     p, m = report.planning, report.mission
@@ -316,7 +333,7 @@ def summary(report: PlanReport) -> str:
         f"{p.source}: {c.empty} empty / {c.mixed} mixed / {c.full} full cells at "
         f"{p.cell_size_m:g} m; {p.localizable_nodes} of {p.nodes} nodes localizable",
         f"trajectory: {p.method}, "
-        f"{p.complete_length_m:.0f} m"
+        f"{p.complete_length_m:.0f} m{_bound(p.data)}"
         + (" (not flown: placement localize)" if report.placement else ""),
         f"mission: {len(m.sorties)} sortie(s), {m.items} items, {m.length_m:.0f} m, about "
         f"{_duration(m.time_s)} at {m.speed_m_s:g} m/s; "
@@ -413,6 +430,7 @@ def _run(args: argparse.Namespace) -> int:
         map_format(args.map)
     scene = read_scene(args)
     plan = plan_mission(scene, chosen, progress)
+    _note_cells_only(chosen.planning)  # after planning: a refused option gets one line only
     report = plan.write(base, formats, inputs) if formats else plan.report
     if args.map:
         write_map(plan, args.map)
@@ -423,6 +441,7 @@ def _run(args: argparse.Namespace) -> int:
             "QGroundControl plans without terrain data",
             file=sys.stderr,
         )
+    _note_long_sorties(report)
     for path in report.mission.removed_stale_files:
         print(
             f"removed {path}: a sortie file of an earlier run under the same name", file=sys.stderr
@@ -431,3 +450,44 @@ def _run(args: argparse.Namespace) -> int:
     if not args.json:
         print(summary(report))
     return 0
+
+
+# A multirotor's battery: about half an hour; past it the flight needs --endurance or a resume.
+LONG_SORTIE_S = 30 * 60
+
+
+def _note_long_sorties(report: PlanReport) -> None:
+    """With no --endurance the mission store alone splits sorties, and the transects coverage
+    fits the paper scene's 42 km into one: say so, and how to get battery-sized sorties."""
+    m = report.mission
+    longest = max((s.time_s for s in m.sorties), default=0.0)
+    if m.limits.endurance_min is None and longest > LONG_SORTIE_S:
+        print(
+            f"mission-gen plan: note: the longest sortie flies {_duration(longest)}, more than "
+            f"one battery lasts on most multirotors; --endurance MIN splits the mission into "
+            "sorties of MIN minutes each",
+            file=sys.stderr,
+        )
+
+
+def _note_cells_only(chosen: PlanOptions) -> None:
+    """Transects have no global trajectory, local pattern or pockets of empty cells: a user who
+    set those options should hear that they shaped nothing."""
+    if chosen.coverage != "transects":
+        return
+    unused = [
+        flag
+        for flag, value, default in (
+            ("--planner", chosen.planner, DEFAULTS.planning.planner),
+            ("--planner-param", chosen.planner_params, DEFAULTS.planning.planner_params),
+            ("--local", chosen.local, DEFAULTS.planning.local),
+            ("--min-pocket", chosen.min_pocket, DEFAULTS.planning.min_pocket),
+        )
+        if value != default
+    ]
+    if unused:
+        print(
+            f"mission-gen plan: note: {', '.join(unused)} only shape --coverage cells; the "
+            "transects coverage ignores them",
+            file=sys.stderr,
+        )
