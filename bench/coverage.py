@@ -104,14 +104,17 @@ def peer_rows(ws: Workspace, home: np.ndarray) -> list[dict]:
 
 
 def paper_rows(scene, frame: LocalFrame) -> list[dict]:
-    """(b): best + scan at each paper cell size with plan's cells-mode defaults: the complete
-    length over n l^2 / r plus its transits, beside eq. (5) over n l^2 / r."""
+    """(b): best + scan at each paper cell size with plan's cells-mode defaults but the paper's
+    --mixed skip (n l^2 / r counts the empty cells only): the complete length over n l^2 / r plus
+    its transits, beside eq. (5) over n l^2 / r."""
     defaults = MissionOptions()
     ws = Workspace.from_scene(scene, frame, defaults.clearance)
     ws = replace(ws, home=ws.home or default_home(ws))
     rows = []
     for cell in PAPER_CELLS:
-        result = plan(ws, replace(defaults.planning, cell_size=cell, coverage="cells"))
+        result = plan(
+            ws, replace(defaults.planning, cell_size=cell, coverage="cells", mixed="skip")
+        )
         n, c = result.graph.n, result.report["complete"]
         limit = cells_sweep_limit(n, cell, R)
         rows.append({
@@ -163,7 +166,7 @@ def main() -> int:
             ok = r["ratio"] <= GOAL_A and r["covered_pct"] >= 98.0 and r["inside_obstacles_m"] == 0
             print(f"goal (a) {r['mode']}: {'met' if ok else 'MISSED'}")
     print(
-        "(b) best + scan, plan's cells mode: complete / (n l^2 / r + transits); eq. (5) / (n l^2 / r)"
+        "(b) best + scan, plan's cells mode with --mixed skip: complete / (n l^2 / r + transits); eq. (5) / (n l^2 / r)"
     )
     for p in paper:
         mark = (
