@@ -3,6 +3,7 @@
 import json
 import xml.etree.ElementTree as ET
 from collections import Counter
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -17,13 +18,17 @@ from tests.geojson_util import write_scene
 from tests.paths import ROOT
 
 # the cells mode's picture (global trajectory, backtracks): DFS has backtracks at 50 m (best may
-# have none), so the double lines are drawn
-FAST = ["--cell-size", "50", "--planner", "dfs", "--coverage", "cells"]
+# have none), so the double lines are drawn; the paper's skipped mixed cells leave nodes
+# unlocalized, so both node colours are drawn
+FAST = ["--cell-size", "50", "--planner", "dfs", "--coverage", "cells", "--mixed", "skip"]
 
 
 @pytest.fixture(scope="module")
 def paper_plan(paper_scene_path):
-    planning = PlanOptions(cell_size=50.0, planner="dfs", backtrack="shortest")
+    """The plan FAST asks `plan` for: its defaults but FAST's options."""
+    planning = replace(
+        MissionOptions().planning, cell_size=50.0, planner="dfs", coverage="cells", mixed="skip"
+    )
     return plan_mission(paper_scene_path, MissionOptions(planning=planning))
 
 

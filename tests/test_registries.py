@@ -172,6 +172,10 @@ def test_a_registered_local_pattern_plans_and_compares(toy, tmp_path, capsys, pa
     area = tmp_path / "paper.geojson"
     area.write_text(paper_scene_path.read_text())
     argv = ["plan", str(area), "--local", "diag", "--cell-size", "50", "--coverage", "cells"]
+    argv += [
+        "--mixed",
+        "skip",
+    ]  # the pattern in the empty cells alone (mixed ones fall back to SCAN)
     rc, out, err = run(capsys, *argv, "--json")
     assert rc == 0, err
     report = json.loads(out)

@@ -19,7 +19,8 @@ from mission.sweep.choose import pareto, recommend
 from mission.sweep.run import Row
 
 # small: three cell sizes >= 40 m of the paper's scene, two reproducible planners (~1 s each)
-SWEEP = ("--cell-size", "40:60:10", "--planner", "greedy", "dfs")
+# the paper's skipped mixed cells leave some nodes unlocalized at these sizes (with cover none)
+SWEEP = ("--cell-size", "40:60:10", "--planner", "greedy", "dfs", "--mixed", "skip")
 
 
 def run(capsys, *argv: str) -> tuple[int, str, str]:
@@ -125,7 +126,8 @@ def test_the_recommended_plan_reaches_its_target(capsys, paper_scene_path, tmp_p
 
 
 def test_no_row_reaching_the_target_is_said(capsys, paper_scene_path):
-    rc, out, _ = run(capsys, str(paper_scene_path), "--cell-size", "60", "--json", "--target", "1")
+    argv = ("--cell-size", "60", "--mixed", "skip", "--json", "--target", "1")
+    rc, out, _ = run(capsys, str(paper_scene_path), *argv)
     assert rc == 0
     rec = json.loads(out)["recommendation"]
     assert rec["row"] is None and rec["command"] is None and rec["best_share"] < 1

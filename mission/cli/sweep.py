@@ -237,6 +237,7 @@ def plan_command(args: argparse.Namespace, row: Row) -> str:
     chosen = {
         "--clearance": (args.clearance, MISSION_DEFAULTS.clearance),
         "--backtrack": (args.backtrack, MISSION_DEFAULTS.planning.backtrack),
+        "--mixed": (args.mixed, MISSION_DEFAULTS.planning.mixed),
         "--adjacency": (args.adjacency, DEFAULTS.adjacency),
         "--tolerance": (args.tolerance, DEFAULTS.tolerance),
         "--min-pocket": (args.min_pocket, DEFAULTS.min_pocket),
