@@ -8,6 +8,11 @@ Cases, each in its own process so that its peak RSS is its own:
   large  a generated 4 km x 4 km area with 200 random convex obstacles at 10 m (~160,000 cells);
   huge   a generated 10 km x 10 km area, the same density of obstacles, at 10 m (10^6 cells):
          decompose, graph and the best planner only.
+Plan rows (`--plan CASE` runs one here): the large and huge scenes written as GeoJSON and
+planned end to end by mission.plan.plan_mission (cells coverage, best planner, shortest
+backtracks, every other option plan's default), every sortie file written to a temporary
+directory: seconds (reading the file to the last sortie written), peak RSS, sorties, items, and
+best / (n - 1) l of the flown global walk. Goals: huge < 60 s and < 2 GB, large < 15 s.
 Each case runs every registered planner (planning.routes.PLANNERS, at its default parameters) and
 every registered local pattern (planning.patterns.PATTERNS) at r = 5 m; a planner that refuses the
 graph (the ant colony above its vertex limit) is listed as skipped with its reason.
@@ -62,6 +67,8 @@ GOALS = {
     "huge: decompose+graph+best": 60.0,
 }
 MEMORY_GOAL_MB = {"large": 1536.0, "huge": 2048.0}
+PLAN_GOAL_S = {"large": 15.0, "huge": 60.0}  # plan_mission + write, the whole library path
+PLAN_MEMORY_GOAL_MB = 2048.0
 BEST_GOAL = 0.05  # huge: best's true length at most 5 % above (n - 1) l
 SIZES_KM = {"large": 4.0, "huge": 10.0}
 
@@ -82,6 +89,79 @@ def large_workspace(seed: int = 0, km: float = 4.0) -> Workspace:
         np.array(obstacles, dtype=object),
         source=f"generated({km:g} km, seed={seed})",
     )
+
+
+def write_scene(ws: Workspace, path: Path) -> Path:
+    """The workspace as a GeoJSON area with obstacles (lon/lat of a frame centred on it), so
+    that the plan rows read a file as `mission-gen plan` does."""
+    from shapely.geometry import mapping
+
+    from geo.frame import LocalFrame
+
+    frame = LocalFrame(36.0, 120.12)
+    c = ws.area.centroid
+    polygons = np.array([ws.area, *ws.obstacles], dtype=object)
+    lonlat = shapely.transform(polygons, lambda xy: _wgs84(frame, xy - [c.x, c.y]))
+    roles = ["area"] + ["obstacle"] * len(ws.obstacles)
+    features = [
+        {"type": "Feature", "properties": {"role": role}, "geometry": mapping(g)}
+        for role, g in zip(roles, lonlat)
+    ]
+    path.write_text(json.dumps({"type": "FeatureCollection", "features": features}))
+    return path
+
+
+def _wgs84(frame, xy: np.ndarray) -> np.ndarray:
+    return np.column_stack(frame.to_wgs84(xy[:, 0], xy[:, 1]))
+
+
+def run_plan(case: str) -> dict:
+    """One plan row: the generated scene of `case` planned and written end to end."""
+    import tempfile
+
+    from mission.plan import MissionOptions, plan_mission
+    from planning.pipeline import PlanOptions
+
+    cell = 10.0
+    planning = PlanOptions(cell_size=cell, planner="best", backtrack="shortest", coverage="cells")
+    with tempfile.TemporaryDirectory() as d:
+        scene = write_scene(large_workspace(0, SIZES_KM[case]), Path(d) / f"{case}.geojson")
+        t = time.perf_counter()
+        result = plan_mission(scene, MissionOptions(planning=planning))
+        report = result.write(Path(d) / "out" / f"{case}.plan")
+        seconds = time.perf_counter() - t
+        written = sum(1 for _ in (Path(d) / "out").glob("*.plan"))
+    graph = result.result.graph
+    return {
+        "case": case,
+        "seconds": seconds,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "sorties": len(result.sorties),
+        "written": written,
+        "items": report.mission.items,
+        "vertices": graph.n,
+        "best_over_lower": walk_length(graph, result.result.walk) / ((graph.n - 1) * cell),
+        "timing_s": {**result.report.planning.data["timing_s"], **vars(report.mission.timing_s)},
+    }
+
+
+def plan_rows() -> None:
+    """Print the plan rows, each case in its own process (its own peak RSS)."""
+    print("plan end to end (plan_mission + write, --coverage cells --planner best, cells 10 m):")
+    for case in ("large", "huge"):
+        out = subprocess.run(
+            [sys.executable, __file__, "--plan", case], check=True, capture_output=True, text=True
+        )
+        r = json.loads(out.stdout)
+        stages = ", ".join(f"{k} {v:.1f}" for k, v in r["timing_s"].items())
+        print(
+            f"  {case}: {r['seconds']:6.1f} s (goal {PLAN_GOAL_S[case]:g} s, ratio "
+            f"{r['seconds'] / PLAN_GOAL_S[case]:.2f}), peak RSS {r['peak_rss_mb']:.0f} MB (ratio "
+            f"{r['peak_rss_mb'] / PLAN_MEMORY_GOAL_MB:.2f} of {PLAN_MEMORY_GOAL_MB:g}), "
+            f"{r['sorties']} sorties ({r['written']} files), {r['items']} items, "
+            f"{r['vertices']} empty cells, best {r['best_over_lower']:.4f} x (n-1) l"
+        )
+        print(f"    stages (s): {stages}")
 
 
 def baseline(graph, times: dict[str, float]) -> None:
@@ -266,6 +346,11 @@ def main() -> int:
         "--case", choices=("paper", "large", "huge"), help="run one case here and print JSON"
     )
     parser.add_argument("--mixed", action="store_true", help="print only the mixed-cell rows")
+    parser.add_argument(
+        "--plan",
+        choices=("large", "huge", "rows"),
+        help="one plan row as JSON, or rows: print both",
+    )
     parser.add_argument("--mumbai", nargs=2, metavar=("CELL", "FENCE"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.case:
@@ -273,6 +358,12 @@ def main() -> int:
         return 0
     if args.mixed:
         print_mixed_rows(mixed_rows())
+        return 0
+    if args.plan == "rows":
+        plan_rows()
+        return 0
+    if args.plan:
+        print(json.dumps(run_plan(args.plan)))
         return 0
     if args.mumbai:
         print(json.dumps(run_mumbai(float(args.mumbai[0]), args.mumbai[1] == "fence")))
@@ -325,6 +416,7 @@ def main() -> int:
     print_local_pattern_rows(local_pattern_rows())
     print_mixed_rows(mixed_rows())
     mumbai_rows()
+    plan_rows()
     return 0
 
 

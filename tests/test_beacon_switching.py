@@ -111,11 +111,16 @@ def test_trigger_is_on_along_local_trajectories_and_off_on_transits(sorties) -> 
         on_length += sum(float(np.hypot(*(b - a))) for (a, b), o in zip(legs, on) if o)
         runs += ons
     # Every local-trajectory leg is flown with the trigger on; on top of that only the bridged
-    # gaps between runs, each shorter than the spacing. A trigger left on across transits and
+    # gaps between runs, each at most the spacing. A trigger left on across transits and
     # backtracks (the earlier behaviour) flies far more.
-    assert local_length - 1e-6 <= on_length <= local_length + runs * EVERY
-    n_local_runs = int(np.sum(np.diff(np.r_[0, bc.astype(int), 0]) == 1))
-    assert runs >= n_local_runs / 2  # on / off per local trajectory, not once per sortie
+    cum = np.r_[0.0, np.cumsum(np.hypot(*np.diff(pts, axis=0).T))]
+    edges = np.diff(np.r_[0, bc.astype(int), 0])
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    gaps = cum[starts[1:]] - cum[ends[:-1]]
+    bridgeable = float(gaps[gaps <= EVERY * (1 + 1e-9)].sum())
+    assert local_length - 1e-6 <= on_length <= local_length + bridgeable + 1e-6
+    # on / off per local trajectory (not once per sortie): on again after every gap not bridged
+    assert runs >= int(np.sum(gaps > EVERY * (1 + 1e-9))) + 1
 
 
 def test_reported_broadcasts_are_what_the_vehicle_fires(sorties) -> None:

@@ -7,6 +7,7 @@ here, with the alternative named, before any file is written.
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -132,16 +133,27 @@ def trigger_distance(distance: float, now: bool = False) -> MissionItem:
 def trigger_positions(points: np.ndarray, every: float) -> np.ndarray:
     """Where DO_SET_CAM_TRIGG_DIST fires along a polyline: at its start (p3 = 1), then wherever
     the vehicle gets `every` metres (straight line, as ArduPilot and PX4 measure it) from the
-    previous trigger. Each trigger depends on the one before, so this is a loop over the legs:
-    on Python floats (a numpy call per 2-vector costs more than its arithmetic), with the
-    triggers after the first on a leg placed at once (from a trigger on the leg, the next one
-    is `every` further along it)."""
+    previous trigger. Each trigger depends on the one before, so this is a loop: on Python
+    floats (a numpy call per 2-vector costs more than its arithmetic), with the triggers after
+    the first on a leg placed at once (from a trigger on the leg, the next one is `every`
+    further along it), and the legs that end less than `every` along the path after the last
+    trigger skipped by bisection (the straight line is never longer than the path, so none of
+    them can fire: on the sampled arcs of flown corners, most legs)."""
     pts = np.asarray(points, dtype=float)
-    lx, ly = float(pts[0, 0]), float(pts[0, 1])
+    cum = np.r_[0.0, np.cumsum(np.hypot(*np.diff(pts, axis=0).T))].tolist()
+    xs, ys = pts[:, 0].tolist(), pts[:, 1].tolist()
+    lx, ly, at = xs[0], ys[0], 0.0  # the last trigger and its distance along the path
     fired = [(lx, ly)]
-    for (ax, ay), (bx, by) in zip(pts[:-1].tolist(), pts[1:].tolist()):
+    reach = every * (1.0 - _SKIP_ROUNDING)
+    j, legs = 0, len(xs) - 1
+    while True:
+        j = max(j, bisect.bisect_right(cum, at + reach) - 1)
+        if j >= legs:
+            break
+        ax, ay, bx, by = xs[j], ys[j], xs[j + 1], ys[j + 1]
         dx, dy = bx - ax, by - ay
         dd = dx * dx + dy * dy
+        j += 1
         if dd <= 0:
             continue
         # Exit point of the circle of radius `every` around the last trigger: larger root in t.
@@ -156,10 +168,17 @@ def trigger_positions(points: np.ndarray, every: float) -> np.ndarray:
         rest = math.hypot(ux, uy)
         k = int(rest // every)
         if k:
-            j = np.arange(1, k + 1) * (every / rest)
-            fired.extend(zip((lx + j * ux).tolist(), (ly + j * uy).tolist()))
+            step = np.arange(1, k + 1) * (every / rest)
+            fired.extend(zip((lx + step * ux).tolist(), (ly + step * uy).tolist()))
             lx, ly = fired[-1]
+        at = cum[j] - math.hypot(bx - lx, by - ly)
     return np.array(fired)
+
+
+# Path lengths are sums of floats: legs skipped only when clearly short of the next trigger.
+_SKIP_ROUNDING = 1e-9
+# Lane offsets are sums of floats: a gap of exactly the spacing may come out a few ulps longer.
+_BRIDGE_ROUNDING = 1e-9
 
 
 def trigger_legs(broadcast: np.ndarray, legs: np.ndarray, bridge: float) -> np.ndarray:
@@ -167,8 +186,9 @@ def trigger_legs(broadcast: np.ndarray, legs: np.ndarray, bridge: float) -> np.n
 
     The trigger is on along the local trajectories (`broadcast` legs) and off on every transit,
     backtrack and return leg between them, except where the legs between two local trajectories
-    are shorter than `bridge` m in all (the trigger spacing): switching off and on again there
-    costs two mission items and changes at most one broadcast, so the two runs become one.
+    are at most `bridge` m in all (the trigger spacing; the step r from one cell's last lane to
+    its neighbour's first is exactly that): switching off and on again there costs two mission
+    items and changes at most one broadcast, so the two runs become one.
     """
     on = np.asarray(broadcast, dtype=bool).copy()
     runs = true_runs(on)
@@ -176,7 +196,7 @@ def trigger_legs(broadcast: np.ndarray, legs: np.ndarray, bridge: float) -> np.n
         return on
     cum = np.r_[0.0, np.cumsum(legs)]
     gap_first, gap_last = runs[:-1, 1] + 1, runs[1:, 0] - 1
-    short = cum[gap_last + 1] - cum[gap_first] < bridge
+    short = cum[gap_last + 1] - cum[gap_first] <= bridge * (1 + _BRIDGE_ROUNDING)
     mark = np.zeros(len(on) + 1, dtype=np.int64)
     np.add.at(mark, gap_first[short], 1)
     np.add.at(mark, gap_last[short] + 1, -1)

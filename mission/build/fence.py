@@ -25,6 +25,7 @@ from geo.frame import LocalFrame
 from mission.firmware import FIRMWARES, FenceCapacity
 from mission.model import FencePolygon
 from mission.report import FenceReport
+from planning.clearance import legs
 from planning.workspace import Workspace
 
 _MITRE_LIMIT = 2.0  # a mitred corner of a buffer by b stays within 2 b of the obstacle
@@ -207,16 +208,22 @@ def _ccw_ring(polygon: Polygon) -> np.ndarray:
     ]
 
 
-def simplify_between(ring: np.ndarray, inner: BaseGeometry, outer: BaseGeometry) -> np.ndarray:
-    """Vertices of an open counter-clockwise ring dropped while its polygon keeps off `inner` and
-    inside `outer` (the ring must start between them). Why not Douglas-Peucker: that moves the
-    boundary both ways by its tolerance, onto the path or into a building; here a convex vertex
-    goes only if the triangle it cuts off misses `inner`, a reflex one only if the triangle it
-    fills lies in `outer`, and neither if another vertex lies in that triangle (the ring stays
-    simple). Each pass drops the smallest such triangles, no two within two vertices; an ear is
-    tested again only when one of its vertices changed (vertices are only ever removed)."""
+def simplify_between(
+    ring: np.ndarray, inner: np.ndarray, outer: BaseGeometry, reach: float = 0.0
+) -> np.ndarray:
+    """Vertices of an open counter-clockwise ring dropped while its polygon keeps more than
+    `reach` off every geometry of `inner` (touching them when `reach` is 0) and inside `outer`
+    (the ring must start between them). Why not Douglas-Peucker: that moves the boundary both
+    ways by its tolerance, onto the path or into a building; here a convex vertex goes only if
+    the triangle it cuts off misses `inner`, a reflex one only if the triangle it fills lies in
+    `outer`, and neither if another vertex lies in that triangle (the ring stays simple). Each
+    pass drops the smallest such triangles, no two within two vertices; an ear is tested again
+    only when one of its vertices changed (vertices are only ever removed). `inner` is searched
+    through a spatial index of its parts (a path's legs): the ears of a pass find the few parts
+    near them instead of each being tested against the whole."""
     pts = np.asarray(ring, dtype=float)
-    shapely.prepare(inner)
+    near = shapely.STRtree(inner)
+    predicate = "dwithin" if reach > 0 else "intersects"
     shapely.prepare(outer)
     ok = np.zeros(len(pts), dtype=bool)
     size = np.zeros(len(pts))
@@ -230,18 +237,16 @@ def simplify_between(ring: np.ndarray, inner: BaseGeometry, outer: BaseGeometry)
         ears = shapely.polygons(np.stack([prev, here, nxt, prev], axis=1))
         fine = turn == 0
         convex, reflex = np.flatnonzero(turn > 0), np.flatnonzero(turn < 0)
-        fine[convex] = ~shapely.intersects(ears[convex], inner)
+        blocked = np.unique(near.query(ears[convex], predicate, distance=reach)[0])
+        fine[convex] = True
+        fine[convex[blocked]] = False
         fine[reflex] = shapely.covers(outer, ears[reflex])
         ear, hit = shapely.STRtree(shapely.points(pts)).query(ears[fine], predicate="intersects")
         own = np.flatnonzero(fine)
         others = (hit - at[own[ear]] + 1) % n > 2  # a vertex of the ring other than the ear's own
         fine[own[ear[others]]] = False
         ok[at], size[at] = fine, np.abs(turn)
-        rank = np.full(n, n, dtype=np.int64)
-        rank[ok] = np.argsort(np.argsort(size[ok], kind="stable"), kind="stable")
-        drop = ok.copy()
-        for k in (1, 2):  # the smallest within two vertices either side
-            drop &= (rank < np.roll(rank, k)) & (rank < np.roll(rank, -k))
+        drop = _spaced_smallest(ok, size)
         if not drop.any() or n - drop.sum() < 3:
             break
         dirty = np.zeros(n, dtype=bool)
@@ -249,6 +254,26 @@ def simplify_between(ring: np.ndarray, inner: BaseGeometry, outer: BaseGeometry)
         keep = ~drop
         pts, ok, size, dirty = pts[keep], ok[keep], size[keep], dirty[keep]
     return pts
+
+
+def _spaced_smallest(ok: np.ndarray, size: np.ndarray) -> np.ndarray:
+    """Of the ring's vertices flagged `ok`, as many as can go at once, smallest `size` first:
+    none within two vertices of another (each ear's triangle stays as tested). Rounds of
+    taking every candidate smaller than all others within two either side, then striking those
+    beside a taken one, until none is left: a greedy maximal set in a few numpy passes."""
+    n = len(ok)
+    rank = np.full(n, n, dtype=np.int64)
+    rank[ok] = np.argsort(np.argsort(size[ok], kind="stable"), kind="stable")
+    near = (np.arange(n)[:, None] + [-2, -1, 1, 2]) % n
+    left = ok.copy()
+    drop = np.zeros(n, dtype=bool)
+    while left.any():
+        live = np.where(left, rank, n)
+        take = left & (live[:, None] < live[near]).all(axis=1)
+        drop |= take
+        left[take] = False
+        left[near[take]] = False
+    return drop
 
 
 def _largest(geometry: BaseGeometry) -> Polygon:
@@ -274,14 +299,15 @@ def sortie_fence(
     line = shapely.linestrings(path)
     keep = shapely.buffer(line, margin * _CHORD, quad_segs=_KEEP_SEGS)  # the margin, chords too
     outline = _largest(shapely.buffer(line, (margin + clearance) / 2, quad_segs=_ARC_SEGS))
-    inclusion = Polygon(simplify_between(_ccw_ring(outline), keep, room))
+    # Within margin * _CHORD of a leg covers `keep` (its vertices lie on that circle).
+    inclusion = Polygon(simplify_between(_ccw_ring(outline), legs(path), room, margin * _CHORD))
     holes = np.array([Polygon(r) for r in outline.interiors], dtype=object)
     at, obstacle = shapely.STRtree(obstacles).query(holes, predicate="intersects")
     exclusion = []
     for h in np.unique(at):
-        mine = shapely.union_all(obstacles[obstacle[at == h]])
         beside = shapely.difference(shapely.buffer(holes[h], clearance), keep)
-        exclusion.append(Polygon(simplify_between(_ccw_ring(holes[h]), mine, beside)))
+        ring = _ccw_ring(holes[h])
+        exclusion.append(Polygon(simplify_between(ring, obstacles[obstacle[at == h]], beside)))
     fence = Fence((inclusion,), tuple(exclusion))
     return fence if _keeps_rules(fence, keep, obstacles) else None
 

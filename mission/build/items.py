@@ -10,6 +10,7 @@ as NAV_TAKEOFF, DO_CHANGE_SPEED, NAV_WAYPOINTs with their DO items, and the end 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -137,6 +138,15 @@ def _segment_distances(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.n
     return np.hypot(*(points - (a + t[:, None] * ab)).T)
 
 
+def _point_distance(xs: list[float], ys: list[float], i: int, a: int, b: int) -> float:
+    """Distance of point i to the segment a-b (as _segment_distances, for one point)."""
+    ax, ay = xs[a], ys[a]
+    abx, aby, px, py = xs[b] - ax, ys[b] - ay, xs[i] - ax, ys[i] - ay
+    denom = abx * abx + aby * aby
+    t = min(max((px * abx + py * aby) / denom, 0.0), 1.0) if denom > 0 else 0.0
+    return math.hypot(px - t * abx, py - t * aby)
+
+
 def simplify(route: Route, tolerance: float, free: shapely.Geometry | None) -> Route:
     """Merge near-collinear points: a point goes if every dropped point stays within `tolerance`
     of the merged leg. Virtual beacons and broadcast on/off points stay. A merged leg that would
@@ -148,11 +158,18 @@ def simplify(route: Route, tolerance: float, free: shapely.Geometry | None) -> R
     fixed[[0, -1]] = True
     fixed[1:-1] |= route.broadcast[1:] != route.broadcast[:-1]
     pts = route.points
+    xs, ys, pinned = pts[:, 0].tolist(), pts[:, 1].tolist(), fixed.tolist()
     keep = [0]
     anchor = 0
     for j in range(1, m - 1):
-        dropped = pts[anchor + 1 : j + 1]
-        if fixed[j] or _segment_distances(dropped, pts[anchor], pts[j + 1]).max() > tolerance:
+        if pinned[j]:
+            far = True
+        elif j == anchor + 1:  # one point between: Python floats, no array per point
+            far = _point_distance(xs, ys, j, anchor, j + 1) > tolerance
+        else:
+            dropped = pts[anchor + 1 : j + 1]
+            far = _segment_distances(dropped, pts[anchor], pts[j + 1]).max() > tolerance
+        if far:
             keep.append(j)
             anchor = j
     keep.append(m - 1)
