@@ -119,6 +119,7 @@ def run_plan(case: str) -> dict:
     """One plan row: the generated scene of `case` planned and written end to end."""
     import tempfile
 
+    from geo.errors import InputError
     from mission.plan import MissionOptions, plan_mission
     from planning.pipeline import PlanOptions
 
@@ -126,9 +127,13 @@ def run_plan(case: str) -> dict:
     planning = PlanOptions(cell_size=cell, planner="best", backtrack="shortest", coverage="cells")
     with tempfile.TemporaryDirectory() as d:
         scene = write_scene(large_workspace(0, SIZES_KM[case]), Path(d) / f"{case}.geojson")
+        (Path(d) / "out").mkdir()
         t = time.perf_counter()
-        result = plan_mission(scene, MissionOptions(planning=planning))
-        report = result.write(Path(d) / "out" / f"{case}.plan")
+        try:
+            result = plan_mission(scene, MissionOptions(planning=planning))
+        except InputError as exc:  # plan's size limits: the row says so
+            return {"case": case, "refused": str(exc), "seconds": time.perf_counter() - t}
+        report = result.write(Path(d) / "out" / case)
         seconds = time.perf_counter() - t
         written = sum(1 for _ in (Path(d) / "out").glob("*.plan"))
     graph = result.result.graph
@@ -153,6 +158,9 @@ def plan_rows() -> None:
             [sys.executable, __file__, "--plan", case], check=True, capture_output=True, text=True
         )
         r = json.loads(out.stdout)
+        if "refused" in r:
+            print(f"  {case}: refused after {r['seconds']:.1f} s: {r['refused']}")
+            continue
         stages = ", ".join(f"{k} {v:.1f}" for k, v in r["timing_s"].items())
         print(
             f"  {case}: {r['seconds']:6.1f} s (goal {PLAN_GOAL_S[case]:g} s, ratio "

@@ -18,6 +18,9 @@ import shapely
 from planning.workspace import Workspace
 
 _OUTSIDE_STEP_M = 0.1  # sampling of the parts of a leg outside the area, for their depth
+# Legs this near an obstacle are measured one by one (a clearance is a few metres); if none is,
+# the least distance is the nearest obstacle's of all legs.
+_NEAR_M = 50.0
 
 
 def legs(points: np.ndarray) -> np.ndarray:
@@ -30,21 +33,25 @@ def legs(points: np.ndarray) -> np.ndarray:
     )
 
 
-def leg_clearances(points: np.ndarray, ws: Workspace) -> tuple[np.ndarray, np.ndarray]:
-    """Per leg: distance to the nearest obstacle (inf without obstacles) and to the area
-    boundary, negative by the depth the leg reaches outside the area."""
-    segs = legs(points)
-    if len(ws.obstacles):
-        to_obstacles = shapely.distance(segs, ws.obstacle_union_original)
-    else:
-        to_obstacles = np.full(len(segs), np.inf)
+def leg_clearances(segs: np.ndarray, ws: Workspace) -> tuple[float, float]:
+    """Of the legs (shapely segments): the least distance to an obstacle (inf without obstacles)
+    and to the area boundary, negative by the depth a leg reaches outside the area. Obstacles
+    through a spatial index: only the legs within _NEAR_M of one are measured, unless none is."""
+    low = np.inf
+    if len(ws.obstacles) and len(segs):
+        tree = shapely.STRtree(ws.obstacles)
+        leg, obstacle = tree.query(segs, "dwithin", distance=_NEAR_M)
+        if len(leg):
+            low = float(shapely.distance(segs[leg], ws.obstacles[obstacle]).min())
+        else:
+            low = float(tree.query_nearest(segs, return_distance=True)[1].min())
     to_fence = shapely.distance(segs, shapely.boundary(ws.area))
     out = np.flatnonzero(~shapely.covers(ws.area, segs))
     for i in out:  # rare (a home outside the area): how far out the leg goes
         outside = shapely.segmentize(shapely.difference(segs[i], ws.area), _OUTSIDE_STEP_M)
         depth = shapely.distance(shapely.points(shapely.get_coordinates(outside)), ws.area)
         to_fence[i] = -float(np.max(depth, initial=0.0))
-    return to_obstacles, to_fence
+    return low, float(np.min(to_fence, initial=np.inf))
 
 
 @dataclass(frozen=True)
@@ -60,28 +67,24 @@ class Clearance:
 def clearance_report(paths: Sequence[np.ndarray], ws: Workspace) -> Clearance:
     """The clearance asked for and the smallest one achieved by the given paths' legs."""
     pts = [np.asarray(p, dtype=float).reshape(-1, 2) for p in paths if len(p)]
-    obstacles, fence = zip(*(leg_clearances(p, ws) for p in pts)) if pts else ((), ())
-    low_obstacles = float(np.min(np.concatenate(obstacles), initial=np.inf))
-    return Clearance(
-        ws.clearance,
-        low_obstacles if np.isfinite(low_obstacles) else None,
-        float(np.min(np.concatenate(fence))) if pts else None,
-    )
+    if not pts:
+        return Clearance(ws.clearance, None, None)
+    obstacles, fence = leg_clearances(np.concatenate([legs(p) for p in pts]), ws)
+    return Clearance(ws.clearance, obstacles if np.isfinite(obstacles) else None, fence)
 
 
-def turn_regions(points: np.ndarray, radius: float) -> np.ndarray:
-    """Per inner vertex: the triangle (back on the leg in, corner, ahead on the leg out) that a
-    turn rounded `radius` metres before and after the corner (at most half of either leg)
-    stays in; straight on, the piece of the path itself."""
-    pts = np.asarray(points, dtype=float).reshape(-1, 2)
-    if len(pts) < 3:
-        return np.empty(0, dtype=object)
-    d = np.diff(pts, axis=0)
-    length = np.hypot(*d.T)
-    unit = d / np.maximum(length, 1e-12)[:, None]
-    a = np.minimum(radius, 0.5 * np.minimum(length[:-1], length[1:]))[:, None]
-    corner = pts[1:-1]
-    ring = np.stack([corner - a * unit[:-1], corner, corner + a * unit[1:]], axis=1)
+def corner_regions(
+    before: np.ndarray, corner: np.ndarray, after: np.ndarray, radius: float
+) -> np.ndarray:
+    """Per corner (`corner` between `before` and `after`, (k, 2) each): the triangle (back on the
+    leg in, corner, ahead on the leg out) that a turn rounded `radius` metres before and after
+    the corner (at most half of either leg) stays in; straight on, the piece of the path."""
+    d_in, d_out = corner - before, after - corner
+    len_in, len_out = np.hypot(*d_in.T), np.hypot(*d_out.T)
+    u_in = d_in / np.maximum(len_in, 1e-12)[:, None]
+    u_out = d_out / np.maximum(len_out, 1e-12)[:, None]
+    a = np.minimum(radius, 0.5 * np.minimum(len_in, len_out))[:, None]
+    ring = np.stack([corner - a * u_in, corner, corner + a * u_out], axis=1)
     u, w = ring[:, 1] - ring[:, 0], ring[:, 2] - ring[:, 0]
     twice_area = np.abs(u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0])
     flat = twice_area <= 1e-12 * np.maximum(a[:, 0], 1.0) ** 2
@@ -91,10 +94,17 @@ def turn_regions(points: np.ndarray, radius: float) -> np.ndarray:
     return regions
 
 
-def cut_turns(points: np.ndarray, free: shapely.Geometry, radius: float) -> np.ndarray:
-    """(N,) bool: the vertex's rounded turn would leave `free` (never the two ends)."""
-    flags = np.zeros(len(points), dtype=bool)
-    regions = turn_regions(points, radius)
-    if len(regions):
-        flags[1:-1] = ~shapely.covers(free, regions)
+def cut_turns(
+    points: np.ndarray, free: shapely.Geometry, radius: float, at: np.ndarray | None = None
+) -> np.ndarray:
+    """(N,) bool: the vertex's rounded turn would leave `free` (never the two ends). With `at`
+    (inner vertex indices) only those are tested, the others left False: a sortie whose inner
+    route points were tested with the whole route tests its transits and joins alone."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    flags = np.zeros(len(pts), dtype=bool)
+    if len(pts) < 3:
+        return flags
+    k = np.arange(1, len(pts) - 1) if at is None else np.asarray(at, dtype=np.int64)
+    if len(k):
+        flags[k] = ~shapely.covers(free, corner_regions(pts[k - 1], pts[k], pts[k + 1], radius))
     return flags

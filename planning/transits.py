@@ -173,28 +173,32 @@ class Transits:
             raise InputError(f"{self.source}: part of the route cannot be reached from home")
         return v
 
-    def _last_hops(self, v: np.ndarray, points: np.ndarray) -> list[np.ndarray]:
-        """Way from each vertex's centre to its point: straight, or the C_free shortest path
-        where the point is not in sight (a point of a join between components)."""
+    def _detours(self, v: np.ndarray, points: np.ndarray) -> dict[int, np.ndarray]:
+        """The ways from a vertex's centre to its point that cannot be straight (the point is
+        not in sight: a point of a join between components), by index: C_free shortest paths."""
         v = np.asarray(v)
-        ways = list(np.stack([self.centres[v], points], axis=1))
         blind = np.flatnonzero(~self.paths.clear(self.centres[v], points))
         blind = blind[
             ~shapely.covers(self.free, segments_between(self.centres[v[blind]], points[blind]))
         ]
+        ways = {}
         for u in np.unique(v[blind]):
             ks = blind[v[blind] == u]
             for k, w in zip(ks, self.paths.paths(self.centres[u], points[ks])):
                 if w is not None:  # else the point is outside C_free by the area tolerance
-                    ways[k] = w
+                    ways[int(k)] = w
         return ways
 
     def bounds(self, cells: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Per route point: an upper bound on the transit length home and on its waypoints."""
+        """Per route point: an upper bound on the transit length home and on its waypoints
+        (straight from its cell's centre, as arrays; the few detours one by one)."""
         v = self._vertices(cells)
-        last = self._last_hops(v, np.asarray(points, dtype=float))
-        extra = np.array([length(w) for w in last]), np.array([len(w) - 2 for w in last])
-        return self.dist[v] + extra[0], self.hops[v] + extra[1] + len(self.entry)
+        points = np.asarray(points, dtype=float)
+        extra = np.hypot(*(points - self.centres[v]).T)
+        hops = np.zeros(len(v), dtype=np.int64)
+        for k, w in self._detours(v, points).items():
+            extra[k], hops[k] = length(w), len(w) - 2
+        return self.dist[v] + extra, self.hops[v] + hops + len(self.entry)
 
     def path_from_home(self, xy: np.ndarray, cell: int) -> np.ndarray:
         """Polyline home -> xy, obstacle-free, pulled taut; kept, as the split and the sorties
@@ -217,7 +221,8 @@ class Transits:
             pts += list(bridge[1:-1]) if bridge is not None else []
             pts += list(back[-2:0:-1]) if back is not None else []
             pts.append(self.centres[b])
-        pts += list(self._last_hops(np.array([v]), np.asarray(xy, float)[None, :])[0][1:])
+        last = self._detours(np.array([v]), xy[None, :]).get(0, np.array([self.centres[v], xy]))
+        pts += list(last[1:])
         return self._taut(np.array(pts), len(self.entry) + 1 if self.outside else 0)
 
     def _taut(self, pts: np.ndarray, first: int) -> np.ndarray:

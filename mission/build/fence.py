@@ -60,8 +60,26 @@ def _parts(geometry: BaseGeometry) -> list[Polygon]:
     return [Polygon(p.exterior) for p in polys if isinstance(p, Polygon) and not p.is_empty]
 
 
+def _pieces(geometry: BaseGeometry) -> shapely.STRtree:
+    """A spatial index of a geometry's straight legs (its other parts as they are): a fence
+    polygon is tested against the few legs near it, not against every flown path."""
+    parts = shapely.get_parts(geometry)
+    lines = shapely.get_type_id(parts) == 1
+    xy, part = shapely.get_coordinates(parts[lines], return_index=True)
+    same = part[:-1] == part[1:]
+    segs = shapely.linestrings(np.stack([xy[:-1][same], xy[1:][same]], axis=1)).reshape(-1)
+    return shapely.STRtree(np.concatenate([segs, parts[~lines]]))
+
+
+def _near(polys: np.ndarray, pieces: shapely.STRtree, gap: float) -> np.ndarray:
+    """Per polygon: whether it comes within `gap` of the indexed geometry (touches it at 0)."""
+    near = np.zeros(len(polys), dtype=bool)
+    near[pieces.query(polys, "dwithin", distance=gap)[0]] = True
+    return near
+
+
 def _outlines(
-    obstacles: list[Polygon], grow: float, keep_clear: BaseGeometry | None, gap: float
+    obstacles: list[Polygon], grow: float, keep_clear: shapely.STRtree | None, gap: float
 ) -> list[Polygon]:
     """Obstacles merged where their buffers by grow / 3 meet, each merged outline simplified by
     up to grow / 3: with mitred corners (at most twice the buffer) it stays within `grow` of its
@@ -84,11 +102,7 @@ def _outlines(
         return ~bad
 
     def clear(polys: np.ndarray) -> np.ndarray:
-        return (
-            np.ones(len(polys), bool)
-            if keep_clear is None
-            else ~shapely.dwithin(polys, keep_clear, gap)
-        )
+        return np.ones(len(polys), bool) if keep_clear is None else ~_near(polys, keep_clear, gap)
 
     simple = shapely.simplify(merged, 0.99 * third, preserve_topology=True)
     candidate = np.where(covering(simple), simple, merged)
@@ -108,14 +122,14 @@ def _outlines(
     return [*candidate[ok], *obs[~ok[label]]]
 
 
-def _hulls(polygons: tuple[Polygon, ...], keep_clear: BaseGeometry, gap: float) -> list[Polygon]:
+def _hulls(polygons: tuple[Polygon, ...], keep_clear: shapely.STRtree, gap: float) -> list[Polygon]:
     """Polygons that overlap or touch replaced by the convex hull of their union, again and again,
     wherever that hull keeps `gap` from `keep_clear`; elsewhere they stay as they are."""
     polys = np.array(polygons, dtype=object)
     while True:
         parts = shapely.get_parts(shapely.union_all(polys))  # holes kept: a hole may hold the path
         hulls = shapely.convex_hull(parts)
-        clear = ~shapely.dwithin(hulls, keep_clear, gap) & (shapely.get_type_id(hulls) == 3)
+        clear = ~_near(hulls, keep_clear, gap) & (shapely.get_type_id(hulls) == 3)
         at, part = shapely.STRtree(parts).query(shapely.point_on_surface(polys), predicate="within")
         label = np.empty(len(polys), dtype=np.int64)
         label[at] = part
@@ -151,18 +165,19 @@ def fit_fence(
     fence = Fence(inclusion, tuple(near))
     if fence.cost(capacity) <= capacity.vertices:
         return fence
+    pieces = None if keep_clear is None else _pieces(keep_clear)
     for share in _GROWTH if near else ():
         fence = min(
             fence,
-            Fence(inclusion, tuple(_outlines(near, share * margin, keep_clear, margin))),
+            Fence(inclusion, tuple(_outlines(near, share * margin, pieces, margin))),
             key=lambda f: f.cost(capacity),
         )
         if fence.cost(capacity) <= capacity.vertices:
             return fence
-    if keep_clear is not None and near:  # the flown path bounds the fence, not the obstacles
+    if pieces is not None and near:  # the flown path bounds the fence, not the obstacles
         fence = min(
             fence,
-            Fence(inclusion, tuple(_hulls(fence.exclusion, keep_clear, margin))),
+            Fence(inclusion, tuple(_hulls(fence.exclusion, pieces, margin))),
             key=lambda f: f.cost(capacity),
         )
         if fence.cost(capacity) <= capacity.vertices:
@@ -296,32 +311,40 @@ def sortie_fence(
     margin = min(FENCE_MARGIN_M, 2.0 * clearance / 3.0)
     if margin <= 0 or len(path) < 2:
         return None
-    line = shapely.linestrings(path)
-    keep = shapely.buffer(line, margin * _CHORD, quad_segs=_KEEP_SEGS)  # the margin, chords too
+    line, segs = shapely.linestrings(path), legs(path)
+    reach = margin * _CHORD  # the path's margin, chords included: what the fence keeps off
     outline = _largest(shapely.buffer(line, (margin + clearance) / 2, quad_segs=_ARC_SEGS))
-    # Within margin * _CHORD of a leg covers `keep` (its vertices lie on that circle).
-    inclusion = Polygon(simplify_between(_ccw_ring(outline), legs(path), room, margin * _CHORD))
+    inclusion = Polygon(simplify_between(_ccw_ring(outline), segs, room, reach))
     holes = np.array([Polygon(r) for r in outline.interiors], dtype=object)
     at, obstacle = shapely.STRtree(obstacles).query(holes, predicate="intersects")
+    by_leg = shapely.STRtree(segs)
     exclusion = []
     for h in np.unique(at):
+        # The margin of the legs that pass the hole, not of the whole path: the same room.
+        close = segs[by_leg.query(holes[h], "dwithin", distance=clearance + reach)]
+        keep = shapely.buffer(shapely.multilinestrings(close), reach, quad_segs=_KEEP_SEGS)
         beside = shapely.difference(shapely.buffer(holes[h], clearance), keep)
         ring = _ccw_ring(holes[h])
         exclusion.append(Polygon(simplify_between(ring, obstacles[obstacle[at == h]], beside)))
     fence = Fence((inclusion,), tuple(exclusion))
-    return fence if _keeps_rules(fence, keep, obstacles) else None
+    return fence if _keeps_rules(fence, line, reach, obstacles) else None
 
 
-def _keeps_rules(fence: Fence, keep: BaseGeometry, obstacles: np.ndarray) -> bool:
-    """Every polygon valid, the path's margin inside the inclusion and off every exclusion, and
-    every obstacle that reaches into the inclusion covered by an exclusion."""
+def _keeps_rules(fence: Fence, line: BaseGeometry, reach: float, obstacles: np.ndarray) -> bool:
+    """Every polygon valid, everything within `reach` of the path (`line`) inside the inclusion
+    and off every exclusion, and every obstacle that reaches into the inclusion covered by an
+    exclusion. Distances to the path itself, not to a polygon round it: exact, and no buffer of
+    the whole path to build."""
     polygons = np.array([*fence.inclusion, *fence.exclusion], dtype=object)
-    if not shapely.is_valid(polygons).all() or not fence.inclusion[0].covers(keep):
+    inclusion = fence.inclusion[0]
+    if not shapely.is_valid(polygons).all() or not inclusion.covers(line):
+        return False
+    if shapely.distance(inclusion.exterior, line) < reach:
         return False
     excluded = shapely.union_all(np.array(fence.exclusion, dtype=object))
-    if shapely.intersects(excluded, keep):
+    if shapely.dwithin(excluded, line, reach):
         return False
-    inside = obstacles[shapely.intersects(obstacles, fence.inclusion[0])]
+    inside = obstacles[shapely.intersects(obstacles, inclusion)]
     return bool(shapely.covers(excluded, inside).all()) if len(inside) else True
 
 

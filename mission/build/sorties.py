@@ -140,10 +140,13 @@ def path_time(points: np.ndarray, holds: np.ndarray, speed: float, accel: float)
     return float(_leg_time(np.diff(cum[stops]), speed, accel).sum() + np.sum(holds))
 
 
-def corner_holds(points: np.ndarray, free: shapely.Geometry) -> np.ndarray:
+def corner_holds(
+    points: np.ndarray, free: shapely.Geometry, cut: np.ndarray | None = None
+) -> np.ndarray:
     """Per point: the hold that stops the vehicle where a rounded turn would cut into the
-    clearance, or where it would come onto a run of short legs too fast (rushed), else 0."""
-    cut = cut_turns(points, free, CORNER_RADIUS_M)
+    clearance (`cut`, if already tested: planning.clearance.cut_turns), or where it would come
+    onto a run of short legs too fast (rushed), else 0."""
+    cut = cut_turns(points, free, CORNER_RADIUS_M) if cut is None else cut
     return np.where(cut | rushed(points, cut), CORNER_HOLD_S, 0.0)
 
 
@@ -345,9 +348,21 @@ class _Builder:
     fires: np.ndarray  # route points where a virtual beacon fires (beacon mode `points`)
     trigger_on: np.ndarray  # route legs flown with the distance trigger on (beacon mode `distance`)
     fence: tuple[FencePolygon, ...]
+    cut: np.ndarray  # route points whose rounded turn would leave C_free (cut_turns)
 
     def _way_home(self, i: int) -> np.ndarray:
         return self.transits.path_from_home(self.route.points[i], int(self.route.cells[i]))
+
+    def _cut(self, flown: np.ndarray, way_in: int, sl: Slice) -> np.ndarray:
+        """cut_turns of a sortie's flown points (home, `way_in` transit points, the slice, the
+        way out): the inner points of the slice turn as on the route (tested once for all
+        sorties), so only home, the transits and the slice's two ends are tested here."""
+        lo, hi = 1 + way_in, 1 + way_in + sl.last - sl.first  # the slice's ends in `flown`
+        inner = np.arange(1, len(flown) - 1)
+        todo = inner[(inner <= lo) | (inner >= hi)]
+        cut = cut_turns(flown, self.transits.free, CORNER_RADIUS_M, todo)
+        cut[lo + 1 : hi] = self.cut[sl.first + 1 : sl.last]
+        return cut
 
     def sortie(self, sl: Slice, fired_before: int) -> Sortie:
         route, beacon, flight, frame = self.route, self.ctx.beacon, self.ctx.flight, self.ctx.frame
@@ -374,14 +389,14 @@ class _Builder:
         way_out = self._way_home(sl.last)[::-1] if end == "rtl" else np.zeros((0, 2))
         stops += _stops(way_out[1:-1])
         home = self.transits.home
-        cut = corner_holds(np.vstack([home, *(s.xy for s in stops)]), self.transits.free)[1:]
+        flown = np.vstack([home, np.array([s.xy for s in stops]).reshape(-1, 2)])
+        cut = corner_holds(flown, self.transits.free, self._cut(flown, offset + sl.first, sl))[1:]
         stops = [Stop(p.xy, max(p.hold, h), p.then) for p, h in zip(stops, cut.tolist())]
         if beacon.mode == "distance":
             # As flown from takeoff over home; the end item (RTL, land, loiter) is not flown through.
-            flown = np.vstack([home, *(s.xy for s in stops)])
             radius = VehicleParams().acceptance_radius
             beacons = run_trigger_positions(flown, runs + 1, beacon.every, radius)
-        path = np.vstack([home, *(s.xy for s in stops), *([home] if end == "rtl" else [])])
+        path = np.vstack([flown, home]) if end == "rtl" else flown
         holds = np.r_[0.0, [s.hold for s in stops], [0.0] * (end == "rtl")]
         time_s = path_time(path, holds, flight.speed, self.ctx.limits.acceleration)
         time_s += vertical_time(flight.altitude, end in ("rtl", "land"))
@@ -420,7 +435,8 @@ def build_sorties(ctx: SortieContext) -> list[Sortie]:
         route = build_route(ctx.trajectory, beacon, ctx.flight.simplify_tolerance, ws.free)
     transits = Transits(ctx.graph, ws, ctx.home)
     fires = route.beacon & (beacon.mode == "points")
-    holds = np.maximum(np.where(fires, beacon.hold, 0.0), corner_holds(route.points, ws.free))
+    cut = cut_turns(route.points, ws.free, CORNER_RADIUS_M)
+    holds = np.maximum(np.where(fires, beacon.hold, 0.0), corner_holds(route.points, ws.free, cut))
     on = np.zeros(len(route) - 1, dtype=bool)
     if beacon.mode == "distance":
         on = trigger_legs(route.broadcast, route.leg_lengths, beacon.every)
@@ -434,7 +450,7 @@ def build_sorties(ctx: SortieContext) -> list[Sortie]:
         fixed_items=ctx.uploaded_count(3),
         broadcast_items=2 if beacon.mode == "distance" else 0,  # on / off where a cut ends a run
     )
-    builder = _Builder(ctx, route, transits, fires, on, ())
+    builder = _Builder(ctx, route, transits, fires, on, (), cut)
     sorties: list[Sortie] = []
     for sl in slices:
         fired = sum(len(s.beacons) for s in sorties) if beacon.mode == "points" else 0
