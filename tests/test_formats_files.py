@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -302,3 +303,16 @@ def test_fence_file_has_the_return_point_then_every_vertex() -> None:
         ("5002", "3.00000000")
     ] * 3
     assert dumps_fence(Mission(mission.items, mission.home)) is None
+
+
+def test_compact_plan_is_what_the_json_encoder_writes(paper_scene_path) -> None:
+    """The items written by hand (mission.formats.plan.compact_plan) are the encoder's text:
+    NaN params as null, every frame's altitude fields, the fence and home as they are."""
+    from mission.formats.plan import compact_plan, plan_document
+    from mission.plan import plan_mission
+
+    mission = plan_mission(paper_scene_path).sorties[0].mission
+    odd = MissionItem(178, 2, (1.0, math.nan, -1.0, 0.1 + 0.2, 1e-300, -0.0, 7.0), False)
+    mission = replace(mission, items=(*mission.items, odd))
+    want = json.dumps(plan_document(mission), separators=(",", ":"), allow_nan=False)
+    assert compact_plan(mission) == want

@@ -64,8 +64,8 @@ def _plan_altitude_mode(items: tuple[MissionItem, ...]) -> int:
     return modes.pop() if len(modes) == 1 else _ALT_MODE_MIXED
 
 
-def plan_document(mission: Mission) -> dict[str, Any]:
-    """The .plan JSON document of a mission."""
+def plan_document(mission: Mission, items: bool = True) -> dict[str, Any]:
+    """The .plan JSON document of a mission (with `items` False, its item list left empty)."""
     return {
         "fileType": "Plan",
         "groundStation": GROUND_STATION,
@@ -78,7 +78,7 @@ def plan_document(mission: Mission) -> dict[str, Any]:
             "hoverSpeed": float(mission.hover_speed),
             "globalPlanAltitudeMode": _plan_altitude_mode(mission.items),
             "plannedHomePosition": [float(v) for v in mission.home],
-            "items": [_item_json(it, i + 1) for i, it in enumerate(mission.items)],
+            "items": [_item_json(it, i + 1) for i, it in enumerate(mission.items) if items],
         },
         "geoFence": {
             "version": 2,
@@ -96,17 +96,51 @@ def plan_document(mission: Mission) -> dict[str, Any]:
     }
 
 
+def _param_text(value: float) -> str:
+    """A param as compact JSON writes it (float repr; NaN as null, infinity refused)."""
+    if math.isnan(value):
+        return "null"
+    if math.isinf(value):
+        raise ValueError(f"infinite value {value}")
+    return repr(float(value))
+
+
+def _item_text(item: MissionItem, jump_id: int) -> str:
+    """_item_json's object as compact JSON, without the dict and the encoder."""
+    params = ",".join(_param_text(p) for p in item.params)
+    text = (
+        f'{{"type":"SimpleItem","command":{int(item.command)},"frame":{int(item.frame)},'
+        f'"autoContinue":{"true" if item.autocontinue else "false"},"doJumpId":{jump_id},'
+        f'"params":[{params}]'
+    )
+    mode = _ALT_MODES.get(item.frame)
+    if mode is not None:
+        text += (
+            f',"AltitudeMode":{mode},"Altitude":{_param_text(item.alt)},"AMSLAltAboveTerrain":null'
+        )
+    return text + "}"
+
+
+def compact_plan(mission: Mission) -> str:
+    """json.dumps(plan_document(mission), separators=(",", ":"), allow_nan=False), with the
+    items (nearly all of a big plan) written by _item_text: a third of the time."""
+    doc = plan_document(mission, items=False)
+    text = json.dumps(doc, separators=(",", ":"), allow_nan=False)
+    items = ",".join(_item_text(it, i + 1) for i, it in enumerate(mission.items))
+    head, tail = text.split('"items":[]', 1)
+    return f'{head}"items":[{items}]{tail}'
+
+
 def dumps_plan(mission: Mission) -> str:
     """The .plan text; allow_nan=False guarantees no NaN / Infinity token ever reaches a file.
 
     Indented as QGroundControl saves it up to COMPACT_ABOVE characters, compact above: Python
     indents only with its pure-Python encoder, a good part of a big plan's time, and QGC and
     MAVSDK parse either (any JSON whitespace)."""
-    doc = plan_document(mission)
     try:
-        text = json.dumps(doc, separators=(",", ":"), allow_nan=False)
+        text = compact_plan(mission)
         if len(text) <= COMPACT_ABOVE:
-            text = json.dumps(doc, indent=4, allow_nan=False)
+            text = json.dumps(plan_document(mission), indent=4, allow_nan=False)
         return text + "\n"
     except ValueError:
         where = mission.source or "mission"
