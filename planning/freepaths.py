@@ -11,6 +11,8 @@ both ends (no shortest path uses any other edge); scipy's Dijkstra does the rest
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import numpy as np
 import shapely
 from shapely.geometry import MultiPolygon, Polygon
@@ -70,7 +72,13 @@ class FreePaths:
         shapely.prepare(space)
         self.boundary = shapely.boundary(space)
         shapely.prepare(self.boundary)
-        self.nodes, prev, nxt = _corners(space)
+        self.nodes, self._prev, self._next = _corners(space)
+
+    @cached_property
+    def edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The visibility graph (rows, columns, lengths; both directions), built on the first
+        path asked for: a plan whose points all see their cells' centres never needs it."""
+        prev, nxt = self._prev, self._next
         n = len(self.nodes)
         rows, cols = [], []
         block = max(1, _PAIRS_PER_BLOCK // max(n, 1))
@@ -89,7 +97,7 @@ class FreePaths:
         r = np.concatenate(rows) if rows else np.zeros(0, np.int64)
         c = np.concatenate(cols) if cols else np.zeros(0, np.int64)
         w = np.hypot(*(self.nodes[c] - self.nodes[r]).T)
-        self.edges = (np.r_[r, c], np.r_[c, r], np.r_[w, w])
+        return np.r_[r, c], np.r_[c, r], np.r_[w, w]
 
     def clear(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Whether each straight segment a[k] -> b[k] stays inside the space (ends may touch its

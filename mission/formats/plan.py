@@ -107,7 +107,10 @@ def _param_text(value: float) -> str:
 
 def _item_text(item: MissionItem, jump_id: int) -> str:
     """_item_json's object as compact JSON, without the dict and the encoder."""
-    params = ",".join(_param_text(p) for p in item.params)
+    finite = math.isfinite(sum(item.params))  # mostly: then no value needs a look
+    params = ",".join(
+        map(repr, map(float, item.params)) if finite else map(_param_text, item.params)
+    )
     text = (
         f'{{"type":"SimpleItem","command":{int(item.command)},"frame":{int(item.frame)},'
         f'"autoContinue":{"true" if item.autocontinue else "false"},"doJumpId":{jump_id},'
