@@ -23,7 +23,8 @@ DEFAULT_MAX_CELLS = 2e6  # about 2.6 GB at BYTES_PER_CELL
 # Complete-trajectory vertices (and distance-mode broadcasts, mission.plan). Measured with
 # /usr/bin/time -v on a loaded 2-core machine: a 4 km square at 5 m cells (1.3e6 vertices, 39
 # sorties) plans in 74 s and 1.0 GB; the paper's scene at r = 0.01 m with --beacon none (1.9e6)
-# in 61 s and 0.76 GB.
+# in 61 s and 0.76 GB. Not raised for 10^6 cells: bench/planning.py's 10 km square at 10 m
+# cells (3.9e6 vertices, limit raised to 1e7) was past 3.4 GB resident while fencing its sorties.
 DEFAULT_MAX_POINTS = 2e6
 # The boundary tolerance is for the few centimetres a surveyed boundary is off, never a cell's.
 MAX_TOLERANCE_FRACTION = 0.1
