@@ -24,7 +24,8 @@ from mission.formats.sortie_set import find_sortie_files, mission_files, sortie_
 from mission.logs.tlog import read_tlog
 from tests.link_util import EXAMPLE, free_udp_port, output, sim_vehicle
 
-SPLIT = ["--cell-size", "50", "--resolution", "50", "--speed", "10", "--max-items", "40"]
+# 28 items: three sorties (the trigger stays on across the r-long steps between cells)
+SPLIT = ["--cell-size", "50", "--resolution", "50", "--speed", "10", "--max-items", "28"]
 
 
 @pytest.fixture(scope="module", params=["ardupilot", "px4"])
