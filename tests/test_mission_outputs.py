@@ -33,12 +33,13 @@ def test_output_into_a_directory(tmp_path, paper_scene_path):
 
 def test_a_new_split_removes_the_sorties_of_an_earlier_run(tmp_path, paper_scene_path, capsys):
     target = tmp_path / "z.plan"
-    assert main([str(paper_scene_path), *FAST, "--max-items", "30", "-o", str(target)]) == 0
+    # 20 then 40 items a sortie: five sorties, then two
+    assert main([str(paper_scene_path), *FAST, "--max-items", "20", "-o", str(target)]) == 0
     many = sorted(p.name for p in tmp_path.glob("z_*.plan"))
     assert len(many) > 3
     unrelated = tmp_path / "z_notes.plan"
     unrelated.write_text("kept")
-    assert main([str(paper_scene_path), *FAST, "--max-items", "60", "-o", str(target)]) == 0
+    assert main([str(paper_scene_path), *FAST, "--max-items", "40", "-o", str(target)]) == 0
     fewer = sorted(p.name for p in tmp_path.glob("z_*.plan") if p != unrelated)
     assert len(many) > len(fewer) > 1
     assert fewer == [f"z_{k}.plan" for k in range(1, len(fewer) + 1)]
