@@ -33,6 +33,7 @@ def test_output_into_a_directory(tmp_path, paper_scene_path):
 
 def test_a_new_split_removes_the_sorties_of_an_earlier_run(tmp_path, paper_scene_path, capsys):
     target = tmp_path / "z.plan"
+    # 20 then 40 items a sortie: five sorties, then two
     assert main([str(paper_scene_path), *FAST, "--max-items", "20", "-o", str(target)]) == 0
     many = sorted(p.name for p in tmp_path.glob("z_*.plan"))
     assert len(many) > 3

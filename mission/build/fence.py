@@ -25,6 +25,7 @@ from geo.frame import LocalFrame
 from mission.firmware import FIRMWARES, FenceCapacity
 from mission.model import FencePolygon
 from mission.report import FenceReport
+from planning.clearance import legs
 from planning.workspace import Workspace
 
 _MITRE_LIMIT = 2.0  # a mitred corner of a buffer by b stays within 2 b of the obstacle
@@ -59,8 +60,26 @@ def _parts(geometry: BaseGeometry) -> list[Polygon]:
     return [Polygon(p.exterior) for p in polys if isinstance(p, Polygon) and not p.is_empty]
 
 
+def _pieces(geometry: BaseGeometry) -> shapely.STRtree:
+    """A spatial index of a geometry's straight legs (its other parts as they are): a fence
+    polygon is tested against the few legs near it, not against every flown path."""
+    parts = shapely.get_parts(geometry)
+    lines = shapely.get_type_id(parts) == 1
+    xy, part = shapely.get_coordinates(parts[lines], return_index=True)
+    same = part[:-1] == part[1:]
+    segs = shapely.linestrings(np.stack([xy[:-1][same], xy[1:][same]], axis=1)).reshape(-1)
+    return shapely.STRtree(np.concatenate([segs, parts[~lines]]))
+
+
+def _near(polys: np.ndarray, pieces: shapely.STRtree, gap: float) -> np.ndarray:
+    """Per polygon: whether it comes within `gap` of the indexed geometry (touches it at 0)."""
+    near = np.zeros(len(polys), dtype=bool)
+    near[pieces.query(polys, "dwithin", distance=gap)[0]] = True
+    return near
+
+
 def _outlines(
-    obstacles: list[Polygon], grow: float, keep_clear: BaseGeometry | None, gap: float
+    obstacles: list[Polygon], grow: float, keep_clear: shapely.STRtree | None, gap: float
 ) -> list[Polygon]:
     """Obstacles merged where their buffers by grow / 3 meet, each merged outline simplified by
     up to grow / 3: with mitred corners (at most twice the buffer) it stays within `grow` of its
@@ -83,11 +102,7 @@ def _outlines(
         return ~bad
 
     def clear(polys: np.ndarray) -> np.ndarray:
-        return (
-            np.ones(len(polys), bool)
-            if keep_clear is None
-            else ~shapely.dwithin(polys, keep_clear, gap)
-        )
+        return np.ones(len(polys), bool) if keep_clear is None else ~_near(polys, keep_clear, gap)
 
     simple = shapely.simplify(merged, 0.99 * third, preserve_topology=True)
     candidate = np.where(covering(simple), simple, merged)
@@ -107,14 +122,14 @@ def _outlines(
     return [*candidate[ok], *obs[~ok[label]]]
 
 
-def _hulls(polygons: tuple[Polygon, ...], keep_clear: BaseGeometry, gap: float) -> list[Polygon]:
+def _hulls(polygons: tuple[Polygon, ...], keep_clear: shapely.STRtree, gap: float) -> list[Polygon]:
     """Polygons that overlap or touch replaced by the convex hull of their union, again and again,
     wherever that hull keeps `gap` from `keep_clear`; elsewhere they stay as they are."""
     polys = np.array(polygons, dtype=object)
     while True:
         parts = shapely.get_parts(shapely.union_all(polys))  # holes kept: a hole may hold the path
         hulls = shapely.convex_hull(parts)
-        clear = ~shapely.dwithin(hulls, keep_clear, gap) & (shapely.get_type_id(hulls) == 3)
+        clear = ~_near(hulls, keep_clear, gap) & (shapely.get_type_id(hulls) == 3)
         at, part = shapely.STRtree(parts).query(shapely.point_on_surface(polys), predicate="within")
         label = np.empty(len(polys), dtype=np.int64)
         label[at] = part
@@ -150,18 +165,19 @@ def fit_fence(
     fence = Fence(inclusion, tuple(near))
     if fence.cost(capacity) <= capacity.vertices:
         return fence
+    pieces = None if keep_clear is None else _pieces(keep_clear)
     for share in _GROWTH if near else ():
         fence = min(
             fence,
-            Fence(inclusion, tuple(_outlines(near, share * margin, keep_clear, margin))),
+            Fence(inclusion, tuple(_outlines(near, share * margin, pieces, margin))),
             key=lambda f: f.cost(capacity),
         )
         if fence.cost(capacity) <= capacity.vertices:
             return fence
-    if keep_clear is not None and near:  # the flown path bounds the fence, not the obstacles
+    if pieces is not None and near:  # the flown path bounds the fence, not the obstacles
         fence = min(
             fence,
-            Fence(inclusion, tuple(_hulls(fence.exclusion, keep_clear, margin))),
+            Fence(inclusion, tuple(_hulls(fence.exclusion, pieces, margin))),
             key=lambda f: f.cost(capacity),
         )
         if fence.cost(capacity) <= capacity.vertices:
@@ -207,16 +223,22 @@ def _ccw_ring(polygon: Polygon) -> np.ndarray:
     ]
 
 
-def simplify_between(ring: np.ndarray, inner: BaseGeometry, outer: BaseGeometry) -> np.ndarray:
-    """Vertices of an open counter-clockwise ring dropped while its polygon keeps off `inner` and
-    inside `outer` (the ring must start between them). Why not Douglas-Peucker: that moves the
-    boundary both ways by its tolerance, onto the path or into a building; here a convex vertex
-    goes only if the triangle it cuts off misses `inner`, a reflex one only if the triangle it
-    fills lies in `outer`, and neither if another vertex lies in that triangle (the ring stays
-    simple). Each pass drops the smallest such triangles, no two within two vertices; an ear is
-    tested again only when one of its vertices changed (vertices are only ever removed)."""
+def simplify_between(
+    ring: np.ndarray, inner: np.ndarray, outer: BaseGeometry, reach: float = 0.0
+) -> np.ndarray:
+    """Vertices of an open counter-clockwise ring dropped while its polygon keeps more than
+    `reach` off every geometry of `inner` (touching them when `reach` is 0) and inside `outer`
+    (the ring must start between them). Why not Douglas-Peucker: that moves the boundary both
+    ways by its tolerance, onto the path or into a building; here a convex vertex goes only if
+    the triangle it cuts off misses `inner`, a reflex one only if the triangle it fills lies in
+    `outer`, and neither if another vertex lies in that triangle (the ring stays simple). Each
+    pass drops the smallest such triangles, no two within two vertices; an ear is tested again
+    only when one of its vertices changed (vertices are only ever removed). `inner` is searched
+    through a spatial index of its parts (a path's legs): the ears of a pass find the few parts
+    near them instead of each being tested against the whole."""
     pts = np.asarray(ring, dtype=float)
-    shapely.prepare(inner)
+    near = shapely.STRtree(inner)
+    predicate = "dwithin" if reach > 0 else "intersects"
     shapely.prepare(outer)
     ok = np.zeros(len(pts), dtype=bool)
     size = np.zeros(len(pts))
@@ -230,18 +252,16 @@ def simplify_between(ring: np.ndarray, inner: BaseGeometry, outer: BaseGeometry)
         ears = shapely.polygons(np.stack([prev, here, nxt, prev], axis=1))
         fine = turn == 0
         convex, reflex = np.flatnonzero(turn > 0), np.flatnonzero(turn < 0)
-        fine[convex] = ~shapely.intersects(ears[convex], inner)
+        blocked = np.unique(near.query(ears[convex], predicate, distance=reach)[0])
+        fine[convex] = True
+        fine[convex[blocked]] = False
         fine[reflex] = shapely.covers(outer, ears[reflex])
         ear, hit = shapely.STRtree(shapely.points(pts)).query(ears[fine], predicate="intersects")
         own = np.flatnonzero(fine)
         others = (hit - at[own[ear]] + 1) % n > 2  # a vertex of the ring other than the ear's own
         fine[own[ear[others]]] = False
         ok[at], size[at] = fine, np.abs(turn)
-        rank = np.full(n, n, dtype=np.int64)
-        rank[ok] = np.argsort(np.argsort(size[ok], kind="stable"), kind="stable")
-        drop = ok.copy()
-        for k in (1, 2):  # the smallest within two vertices either side
-            drop &= (rank < np.roll(rank, k)) & (rank < np.roll(rank, -k))
+        drop = _spaced_smallest(ok, size)
         if not drop.any() or n - drop.sum() < 3:
             break
         dirty = np.zeros(n, dtype=bool)
@@ -249,6 +269,26 @@ def simplify_between(ring: np.ndarray, inner: BaseGeometry, outer: BaseGeometry)
         keep = ~drop
         pts, ok, size, dirty = pts[keep], ok[keep], size[keep], dirty[keep]
     return pts
+
+
+def _spaced_smallest(ok: np.ndarray, size: np.ndarray) -> np.ndarray:
+    """Of the ring's vertices flagged `ok`, as many as can go at once, smallest `size` first:
+    none within two vertices of another (each ear's triangle stays as tested). Rounds of
+    taking every candidate smaller than all others within two either side, then striking those
+    beside a taken one, until none is left: a greedy maximal set in a few numpy passes."""
+    n = len(ok)
+    rank = np.full(n, n, dtype=np.int64)
+    rank[ok] = np.argsort(np.argsort(size[ok], kind="stable"), kind="stable")
+    near = (np.arange(n)[:, None] + [-2, -1, 1, 2]) % n
+    left = ok.copy()
+    drop = np.zeros(n, dtype=bool)
+    while left.any():
+        live = np.where(left, rank, n)
+        take = left & (live[:, None] < live[near]).all(axis=1)
+        drop |= take
+        left[take] = False
+        left[near[take]] = False
+    return drop
 
 
 def _largest(geometry: BaseGeometry) -> Polygon:
@@ -271,31 +311,40 @@ def sortie_fence(
     margin = min(FENCE_MARGIN_M, 2.0 * clearance / 3.0)
     if margin <= 0 or len(path) < 2:
         return None
-    line = shapely.linestrings(path)
-    keep = shapely.buffer(line, margin * _CHORD, quad_segs=_KEEP_SEGS)  # the margin, chords too
+    line, segs = shapely.linestrings(path), legs(path)
+    reach = margin * _CHORD  # the path's margin, chords included: what the fence keeps off
     outline = _largest(shapely.buffer(line, (margin + clearance) / 2, quad_segs=_ARC_SEGS))
-    inclusion = Polygon(simplify_between(_ccw_ring(outline), keep, room))
+    inclusion = Polygon(simplify_between(_ccw_ring(outline), segs, room, reach))
     holes = np.array([Polygon(r) for r in outline.interiors], dtype=object)
     at, obstacle = shapely.STRtree(obstacles).query(holes, predicate="intersects")
+    by_leg = shapely.STRtree(segs)
     exclusion = []
     for h in np.unique(at):
-        mine = shapely.union_all(obstacles[obstacle[at == h]])
+        # The margin of the legs that pass the hole, not of the whole path: the same room.
+        close = segs[by_leg.query(holes[h], "dwithin", distance=clearance + reach)]
+        keep = shapely.buffer(shapely.multilinestrings(close), reach, quad_segs=_KEEP_SEGS)
         beside = shapely.difference(shapely.buffer(holes[h], clearance), keep)
-        exclusion.append(Polygon(simplify_between(_ccw_ring(holes[h]), mine, beside)))
+        ring = _ccw_ring(holes[h])
+        exclusion.append(Polygon(simplify_between(ring, obstacles[obstacle[at == h]], beside)))
     fence = Fence((inclusion,), tuple(exclusion))
-    return fence if _keeps_rules(fence, keep, obstacles) else None
+    return fence if _keeps_rules(fence, line, reach, obstacles) else None
 
 
-def _keeps_rules(fence: Fence, keep: BaseGeometry, obstacles: np.ndarray) -> bool:
-    """Every polygon valid, the path's margin inside the inclusion and off every exclusion, and
-    every obstacle that reaches into the inclusion covered by an exclusion."""
+def _keeps_rules(fence: Fence, line: BaseGeometry, reach: float, obstacles: np.ndarray) -> bool:
+    """Every polygon valid, everything within `reach` of the path (`line`) inside the inclusion
+    and off every exclusion, and every obstacle that reaches into the inclusion covered by an
+    exclusion. Distances to the path itself, not to a polygon round it: exact, and no buffer of
+    the whole path to build."""
     polygons = np.array([*fence.inclusion, *fence.exclusion], dtype=object)
-    if not shapely.is_valid(polygons).all() or not fence.inclusion[0].covers(keep):
+    inclusion = fence.inclusion[0]
+    if not shapely.is_valid(polygons).all() or not inclusion.covers(line):
+        return False
+    if shapely.distance(inclusion.exterior, line) < reach:
         return False
     excluded = shapely.union_all(np.array(fence.exclusion, dtype=object))
-    if shapely.intersects(excluded, keep):
+    if shapely.dwithin(excluded, line, reach):
         return False
-    inside = obstacles[shapely.intersects(obstacles, fence.inclusion[0])]
+    inside = obstacles[shapely.intersects(obstacles, inclusion)]
     return bool(shapely.covers(excluded, inside).all()) if len(inside) else True
 
 
