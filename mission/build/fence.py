@@ -208,10 +208,10 @@ def fence_polygons(fence: Fence, frame: LocalFrame) -> tuple[FencePolygon, ...]:
 # from a sortie's path to its own fence (at most 2/3 of the clearance, see sortie_fence).
 FENCE_MARGIN_M = 2.0  # ArduPilot FENCE_MARGIN default (libraries/AC_Fence/AC_Fence.h)
 _ARC_SEGS = 2  # segments per quarter circle of the buffers a sortie fence starts from
-# The path's margin, which the fence must keep off, is a finer buffer: its chords come closer than
-# its distance, and GEOS rounds a turn's arc to the nearest whole number of segments (a 66 degree
-# turn gets one chord at quad_segs 2: 19 % closer), so a chord spans up to 3/4 of a quarter circle
-# / quad_segs; by this factor more they keep the distance.
+# The path's margin, which the fence keeps off (exact distances to the path's legs), is the margin
+# by this factor: the headroom a buffer of the path at quad_segs 8 needed to keep the margin with
+# its chords (GEOS rounds a turn's arc to whole segments, so a chord spans up to 3/4 of a quarter
+# circle / quad_segs), kept so that no fence comes closer than it did with that buffer.
 _KEEP_SEGS = 8
 _CHORD = 1.0 / math.cos(0.75 * math.pi / (2 * _KEEP_SEGS))
 
@@ -224,21 +224,27 @@ def _ccw_ring(polygon: Polygon) -> np.ndarray:
 
 
 def simplify_between(
-    ring: np.ndarray, inner: np.ndarray, outer: BaseGeometry, reach: float = 0.0
+    ring: np.ndarray,
+    inner: np.ndarray,
+    outer: BaseGeometry,
+    reach: float = 0.0,
+    off: np.ndarray | None = None,
+    off_reach: float = 0.0,
 ) -> np.ndarray:
     """Vertices of an open counter-clockwise ring dropped while its polygon keeps more than
-    `reach` off every geometry of `inner` (touching them when `reach` is 0) and inside `outer`
-    (the ring must start between them). Why not Douglas-Peucker: that moves the boundary both
-    ways by its tolerance, onto the path or into a building; here a convex vertex goes only if
-    the triangle it cuts off misses `inner`, a reflex one only if the triangle it fills lies in
-    `outer`, and neither if another vertex lies in that triangle (the ring stays simple). Each
+    `reach` off every geometry of `inner` (touching them when `reach` is 0), inside `outer` and
+    more than `off_reach` off every geometry of `off` (the ring must start between them). Why
+    not Douglas-Peucker: that moves the boundary both ways by its tolerance, onto the path or
+    into a building; here a convex vertex goes only if the triangle it cuts off misses `inner`,
+    a reflex one only if the triangle it fills lies in `outer` and misses `off`, and neither if
+    another vertex lies in that triangle (the ring stays simple). Each
     pass drops the smallest such triangles, no two within two vertices; an ear is tested again
     only when one of its vertices changed (vertices are only ever removed). `inner` is searched
     through a spatial index of its parts (a path's legs): the ears of a pass find the few parts
     near them instead of each being tested against the whole."""
     pts = np.asarray(ring, dtype=float)
     near = shapely.STRtree(inner)
-    predicate = "dwithin" if reach > 0 else "intersects"
+    far = None if off is None else shapely.STRtree(off)
     shapely.prepare(outer)
     ok = np.zeros(len(pts), dtype=bool)
     size = np.zeros(len(pts))
@@ -252,10 +258,10 @@ def simplify_between(
         ears = shapely.polygons(np.stack([prev, here, nxt, prev], axis=1))
         fine = turn == 0
         convex, reflex = np.flatnonzero(turn > 0), np.flatnonzero(turn < 0)
-        blocked = np.unique(near.query(ears[convex], predicate, distance=reach)[0])
-        fine[convex] = True
-        fine[convex[blocked]] = False
+        fine[convex] = ~_touch(near, ears[convex], reach)
         fine[reflex] = shapely.covers(outer, ears[reflex])
+        if far is not None:
+            fine[reflex] &= ~_touch(far, ears[reflex], off_reach)
         ear, hit = shapely.STRtree(shapely.points(pts)).query(ears[fine], predicate="intersects")
         own = np.flatnonzero(fine)
         others = (hit - at[own[ear]] + 1) % n > 2  # a vertex of the ring other than the ear's own
@@ -269,6 +275,14 @@ def simplify_between(
         keep = ~drop
         pts, ok, size, dirty = pts[keep], ok[keep], size[keep], dirty[keep]
     return pts
+
+
+def _touch(tree: shapely.STRtree, polys: np.ndarray, reach: float) -> np.ndarray:
+    """Per polygon: whether it comes within `reach` of a geometry in `tree` (touches one at 0)."""
+    hit = np.zeros(len(polys), dtype=bool)
+    predicate = "dwithin" if reach > 0 else "intersects"
+    hit[tree.query(polys, predicate, distance=reach)[0]] = True
+    return hit
 
 
 def _spaced_smallest(ok: np.ndarray, size: np.ndarray) -> np.ndarray:
@@ -317,15 +331,14 @@ def sortie_fence(
     inclusion = Polygon(simplify_between(_ccw_ring(outline), segs, room, reach))
     holes = np.array([Polygon(r) for r in outline.interiors], dtype=object)
     at, obstacle = shapely.STRtree(obstacles).query(holes, predicate="intersects")
-    by_leg = shapely.STRtree(segs)
     exclusion = []
     for h in np.unique(at):
-        # The margin of the legs that pass the hole, not of the whole path: the same room.
-        close = segs[by_leg.query(holes[h], "dwithin", distance=clearance + reach)]
-        keep = shapely.buffer(shapely.multilinestrings(close), reach, quad_segs=_KEEP_SEGS)
-        beside = shapely.difference(shapely.buffer(holes[h], clearance), keep)
+        # Grown within the clearance of the hole, and off the path's margin by exact distances
+        # to its legs: no buffer of the path to build, and no chord of one to slip through.
+        beside = shapely.buffer(holes[h], clearance)
         ring = _ccw_ring(holes[h])
-        exclusion.append(Polygon(simplify_between(ring, obstacles[obstacle[at == h]], beside)))
+        inside = obstacles[obstacle[at == h]]
+        exclusion.append(Polygon(simplify_between(ring, inside, beside, 0.0, segs, reach)))
     fence = Fence((inclusion,), tuple(exclusion))
     return fence if _keeps_rules(fence, line, reach, obstacles) else None
 
