@@ -278,10 +278,19 @@ def simplify_between(
 
 
 def _touch(tree: shapely.STRtree, polys: np.ndarray, reach: float) -> np.ndarray:
-    """Per polygon: whether it comes within `reach` of a geometry in `tree` (touches one at 0)."""
+    """Per polygon: whether it comes within `reach` of a geometry in `tree` (touches one at 0).
+    The candidates by envelope first, then one vectorized test of those pairs: cheaper than the
+    tree's own predicate query, which prepares every small polygon it is given."""
+    x0, y0, x1, y1 = shapely.bounds(polys).T
+    at, part = tree.query(shapely.box(x0 - reach, y0 - reach, x1 + reach, y1 + reach))
+    near = tree.geometries[part]
+    close = (
+        shapely.dwithin(polys[at], near, reach)
+        if reach > 0
+        else shapely.intersects(polys[at], near)
+    )
     hit = np.zeros(len(polys), dtype=bool)
-    predicate = "dwithin" if reach > 0 else "intersects"
-    hit[tree.query(polys, predicate, distance=reach)[0]] = True
+    hit[at[close]] = True
     return hit
 
 
