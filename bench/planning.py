@@ -18,7 +18,7 @@ every registered local pattern (planning.patterns.PATTERNS) at r = 5 m; a planne
 graph (the ant colony above its vertex limit) is listed as skipped with its reason.
 Mumbai rows (mumbai_rows, each cell size in its own process): the OpenStreetMap quarter
 (examples/mumbai_buildings.geojson, --area-from-bounds 30, --clearance 3) planned and written at
-10 and 5 m cells: seconds and peak RSS, against the same plan without a fence (the baseline: the
+10 and 5 m cells at plan's defaults (transects): seconds and peak RSS, against the same plan without a fence (the baseline: the
 ratio is what the fence per sortie costs), sorties, the largest sortie fence against ArduPilot's
 storage, and the coverage of the reachable free area (share of C_free within r/2 of the legs flown
 with the trigger on, read back from the written files).
@@ -461,14 +461,18 @@ def broadcast_legs(plan_file: Path, frame) -> np.ndarray:
 def run_mumbai(cell: float, fence: bool) -> dict:
     """Plan and write the Mumbai quarter at `cell` m cells; the figures of one row."""
     import tempfile
+    from dataclasses import replace
 
     from mission.plan import MissionOptions, plan_mission
-    from planning.pipeline import PlanOptions
 
     t = time.perf_counter()
     scene = load_scene(ROOT / "examples" / "mumbai_buildings.geojson", (), 30.0)
-    options = MissionOptions(
-        planning=PlanOptions(cell_size=cell), clearance=MUMBAI_CLEARANCE_M, fence=fence
+    defaults = MissionOptions()  # plan's own defaults (transects), not the paper's PlanOptions()
+    options = replace(
+        defaults,
+        planning=replace(defaults.planning, cell_size=cell),
+        clearance=MUMBAI_CLEARANCE_M,
+        fence=fence,
     )
     result = plan_mission(scene, options)
     with tempfile.TemporaryDirectory() as d:
