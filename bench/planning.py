@@ -18,10 +18,10 @@ every registered local pattern (planning.patterns.PATTERNS) at r = 5 m; a planne
 graph (the ant colony above its vertex limit) is listed as skipped with its reason.
 Mumbai rows (mumbai_rows, each cell size in its own process): the OpenStreetMap quarter
 (examples/mumbai_buildings.geojson, --area-from-bounds 30, --clearance 3) planned and written at
-10 and 5 m cells at plan's defaults (transects): seconds and peak RSS, against the same plan without a fence (the baseline: the
-ratio is what the fence per sortie costs), sorties, the largest sortie fence against ArduPilot's
-storage, and the coverage of the reachable free area (share of C_free within r/2 of the legs flown
-with the trigger on, read back from the written files).
+10 and 5 m cells at plan's defaults (transects): seconds and peak RSS, against the same plan
+without a fence (the baseline: the ratio is what the fence per sortie costs), sorties, the largest
+sortie fence against ArduPilot's storage, and the coverage of the reachable free area (share of
+C_free within r/2 of the legs flown with the trigger on, read back from the written files).
 Mixed rows (`--mixed` prints only these): `--mixed cover` against skip on the paper's scenario
 at 50 / 25 / 20 / 10 m, clearance 3 m: seconds, length and the useful nodes in covered cells.
 Goals on this machine: large decompose + graph + greedy < 10 s total and < 1.5 GB peak, with best
