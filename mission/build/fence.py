@@ -71,13 +71,6 @@ def _pieces(geometry: BaseGeometry) -> shapely.STRtree:
     return shapely.STRtree(np.concatenate([segs, parts[~lines]]))
 
 
-def _near(polys: np.ndarray, pieces: shapely.STRtree, gap: float) -> np.ndarray:
-    """Per polygon: whether it comes within `gap` of the indexed geometry (touches it at 0)."""
-    near = np.zeros(len(polys), dtype=bool)
-    near[pieces.query(polys, "dwithin", distance=gap)[0]] = True
-    return near
-
-
 def _outlines(
     obstacles: list[Polygon], grow: float, keep_clear: shapely.STRtree | None, gap: float
 ) -> list[Polygon]:
@@ -102,7 +95,7 @@ def _outlines(
         return ~bad
 
     def clear(polys: np.ndarray) -> np.ndarray:
-        return np.ones(len(polys), bool) if keep_clear is None else ~_near(polys, keep_clear, gap)
+        return np.ones(len(polys), bool) if keep_clear is None else ~_touch(keep_clear, polys, gap)
 
     simple = shapely.simplify(merged, 0.99 * third, preserve_topology=True)
     candidate = np.where(covering(simple), simple, merged)
@@ -129,7 +122,7 @@ def _hulls(polygons: tuple[Polygon, ...], keep_clear: shapely.STRtree, gap: floa
     while True:
         parts = shapely.get_parts(shapely.union_all(polys))  # holes kept: a hole may hold the path
         hulls = shapely.convex_hull(parts)
-        clear = ~_near(hulls, keep_clear, gap) & (shapely.get_type_id(hulls) == 3)
+        clear = ~_touch(keep_clear, hulls, gap) & (shapely.get_type_id(hulls) == 3)
         at, part = shapely.STRtree(parts).query(shapely.point_on_surface(polys), predicate="within")
         label = np.empty(len(polys), dtype=np.int64)
         label[at] = part
@@ -237,9 +230,9 @@ def simplify_between(
     not Douglas-Peucker: that moves the boundary both ways by its tolerance, onto the path or
     into a building; here a convex vertex goes only if the triangle it cuts off misses `inner`,
     a reflex one only if the triangle it fills lies in `outer` and misses `off`, and neither if
-    another vertex lies in that triangle (the ring stays simple). Each
-    pass drops the smallest such triangles, no two within two vertices; an ear is tested again
-    only when one of its vertices changed (vertices are only ever removed). `inner` is searched
+    another vertex lies in that triangle (the ring stays simple). Each pass drops the smallest
+    such triangles, no two within two vertices; an ear is tested again only when one of its
+    vertices changed (vertices are only ever removed). `inner` is searched
     through a spatial index of its parts (a path's legs): the ears of a pass find the few parts
     near them instead of each being tested against the whole."""
     pts = np.asarray(ring, dtype=float)
