@@ -67,16 +67,14 @@ def add_planning_arguments(parser: argparse.ArgumentParser, *, several: bool = F
         + " or shortest (a shortest path in the connectivity graph"
         + (")" if several else ", default)"),
     )
+    mixed = DEFAULTS.mixed if several else MISSION_DEFAULTS.planning.mixed  # compare: the paper's
     parser.add_argument(
         "--mixed",
         choices=MIXED_MODES,
-        default=DEFAULTS.mixed if several else MISSION_DEFAULTS.planning.mixed,
-        help="mixed cells"
-        + ("" if several else " (with --coverage cells)")
-        + ": skip (the paper's"
-        + (", default)" if several else ")")
-        + " or cover (SCAN lanes clipped to each mixed cell's free part, joined through C_free"
-        + (")" if several else ", default)"),
+        default=mixed,
+        help=f"mixed cells{'' if several else ' (with --coverage cells)'} (default {mixed}): "
+        "skip (the paper's) or cover (SCAN lanes clipped to each mixed cell's free part, joined "
+        "through C_free)",
     )
     parser.add_argument(
         "--local",

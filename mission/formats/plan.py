@@ -78,7 +78,7 @@ def plan_document(mission: Mission, items: bool = True) -> dict[str, Any]:
             "hoverSpeed": float(mission.hover_speed),
             "globalPlanAltitudeMode": _plan_altitude_mode(mission.items),
             "plannedHomePosition": [float(v) for v in mission.home],
-            "items": [_item_json(it, i + 1) for i, it in enumerate(mission.items) if items],
+            "items": [_item_json(it, i + 1) for i, it in enumerate(mission.items)] if items else [],
         },
         "geoFence": {
             "version": 2,
