@@ -579,12 +579,16 @@ def test_summary_says_how_far_from_the_bound(
     line = next(s for s in capsys.readouterr().out.splitlines() if s.startswith("trajectory:"))
     data = json.loads(report.read_text())
     if coverage == "transects":
-        ratio = data["transects"]["length_over_sweep_limit"]
-        assert 1.0 <= ratio and f"{ratio:.3f} x the sweep limit" in line
+        t = data["transects"]
+        ratio = data["complete"]["length_m"] / t["sweep_limit_m"]  # the trajectory's own length
+        assert t["length_over_sweep_limit"] == pytest.approx(ratio, rel=1e-9)
+        assert f"({ratio:.3f} x the sweep limit area / r)" in line
     else:
         g = data["global"]
         assert g["length_m"] >= g["certified_lower_bound_m"] >= g["lower_bound_m"]
-        assert f"{g['gap_to_bound_pct']:.1f} % above its certified lower bound" in line
+        gap = 100.0 * (g["length_m"] / g["certified_lower_bound_m"] - 1.0)
+        assert g["gap_to_bound_pct"] == pytest.approx(gap, rel=1e-9)
+        assert f"{gap:.1f} % above its certified lower bound" in line
 
 
 def test_a_sortie_longer_than_a_battery_is_noted(
