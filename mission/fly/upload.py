@@ -33,6 +33,7 @@ import math
 import threading
 import time
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -322,7 +323,13 @@ class Session:
         """Arm, then start the mission (MAVSDK switches to the mission mode).
 
         MAVSDK retries a command three times; over a lossy link that can still time out, and
-        both commands are safe to repeat, so a timeout is retried while time is left.
+        both commands are safe to repeat, so a timeout is retried while time is left. A start
+        whose acks were lost may have been taken: the vehicle can fly the mission (or all of
+        it, landing and disarming) before a retry, MAVSDK's own or ours, which may then be
+        refused (the kinematic vehicle at `--speedup 200` answered DENIED, landed and disarmed,
+        having flown all of it). So a MISSION_ITEM_REACHED heard since the first start command
+        (sent only while the vehicle flies its mission, which holds the new one: upload()
+        checked it) counts as started whatever the answers were.
         """
         from mavsdk.plugins.action import Action, ActionResult
         from mavsdk.plugins.mission_raw import MissionRawResult
@@ -339,23 +346,37 @@ class Session:
                 raise LinkError(f"{exc}, yet the vehicle is armed now") from None
             raise
         self._phase()
-        self._command(
-            "start the mission",
-            self.mission_raw.start_mission_async,
-            MissionRawResult.SUCCESS,
-            MissionRawResult.TIMEOUT,
-        )
+        with _heard(self.system, "MISSION_ITEM_REACHED") as reached:
+            answered = self._command(
+                "start the mission",
+                self.mission_raw.start_mission_async,
+                MissionRawResult.SUCCESS,
+                MissionRawResult.TIMEOUT,
+                taken=reached.is_set,
+            )
+        if not answered:
+            self.sortie["start_heard_as"] = "MISSION_ITEM_REACHED"
         self.sortie["started"] = True
 
     def _command(
-        self, what: str, begin: Callable[[Callable[..., None]], None], ok: Any, timeout: Any
-    ) -> None:
+        self,
+        what: str,
+        begin: Callable[[Callable[..., None]], None],
+        ok: Any,
+        timeout: Any,
+        taken: Callable[[], bool] = lambda: False,
+    ) -> bool:
+        """Send until `ok` (True); taken() says the command was obeyed whatever the answer
+        (False: an answer may be to one of MAVSDK's own retries, so even the first can follow
+        a lost ack)."""
         while True:
             got = _await(begin, self.deadline)
+            if got is not None and got[0] == ok:
+                return True
+            if taken():
+                return False
             if got is None or (got[0] == timeout and self.deadline.expired()):
                 raise LinkError(f"timed out after {self.deadline.seconds:g} s trying to {what}")
-            if got[0] == ok:
-                return
             if got[0] != timeout:
                 raise LinkError(f"vehicle refused to {what}: {got[0].name}")
 
@@ -547,6 +568,26 @@ class Session:
             self.mission_raw.cancel_mission_upload()
         except MissionRawError:
             pass  # nothing in flight any more
+
+
+@contextmanager
+def _heard(system: Any, name: str) -> Iterator[threading.Event]:
+    """An event set once the vehicle sends a message of this name, while the block runs."""
+    from mavsdk.plugins.mavlink_direct import MavlinkDirect
+
+    direct = MavlinkDirect(system)
+    sysid = system.get_system_id()
+    event = threading.Event()
+
+    def receive(message: Any, _user: Any) -> None:
+        if message.system_id == sysid:
+            event.set()
+
+    handle = direct.subscribe_message(name, receive)
+    try:
+        yield event
+    finally:
+        direct.unsubscribe_message(handle)
 
 
 def _as_upload(items: list[Any]) -> list[Any]:
