@@ -21,7 +21,7 @@ from shapely.geometry import box, shape
 from geo.errors import InputError
 from geo.frame import LocalFrame
 from mission.build.beacon import BeaconSettings
-from mission.build.items import FlightSettings, Stop, mission_items
+from mission.build.items import FlightSettings, Stops, mission_items
 from mission.build.sorties import Limits, SortieContext, build_sorties, corner_holds
 from mission.cli import main
 from mission.fly.sim import fly
@@ -180,7 +180,7 @@ def test_a_sharp_turn_beside_an_obstacle_becomes_a_stop():
     assert holds.tolist() == [0.0, 1.0, 0.0]
 
     def depth(hold: float) -> float:
-        stops = [Stop((0.0, 0.0), hold), Stop((-d, d))]
+        stops = Stops(np.array([(0.0, 0.0), (-d, d)]), np.array([hold, 0.0]))
         items = mission_items(stops, (-30.0, 0.0), frame, FlightSettings(end="land"), "land")
         lon, lat = frame.to_wgs84(np.array([-30.0]), np.array([0.0]))
         flight = fly(Mission(items, (float(lat[0]), float(lon[0]), 0.0), source="turn"))

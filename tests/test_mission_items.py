@@ -17,7 +17,7 @@ from mission.build.beacon import (
     check_beacon,
     trigger_positions,
 )
-from mission.build.items import FlightSettings, Stop, build_route, mission_items
+from mission.build.items import FlightSettings, Stops, build_route, mission_items
 from mission.commands import FRAME_GLOBAL_RELATIVE_ALT, FRAME_MISSION
 from mission.firmware import FIRMWARES
 from planning.trajectory import Trajectory
@@ -105,10 +105,11 @@ def test_beacons_every_metres_along_each_run() -> None:
 @pytest.mark.parametrize("firmware", ["ardupilot", "px4"])
 def test_items_frames_and_precision(firmware: str) -> None:
     flight = FlightSettings(altitude=42.0, speed=7.0)
-    stops = [
-        Stop((10.123456, -20.5)),
-        Stop((30.0, 40.0), 1.5, (beacon_item(BeaconSettings(mode="points"), 0),)),
-    ]
+    stops = Stops(
+        np.array([(10.123456, -20.5), (30.0, 40.0)]),
+        np.array([0.0, 1.5]),
+        {1: (beacon_item(BeaconSettings(mode="points"), 0),)},
+    )
     items = mission_items(stops, (1.0, 2.0), FRAME, flight, "rtl", firmware)
     assert [i.command for i in items] == [22, 178, 16, 16, 203, 20]
     assert items[1].params[:3] == (1.0, 7.0, -1.0)
@@ -123,9 +124,13 @@ def test_items_frames_and_precision(firmware: str) -> None:
     np.testing.assert_allclose(np.column_stack([x, y]), [(10.123456, -20.5), (1.0, 2.0)], atol=1e-6)
 
 
+def _one_stop() -> Stops:
+    return Stops(np.array([(5.0, 5.0)]), np.zeros(1))
+
+
 @pytest.mark.parametrize("end, last", [("land", 21), ("loiter", 17), ("rtl", 20), ("none", 16)])
 def test_end_actions(end: str, last: int) -> None:
-    items = mission_items([Stop((5.0, 5.0))], (0.0, 0.0), FRAME, FlightSettings(), end)
+    items = mission_items(_one_stop(), (0.0, 0.0), FRAME, FlightSettings(), end)
     assert items[-1].command == last
     if end in ("land", "loiter"):
         assert (items[-1].lat, items[-1].lon) == (items[-2].lat, items[-2].lon)
@@ -139,9 +144,7 @@ def test_yaw_is_nan_exactly_where_the_firmware_takes_it(firmware: str, nan_yaw: 
     the p4 of all four as a heading."""
     fw = FIRMWARES[firmware]
     for end in ("land", "loiter", "rtl"):
-        for it in mission_items(
-            [Stop((5.0, 5.0))], (0.0, 0.0), FRAME, FlightSettings(), end, firmware
-        ):
+        for it in mission_items(_one_stop(), (0.0, 0.0), FRAME, FlightSettings(), end, firmware):
             assert math.isnan(it.params[3]) == (it.command in nan_yaw)
             assert fw.bad_nan_param(it.command, it.params) is None
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import bisect
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -131,52 +131,137 @@ def trigger_distance(distance: float, now: bool = False) -> MissionItem:
 
 
 def trigger_positions(points: np.ndarray, every: float) -> np.ndarray:
-    """Where DO_SET_CAM_TRIGG_DIST fires along a polyline: at its start (p3 = 1), then wherever
+    """Where DO_SET_CAM_TRIGG_DIST fires along one polyline (batch_trigger_positions)."""
+    return batch_trigger_positions([points], every)[0]
+
+
+def batch_trigger_positions(polylines: Sequence[np.ndarray], every: float) -> list[np.ndarray]:
+    """Where DO_SET_CAM_TRIGG_DIST fires along each polyline: at its start (p3 = 1), then wherever
     the vehicle gets `every` metres (straight line, as ArduPilot and PX4 measure it) from the
-    previous trigger. Each trigger depends on the one before, so this is a loop: on Python
-    floats (a numpy call per 2-vector costs more than its arithmetic), with the triggers after
-    the first on a leg placed at once (from a trigger on the leg, the next one is `every`
-    further along it), and the legs that end less than `every` along the path after the last
-    trigger skipped by bisection (the straight line is never longer than the path, so none of
-    them can fire: on the sampled arcs of flown corners, most legs)."""
-    pts = np.asarray(points, dtype=float)
-    cum = np.r_[0.0, np.cumsum(np.hypot(*np.diff(pts, axis=0).T))].tolist()
-    xs, ys = pts[:, 0].tolist(), pts[:, 1].tolist()
-    lx, ly, at = xs[0], ys[0], 0.0  # the last trigger and its distance along the path
-    fired = [(lx, ly)]
-    reach = every * (1.0 - _SKIP_ROUNDING)
-    j, legs = 0, len(xs) - 1
-    while True:
-        j = max(j, bisect.bisect_right(cum, at + reach) - 1)
-        if j >= legs:
-            break
-        ax, ay, bx, by = xs[j], ys[j], xs[j + 1], ys[j + 1]
+    previous trigger. Each trigger depends on the one before, so a polyline is a walk from leg to
+    leg; the polylines are walked in lockstep, one numpy step per leg tried across all of them
+    (a Python step per leg costs more than its arithmetic). The triggers after the first on a leg
+    are placed at once (from a trigger on the leg, the next one is `every` further along it), and
+    the legs that end less than `every` along the path after the last trigger are skipped by
+    bisection (the straight line is never longer than the path, so none of them can fire: on the
+    sampled arcs of flown corners, most legs)."""
+    if not polylines:
+        return []
+    walk = _Walk([np.asarray(p, dtype=float).reshape(-1, 2) for p in polylines], every)
+    while walk.step():
+        pass
+    return walk.fired()
+
+
+class _Walk:
+    """The state of batch_trigger_positions: per polyline, the leg to try next and the last
+    trigger (its position and distance along the path), all polylines' points end to end."""
+
+    def __init__(self, polylines: list[np.ndarray], every: float) -> None:
+        sizes = np.array([len(p) for p in polylines], dtype=np.int64)
+        self.every, self.reach = every, every * (1.0 - _SKIP_ROUNDING)
+        self.start = np.r_[0, np.cumsum(sizes)[:-1]].astype(np.int64)
+        self.last = self.start + sizes - 1  # each polyline's last point: its legs end there
+        pts = np.concatenate(polylines)
+        self.x, self.y = pts[:, 0].copy(), pts[:, 1].copy()
+        legs = np.hypot(np.diff(self.x), np.diff(self.y))
+        self.cum = np.concatenate(
+            [np.r_[0.0, np.cumsum(legs[a:b])] for a, b in zip(self.start, self.last)]
+        )
+        self.j = self.start.copy()  # per polyline: the leg tried next (its first point)
+        self.lx, self.ly = self.x[self.start], self.y[self.start]
+        self.live = np.arange(len(sizes))
+        self.events: list[tuple[np.ndarray, ...]] = []
+        self._skip(self.live, np.zeros(len(sizes)))
+
+    def _skip(self, runs: np.ndarray, at: np.ndarray) -> None:
+        """Jump past the legs of `runs` ending less than `every` along the path after `at`:
+        the points within reach are counted in a window of the next _SKIP_WINDOW, and only
+        where all of them are (a reach over many short legs) bisected, polyline by polyline."""
+        reach, j = at + self.reach, self.j[runs]
+        ahead = j[:, None] + np.arange(1, _SKIP_WINDOW + 1)
+        within = (ahead <= self.last[runs, None]) & (
+            self.cum[np.minimum(ahead, len(self.cum) - 1)] <= reach[:, None]
+        )
+        j = j + within.sum(axis=1)  # distances only grow along a polyline
+        for k in np.flatnonzero(within[:, -1]).tolist():
+            r = runs[k]
+            j[k] = bisect.bisect_right(self.cum, reach[k], self.start[r], self.last[r] + 1) - 1
+        self.j[runs] = j
+
+    def step(self) -> bool:
+        """Try the next leg of every polyline still walking; False once all are done."""
+        live = self.live = self.live[self.j[self.live] < self.last[self.live]]
+        if not len(live):
+            return False
+        g = self.j[live]
+        self.j[live] = g + 1
+        ax, ay, bx, by = self.x[g], self.y[g], self.x[g + 1], self.y[g + 1]
         dx, dy = bx - ax, by - ay
         dd = dx * dx + dy * dy
-        j += 1
-        if dd <= 0:
-            continue
         # Exit point of the circle of radius `every` around the last trigger: larger root in t.
-        wx, wy = ax - lx, ay - ly
-        half_b, c = dx * wx + dy * wy, wx * wx + wy * wy - every * every
-        t = (-half_b + math.sqrt(max(half_b * half_b - dd * c, 0.0))) / dd
-        if t > 1.0:
-            continue
-        lx, ly = ax + t * dx, ay + t * dy
-        fired.append((lx, ly))
+        wx, wy = ax - self.lx[live], ay - self.ly[live]
+        half_b, c = dx * wx + dy * wy, wx * wx + wy * wy - self.every * self.every
+        disc = half_b * half_b - dd * c
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (-half_b + np.sqrt(np.where(disc < 0.0, 0.0, disc))) / dd
+        hit = np.flatnonzero((dd > 0) & (t <= 1.0))
+        if len(hit):
+            self._fire(
+                live[hit], ax[hit] + t[hit] * dx[hit], ay[hit] + t[hit] * dy[hit], bx[hit], by[hit]
+            )
+        return True
+
+    def _fire(
+        self, runs: np.ndarray, lx: np.ndarray, ly: np.ndarray, bx: np.ndarray, by: np.ndarray
+    ) -> None:
+        """Triggers at (lx, ly) on legs ending at (bx, by), and the ones after them on the leg."""
         ux, uy = bx - lx, by - ly
-        rest = math.hypot(ux, uy)
-        k = int(rest // every)
-        if k:
-            step = np.arange(1, k + 1) * (every / rest)
-            fired.extend(zip((lx + step * ux).tolist(), (ly + step * uy).tolist()))
-            lx, ly = fired[-1]
-        at = cum[j] - math.hypot(bx - lx, by - ly)
-    return np.array(fired)
+        rest = _hypot(ux, uy)
+        k = np.floor_divide(rest, self.every)
+        q = np.divide(self.every, rest, out=np.zeros_like(rest), where=k > 0)
+        self.events.append((runs, lx, ly, k.astype(np.int64), q, ux, uy))
+        end = k * q  # the last trigger on the leg
+        self.lx[runs], self.ly[runs] = lx + end * ux, ly + end * uy
+        at = self.cum[self.j[runs]] - _hypot(bx - self.lx[runs], by - self.ly[runs])
+        self._skip(runs, at)
+
+    def fired(self) -> list[np.ndarray]:
+        """Each polyline's triggers in order: its start, then every leg's in the order fired."""
+        n = len(self.start)
+        parts = [
+            (
+                np.arange(n),
+                self.x[self.start],
+                self.y[self.start],
+                np.zeros(n, np.int64),
+                np.zeros(n),
+                np.zeros(n),
+                np.zeros(n),
+            )
+        ] + self.events
+        runs, lx, ly, k, q, ux, uy = (np.concatenate(col) for col in zip(*parts))
+        count = k + 1
+        event = np.repeat(np.arange(len(runs)), count)
+        i = (np.arange(len(event)) - np.repeat(np.cumsum(count) - count, count)).astype(float)
+        s = i * q[event]
+        x, y = lx[event] + s * ux[event], ly[event] + s * uy[event]
+        first = i == 0  # the trigger where the circle was left, as computed
+        x[first], y[first] = lx[event[first]], ly[event[first]]
+        order = np.argsort(runs[event], kind="stable")
+        xy = np.column_stack([x, y])[order]
+        return np.split(xy, np.cumsum(np.bincount(runs, count, n).astype(np.int64))[:-1])
+
+
+def _hypot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """math.hypot per element (np.hypot rounds differently in about one case in 200)."""
+    return np.fromiter(map(math.hypot, x.tolist(), y.tolist()), float, len(x))
 
 
 # Path lengths are sums of floats: legs skipped only when clearly short of the next trigger.
 _SKIP_ROUNDING = 1e-9
+# Points ahead of a trigger tested at once for being within reach of the next (most are).
+_SKIP_WINDOW = 16
 # Lane offsets are sums of floats: a gap of exactly the spacing may come out a few ulps longer.
 _BRIDGE_ROUNDING = 1e-9
 
@@ -233,16 +318,12 @@ def flown_corners(points: np.ndarray, radius: float, samples: int = 8) -> np.nda
     phi = np.linspace(0.0, 1.0, samples + 1)[None, :] * sweep[:, None]
     rel = start - centre
     c, s_ = np.cos(phi), np.sin(phi)
-    arc = centre[:, None, :] + np.stack(
-        [c * rel[:, :1] - s_ * rel[:, 1:], s_ * rel[:, :1] + c * rel[:, 1:]], axis=2
-    )
+    out[1:-1, :, 0] = centre[:, :1] + (c * rel[:, :1] - s_ * rel[:, 1:])
+    out[1:-1, :, 1] = centre[:, 1:] + (s_ * rel[:, :1] + c * rel[:, 1:])
     # Nearly straight on (or a turn on the spot): the straight line through the point.
-    line = (
-        start[:, None, :]
-        + np.linspace(0.0, 1.0, samples + 1)[None, :, None] * (end - start)[:, None, :]
-    )
-    flat = (half < math.radians(0.5)) | (turn[:, 0] < 1e-9)
-    out[1:-1] = np.where(flat[:, None, None], line, arc)
+    flat = np.flatnonzero((half < math.radians(0.5)) | (turn[:, 0] < 1e-9))
+    along = np.linspace(0.0, 1.0, samples + 1)[None, :, None]
+    out[flat + 1] = start[flat, None, :] + along * (end - start)[flat, None, :]
     return out
 
 
@@ -252,9 +333,37 @@ def run_trigger_positions(
     """Where the vehicle broadcasts when DO_SET_CAM_TRIGG_DIST(every, now) starts each run
     (first, last leg of `points`) and DO_SET_CAM_TRIGG_DIST(0) ends it: both items run where
     their waypoint is reached, and the trigger measures the path flown through the corners."""
-    corners = flown_corners(points, radius)
-    fired = [
-        trigger_positions(np.vstack([*corners[a : b + 1], corners[b + 1, :1]]), every)
-        for a, b in runs
+    return batch_run_trigger_positions([(points, runs)], every, radius)[0]
+
+
+def batch_run_trigger_positions(
+    paths: Sequence[tuple[np.ndarray, np.ndarray]], every: float, radius: float
+) -> list[np.ndarray]:
+    """run_trigger_positions of each (points, runs), all at once: batch_trigger_positions walks
+    the runs of every path in lockstep."""
+    if not paths:
+        return []
+    corners = _flown_corners_each([points for points, _ in paths], radius)
+    sizes = np.array([len(points) for points, _ in paths])
+    owner = np.repeat(np.arange(len(paths)), [len(runs) for _, runs in paths])
+    runs = np.concatenate([runs for _, runs in paths]).reshape(-1, 2)
+    runs = runs + (np.cumsum(sizes) - sizes)[owner, None]  # rows of `corners`
+    lines = [
+        np.concatenate([corners[a : b + 1].reshape(-1, 2), corners[b + 1, :1]]) for a, b in runs
     ]
-    return np.concatenate(fired) if fired else np.zeros((0, 2))
+    per_path: list[list[np.ndarray]] = [[np.zeros((0, 2))] for _ in paths]
+    for k, xy in zip(owner.tolist(), batch_trigger_positions(lines, every)):
+        per_path[k].append(xy)
+    return [np.concatenate(parts) for parts in per_path]
+
+
+def _flown_corners_each(polylines: list[np.ndarray], radius: float) -> np.ndarray:
+    """flown_corners of several polylines in one call on all their points end to end: every
+    inner point's row is computed from its own polyline's legs, and each polyline's two ends,
+    which would turn into the polyline beside them, are reached on the spot."""
+    points = np.concatenate(polylines)
+    sizes = np.array([len(p) for p in polylines])
+    corners = flown_corners(points, radius)
+    ends = np.r_[np.cumsum(sizes) - sizes, np.cumsum(sizes) - 1]
+    corners[ends] = points[ends, None, :]
+    return corners

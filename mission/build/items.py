@@ -11,8 +11,7 @@ as NAV_TAKEOFF, DO_CHANGE_SPEED, NAV_WAYPOINTs with their DO items, and the end 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
@@ -75,12 +74,13 @@ class Route:
 
 
 @dataclass(frozen=True)
-class Stop:
-    """One NAV_WAYPOINT of a sortie: where, how long to hold, and the DO items that follow it."""
+class Stops:
+    """A sortie's NAV_WAYPOINTs as arrays (built and written without an object per waypoint):
+    where (n, 2), how long to hold (n,), and the DO items that follow some of them, by index."""
 
-    xy: tuple[float, float]
-    hold: float = 0.0
-    then: tuple[MissionItem, ...] = ()
+    xy: np.ndarray
+    hold: np.ndarray
+    then: dict[int, tuple[MissionItem, ...]] = field(default_factory=dict)
 
 
 def _dedupe(traj: Trajectory) -> Route:
@@ -209,8 +209,18 @@ def _nav(
     command: int, lat: float, lon: float, alt: float, fw: Firmware, p1: float = 0.0
 ) -> MissionItem:
     """A NAV item at a position, altitude above home, yaw left to the autopilot where it can be."""
-    params = (float(p1), 0.0, 0.0, fw.yaw(command), float(lat), float(lon), float(alt))
-    return MissionItem(command, FRAME_GLOBAL_RELATIVE_ALT, params)
+    return _navs(command, [float(lat)], [float(lon)], alt, fw, [float(p1)])[0]
+
+
+def _navs(
+    command: int, lat: list[float], lon: list[float], alt: float, fw: Firmware, p1: list[float]
+) -> list[MissionItem]:
+    """_nav at each position (Python floats, as numpy's tolist gives them), with its own p1."""
+    yaw, alt = fw.yaw(command), float(alt)
+    return [
+        MissionItem(command, FRAME_GLOBAL_RELATIVE_ALT, (h, 0.0, 0.0, yaw, la, lo, alt))
+        for h, la, lo in zip(p1, lat, lon)
+    ]
 
 
 def end_items(
@@ -234,7 +244,7 @@ def end_items(
 
 
 def mission_items(
-    stops: Sequence[Stop],
+    stops: Stops,
     home_xy: tuple[float, float],
     frame: LocalFrame,
     flight: FlightSettings,
@@ -244,9 +254,11 @@ def mission_items(
     """Takeoff over home, set the cruise speed, fly the stops, end. Lat/lon through `frame`;
     the yaw of each NAV item as `firmware` takes it (mission.firmware.Firmware.yaw)."""
     fw = FIRMWARES[firmware]
-    xy = np.array([home_xy] + [s.xy for s in stops], dtype=float)
+    xy = np.vstack(
+        [np.asarray(home_xy, dtype=float), np.asarray(stops.xy, dtype=float).reshape(-1, 2)]
+    )
     lon, lat = frame.to_wgs84(xy[:, 0], xy[:, 1])
-    alt = flight.altitude
+    lat, lon, alt = lat.tolist(), lon.tolist(), flight.altitude
     items = [
         _nav(cmd.NAV_TAKEOFF, lat[0], lon[0], alt, fw),
         # p1 1 = ground speed, p3 -1 = throttle unchanged
@@ -256,8 +268,14 @@ def mission_items(
             (1.0, float(flight.speed), -1.0, 0.0, 0.0, 0.0, 0.0),
         ),
     ]
-    for k, stop in enumerate(stops, start=1):
-        items.append(_nav(cmd.NAV_WAYPOINT, lat[k], lon[k], alt, fw, p1=stop.hold))
-        items.extend(stop.then)
+    waypoints = _navs(
+        cmd.NAV_WAYPOINT, lat[1:], lon[1:], alt, fw, np.asarray(stops.hold, dtype=float).tolist()
+    )
+    done = 0
+    for k in sorted(stops.then):
+        items += waypoints[done : k + 1]
+        items += stops.then[k]
+        done = k + 1
+    items += waypoints[done:]
     items.extend(end_items(end, lat[-1], lon[-1], alt, fw))
     return tuple(items)

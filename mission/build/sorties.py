@@ -21,14 +21,14 @@ from geo.errors import InputError
 from geo.frame import LocalFrame
 from mission.build.beacon import (
     BeaconSettings,
+    batch_run_trigger_positions,
     beacon_item,
     check_beacon,
-    run_trigger_positions,
     trigger_distance,
     trigger_legs,
 )
 from mission.build.fence import Fence, fence_polygons, fits, sortie_fence, sortie_room, whole_fence
-from mission.build.items import FlightSettings, Route, Stop, build_route, mission_items
+from mission.build.items import FlightSettings, Route, Stops, build_route, mission_items
 from mission.firmware import FIRMWARES
 from mission.fly.dynamics import VehicleParams
 from mission.model import FencePolygon, Mission
@@ -316,13 +316,22 @@ class Sortie:
         return _length(self.path)
 
 
-def _stops(points: np.ndarray) -> list[Stop]:
-    return [Stop((float(x), float(y))) for x, y in points]
+@dataclass(frozen=True)
+class _Draft:
+    """A sortie before its distance-mode broadcasts are placed (they are placed for all
+    sorties at once: beacon.batch_run_trigger_positions)."""
+
+    stops: Stops
+    flown: np.ndarray  # home, then the stops
+    runs: np.ndarray  # (k, 2) first, last stop of each run flown with the trigger on
+    end: str
+    transit_m: float
+    beacons: np.ndarray  # points mode: the virtual beacons fired
 
 
 @dataclass(frozen=True)
 class _Builder:
-    """What every sortie of one plan shares, and how one slice of the route becomes a sortie."""
+    """What every sortie of one plan shares, and how slices of the route become sorties."""
 
     ctx: SortieContext
     route: Route
@@ -347,52 +356,68 @@ class _Builder:
         return cut
 
     def sortie(self, sl: Slice, fired_before: int) -> Sortie:
-        route, beacon, flight, frame = self.route, self.ctx.beacon, self.ctx.flight, self.ctx.frame
-        way_in = self._way_home(sl.first)
-        stops = _stops(way_in[1:-1])
-        offset = len(stops) - sl.first  # stops[offset + i] is route point i
-        for i in range(sl.first, sl.last + 1):
-            # A resumed sortie re-flies its first point, whose beacon the previous one fired.
-            fire = bool(self.fires[i]) and (i > sl.first or sl.first == 0)
-            then = (beacon_item(beacon, fired_before),) if fire else ()
-            fired_before += fire
-            x, y = route.points[i]
-            stops.append(Stop((float(x), float(y)), beacon.hold * fire, then))
-        beacons = np.array([s.xy for s in stops if s.then]).reshape(-1, 2)
-        if beacon.mode == "distance":
-            # On at the start of each run of the slice, off at its end: never on a transit.
-            runs = (
-                true_runs(self.trigger_on[sl.first : sl.last]) + sl.first + offset
-            )  # stop indices
-            for first, last in runs:
-                stops[first] = Stop(stops[first].xy, 0.0, (trigger_distance(beacon.every, True),))
-                stops[last + 1] = Stop(stops[last + 1].xy, 0.0, (trigger_distance(0.0),))
-        end = flight.end if sl.final else "rtl"
-        way_out = self._way_home(sl.last)[::-1] if end == "rtl" else np.zeros((0, 2))
-        stops += _stops(way_out[1:-1])
-        home = self.transits.home
-        flown = np.vstack([home, np.array([s.xy for s in stops]).reshape(-1, 2)])
-        cut = corner_holds(flown, self.transits.free, self._cut(flown, offset + sl.first, sl))[1:]
-        stops = [Stop(p.xy, max(p.hold, h), p.then) for p, h in zip(stops, cut.tolist())]
-        if beacon.mode == "distance":
+        """One slice's sortie (a half of a sortie whose own fence does not fit)."""
+        return self.sorties([sl], fired_before)[0]
+
+    def sorties(self, slices: list[Slice], fired_before: int) -> list[Sortie]:
+        """The sorties of consecutive slices, the first after `fired_before` virtual beacons."""
+        drafts = []
+        for sl in slices:
+            drafts.append(self._draft(sl, fired_before))
+            fired_before += len(drafts[-1].beacons)
+        beacons = [d.beacons for d in drafts]
+        if self.ctx.beacon.mode == "distance":
             # As flown from takeoff over home; the end item (RTL, land, loiter) is not flown through.
             radius = VehicleParams().acceptance_radius
-            beacons = run_trigger_positions(flown, runs + 1, beacon.every, radius)
-        path = np.vstack([flown, home]) if end == "rtl" else flown
-        holds = np.r_[0.0, [s.hold for s in stops], [0.0] * (end == "rtl")]
-        time_s = path_time(path, holds, flight.speed, self.ctx.limits.acceleration)
+            paths = [(d.flown, d.runs + 1) for d in drafts]
+            beacons = batch_run_trigger_positions(paths, self.ctx.beacon.every, radius)
+        return [self._finish(d, b) for d, b in zip(drafts, beacons)]
+
+    def _draft(self, sl: Slice, fired_before: int) -> _Draft:
+        """A slice's stops: way in, the slice (virtual beacons or trigger on / off), way out."""
+        beacon, end = self.ctx.beacon, self.ctx.flight.end if sl.final else "rtl"
+        way_in = self._way_home(sl.first)
+        way_out = self._way_home(sl.last)[::-1] if end == "rtl" else np.zeros((0, 2))
+        points = self.route.points[sl.first : sl.last + 1]
+        offset = len(way_in[1:-1])  # stops[offset] is route point sl.first
+        xy = np.vstack([way_in[1:-1], points, way_out[1:-1]])
+        # A resumed sortie re-flies its first point, whose beacon the previous one fired.
+        fire = self.fires[sl.first : sl.last + 1] & ((np.arange(len(points)) > 0) | (sl.first == 0))
+        at = np.flatnonzero(fire) + offset
+        then = {int(k): (beacon_item(beacon, fired_before + n),) for n, k in enumerate(at)}
+        runs = np.zeros((0, 2), dtype=np.int64)
+        if beacon.mode == "distance":
+            # On at the start of each run of the slice, off at its end: never on a transit.
+            runs = true_runs(self.trigger_on[sl.first : sl.last]) + offset  # stop indices
+            on, off = trigger_distance(beacon.every, True), trigger_distance(0.0)
+            then |= {int(k): (on,) for k in runs[:, 0]} | {int(k) + 1: (off,) for k in runs[:, 1]}
+        flown = np.vstack([self.transits.home, xy])
+        cut = corner_holds(flown, self.transits.free, self._cut(flown, offset, sl))[1:]
+        holds = np.zeros(len(xy))
+        holds[offset : offset + len(points)] = beacon.hold * fire
+        stops = Stops(xy, np.maximum(holds, cut), then)
+        return _Draft(stops, flown, runs, end, _length(way_in) + _length(way_out), points[fire])
+
+    def _finish(self, draft: _Draft, beacons: np.ndarray) -> Sortie:
+        """The mission of a draft, its whole path and flight time."""
+        flight, ctx, home, end = self.ctx.flight, self.ctx, self.transits.home, draft.end
+        path = np.vstack([draft.flown, home]) if end == "rtl" else draft.flown
+        holds = np.r_[0.0, draft.stops.hold, [0.0] * (end == "rtl")]
+        time_s = path_time(path, holds, flight.speed, ctx.limits.acceleration)
         time_s += vertical_time(flight.altitude, end in ("rtl", "land"))
-        lon, lat = frame.to_wgs84(home[:1], home[1:])
+        lon, lat = ctx.frame.to_wgs84(home[:1], home[1:])
         mission = Mission(
-            items=mission_items(stops, tuple(home.tolist()), frame, flight, end, self.ctx.firmware),
+            items=mission_items(
+                draft.stops, tuple(home.tolist()), ctx.frame, flight, end, ctx.firmware
+            ),
             home=(float(lat[0]), float(lon[0]), 0.0),
-            firmware=self.ctx.firmware,
+            firmware=ctx.firmware,
             cruise_speed=flight.speed,
             hover_speed=flight.speed,
             fence=self.fence,
-            source=self.ctx.workspace.source,
+            source=ctx.workspace.source,
         )
-        return Sortie(mission, path, _length(way_in) + _length(way_out), time_s, beacons)
+        return Sortie(mission, path, draft.transit_m, time_s, beacons)
 
 
 def check_settings(
@@ -433,10 +458,7 @@ def build_sorties(ctx: SortieContext) -> list[Sortie]:
         broadcast_items=2 if beacon.mode == "distance" else 0,  # on / off where a cut ends a run
     )
     builder = _Builder(ctx, route, transits, fires, on, (), cut)
-    sorties: list[Sortie] = []
-    for sl in slices:
-        fired = sum(len(s.beacons) for s in sorties) if beacon.mode == "points" else 0
-        sorties.append(builder.sortie(sl, fired))
+    sorties = builder.sorties(slices, 0)
     if not ctx.fence:
         return sorties
     try:
