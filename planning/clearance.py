@@ -18,40 +18,80 @@ import shapely
 from planning.workspace import Workspace
 
 _OUTSIDE_STEP_M = 0.1  # sampling of the parts of a leg outside the area, for their depth
-# Legs this near an obstacle are measured one by one (a clearance is a few metres); if none is,
-# the least distance is the nearest obstacle's of all legs.
+# Legs whose boxes come this near an obstacle's (or a boundary segment's) are measured one by
+# one (a clearance is a few metres); if none of them is within half of it, the least distance is
+# the nearest obstacle's of all legs (the boundary's of all legs).
 _NEAR_M = 50.0
 
 
+def legs_of(paths: Sequence[np.ndarray]) -> np.ndarray:
+    """The straight legs of polylines as shapely segments, in one shapely call (a call per path
+    costs more than its legs at a thousand sorties): zero-length legs as they are, a one-point
+    path as its point, the legs of each path in order and the one-point paths last."""
+    pts = [np.asarray(p, dtype=float).reshape(-1, 2) for p in paths]
+    sizes = np.array([len(p) for p in pts], dtype=np.int64)
+    joined = np.concatenate([np.empty((0, 2)), *pts])
+    path = np.repeat(np.arange(len(pts)), sizes)
+    leg = path[:-1] == path[1:]  # no leg from one path's end to the next one's start
+    ends = np.stack([joined[:-1][leg], joined[1:][leg]], axis=1)
+    alone = joined[(np.cumsum(sizes) - sizes)[sizes == 1]]
+    return np.concatenate([shapely.linestrings(ends), shapely.points(alone)])
+
+
 def legs(points: np.ndarray) -> np.ndarray:
-    """The straight legs of a polyline as shapely segments (zero-length legs as they are)."""
-    pts = np.asarray(points, dtype=float).reshape(-1, 2)
-    return (
-        shapely.linestrings(np.stack([pts[:-1], pts[1:]], axis=1))
-        if len(pts) > 1
-        else shapely.points(pts)
-    )
+    """The straight legs of one polyline (see legs_of)."""
+    return legs_of([points])
+
+
+def _near_min(segs: np.ndarray, tree: shapely.STRtree, targets: np.ndarray) -> float | None:
+    """The least distance from the legs (`tree` indexes them) to the targets, if some leg is
+    within _NEAR_M / 2 of one (None: none is): only the legs whose boxes come within _NEAR_M of
+    a target's are measured, and a leg left out is farther whatever the boxes' rounding."""
+    x0, y0, x1, y1 = shapely.bounds(targets).T
+    boxes = shapely.box(x0 - _NEAR_M, y0 - _NEAR_M, x1 + _NEAR_M, y1 + _NEAR_M)
+    target, leg = tree.query(boxes)
+    low = float(np.min(shapely.distance(segs[leg], targets[target]), initial=np.inf))
+    return low if low <= _NEAR_M / 2 else None
+
+
+def _to_obstacles(segs: np.ndarray, tree: shapely.STRtree, obstacles: np.ndarray) -> float:
+    """The least distance from the legs to an obstacle (inf without obstacles)."""
+    if not len(obstacles):
+        return np.inf
+    low = _near_min(segs, tree, obstacles)
+    if low is None:
+        low = float(shapely.STRtree(obstacles).query_nearest(segs, return_distance=True)[1].min())
+    return low
+
+
+def _to_fence(segs: np.ndarray, tree: shapely.STRtree, area: shapely.Geometry) -> float:
+    """The least distance from the legs to the area boundary, negative by the depth a leg
+    reaches outside the area."""
+    boundary = shapely.boundary(area)
+    out = np.flatnonzero(~shapely.covers(area, segs))
+    if not len(out):
+        rings = shapely.get_coordinates(shapely.get_parts(boundary), return_index=True)
+        edges = legs_of(np.split(rings[0], np.flatnonzero(np.diff(rings[1])) + 1))
+        low = _near_min(segs, tree, edges)
+        if low is not None:
+            return low
+    to_fence = shapely.distance(segs, boundary)
+    for i in out:  # rare (a home outside the area): how far out the leg goes
+        outside = shapely.segmentize(shapely.difference(segs[i], area), _OUTSIDE_STEP_M)
+        depth = shapely.distance(shapely.points(shapely.get_coordinates(outside)), area)
+        to_fence[i] = -float(np.max(depth, initial=0.0))
+    return float(np.min(to_fence, initial=np.inf))
 
 
 def leg_clearances(segs: np.ndarray, ws: Workspace) -> tuple[float, float]:
     """Of the legs (shapely segments): the least distance to an obstacle (inf without obstacles)
-    and to the area boundary, negative by the depth a leg reaches outside the area. Obstacles
-    through a spatial index: only the legs within _NEAR_M of one are measured, unless none is."""
-    low = np.inf
-    if len(ws.obstacles) and len(segs):
-        tree = shapely.STRtree(ws.obstacles)
-        leg, obstacle = tree.query(segs, "dwithin", distance=_NEAR_M)
-        if len(leg):
-            low = float(shapely.distance(segs[leg], ws.obstacles[obstacle]).min())
-        else:
-            low = float(tree.query_nearest(segs, return_distance=True)[1].min())
-    to_fence = shapely.distance(segs, shapely.boundary(ws.area))
-    out = np.flatnonzero(~shapely.covers(ws.area, segs))
-    for i in out:  # rare (a home outside the area): how far out the leg goes
-        outside = shapely.segmentize(shapely.difference(segs[i], ws.area), _OUTSIDE_STEP_M)
-        depth = shapely.distance(shapely.points(shapely.get_coordinates(outside)), ws.area)
-        to_fence[i] = -float(np.max(depth, initial=0.0))
-    return low, float(np.min(to_fence, initial=np.inf))
+    and to the area boundary, negative by the depth a leg reaches outside the area. Both through
+    a spatial index of the legs: only the legs near an obstacle or the boundary are measured."""
+    if not len(segs):
+        return np.inf, np.inf
+    tree = shapely.STRtree(segs)
+    shapely.prepare(ws.area)  # covers of every leg
+    return _to_obstacles(segs, tree, ws.obstacles), _to_fence(segs, tree, ws.area)
 
 
 @dataclass(frozen=True)
@@ -69,7 +109,7 @@ def clearance_report(paths: Sequence[np.ndarray], ws: Workspace) -> Clearance:
     pts = [np.asarray(p, dtype=float).reshape(-1, 2) for p in paths if len(p)]
     if not pts:
         return Clearance(ws.clearance, None, None)
-    obstacles, fence = leg_clearances(np.concatenate([legs(p) for p in pts]), ws)
+    obstacles, fence = leg_clearances(legs_of(pts), ws)
     return Clearance(ws.clearance, obstacles if np.isfinite(obstacles) else None, fence)
 
 

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from planning.graph import ConnectivityGraph
+from planning.patterns import Pattern
 
 
 def true_runs(flags: np.ndarray) -> np.ndarray:
@@ -62,7 +63,7 @@ def _on_segment(
 def complete_trajectory(
     graph: ConnectivityGraph,
     walk: np.ndarray,
-    pattern: Callable[..., np.ndarray],
+    pattern: Pattern,
     r: float,
     entry: tuple[float, float] | None = None,
 ) -> Trajectory:
@@ -75,21 +76,24 @@ def complete_trajectory(
     their shared corner (a straight leg could cut the two other cells at that corner, which may be
     mixed or full). The corner point is left out when the leg passes through it anyway (centre to
     centre). `entry` (default: the first cell's centre) is where the beacon comes from, so the
-    first cell's pattern starts near it.
+    first cell's pattern starts near it. The walk needs only each local trajectory's ends
+    (Pattern.in_cell); all of them are placed at once at the end.
     """
     walk = np.asarray(walk, dtype=np.int64)
     grid = graph.grid
     cells = graph.cells[walk]
     centres = grid.centres(cells).tolist()
-    bounds = grid.bounds(cells).tolist()
+    boxes = grid.bounds(cells)
+    bounds = boxes.tolist()
     rows, cols = (a.tolist() for a in grid.rows_cols(cells))
     eps = 1e-9 * grid.cell_size
-    covered = np.zeros(graph.n, dtype=bool)
-    pieces: list[np.ndarray] = []  # point arrays in flying order
-    owners: list[int] = []  # the cell id each piece serves
-    local: list[bool] = []  # whether a piece is a local trajectory (its inner legs broadcast)
+    covered = [False] * graph.n
+    patterns: list[np.ndarray] = []  # each local trajectory's points, as in_cell gives them
+    flown: list[int] = []  # the walk step of each
+    singles: list[Sequence[float]] = []  # the points of the other pieces (one point each)
+    pieces: list[tuple[int, int, bool]] = []  # in flying order: size, cell id, local trajectory
     here = tuple(centres[0]) if entry is None else (float(entry[0]), float(entry[1]))
-    for i, v in enumerate(walk.tolist()):
+    for i, (v, cell) in enumerate(zip(walk.tolist(), cells.tolist())):
         corner = None
         if i and rows[i] != rows[i - 1] and cols[i] != cols[i - 1]:
             a, b = centres[i - 1], centres[i]
@@ -98,34 +102,56 @@ def complete_trajectory(
         if first_visit:
             covered[v] = True
             nxt = tuple(centres[i + 1]) if i + 1 < len(walk) else None
-            pts = pattern(tuple(bounds[i]), corner or here, nxt, r, origin=grid.origin)
-            pts = np.asarray(pts, dtype=float)
+            pts, first, last = pattern.in_cell(
+                tuple(bounds[i]), corner or here, nxt, r, origin=grid.origin
+            )
+            patterns.append(pts)
+            flown.append(i)
         else:
-            pts = np.array([centres[i]])
-        if corner is not None and not _on_segment(here, corner, tuple(pts[0]), eps):
-            pieces.append(np.array([corner]))
-            owners.append(int(cells[i]))
-            local.append(False)
-        pieces.append(pts)
-        owners.append(int(cells[i]))
-        local.append(first_visit)
-        here = tuple(pts[-1])
-    return _assemble(pieces, owners, local)
+            first = last = tuple(centres[i])
+        if corner is not None and not _on_segment(here, corner, first, eps):
+            singles.append(corner)
+            pieces.append((1, cell, False))
+        if not first_visit:  # a backtrack: the centre, after the corner
+            singles.append(centres[i])
+        pieces.append((len(pts) if first_visit else 1, cell, first_visit))
+        here = last
+    sizes, owners, local = (np.array(c) for c in zip(*pieces))
+    points = _points(pattern, patterns, boxes[flown], singles, np.repeat(local, sizes))
+    return _assemble(points, sizes, owners, local)
 
 
-def _assemble(pieces: list[np.ndarray], owners: list[int], local: list[bool]) -> Trajectory:
-    """Concatenate the pieces: legs inside a local trajectory broadcast, legs between do not."""
-    sizes = np.array([len(p) for p in pieces], dtype=np.int64)
+def _points(
+    pattern: Pattern,
+    patterns: list[np.ndarray],
+    boxes: np.ndarray,
+    singles: list[Sequence[float]],
+    in_pattern: np.ndarray,
+) -> np.ndarray:
+    """Every point in flying order (`in_pattern`: those of a local trajectory): the local
+    trajectories placed in their cells (`boxes`, one each) at once, the other points as they are."""
+    points = np.empty((len(in_pattern), 2))
+    points[~in_pattern] = np.array(singles, dtype=float).reshape(-1, 2)
+    lens = [len(p) for p in patterns]
+    low, high = (np.repeat(boxes[:, k : k + 2], lens, axis=0) for k in (0, 2))
+    points[in_pattern] = pattern.place(np.concatenate(patterns), low, high)
+    return points
+
+
+def _assemble(
+    points: np.ndarray, sizes: np.ndarray, owners: np.ndarray, is_local: np.ndarray
+) -> Trajectory:
+    """The pieces' points (`sizes` of them each, in order): legs inside a local trajectory
+    broadcast, legs between do not."""
     ends = np.cumsum(sizes)
     starts = ends - sizes
-    is_local = np.array(local, dtype=bool)
     inside = np.repeat(is_local, sizes)[1:]  # leg i ends at point i + 1, in that point's piece
     joins = np.zeros(int(ends[-1]) - 1, dtype=bool)
     joins[starts[1:] - 1] = True  # the leg into a piece's first point
-    spans = np.column_stack([np.array(owners)[is_local], starts[is_local], ends[is_local] - 1])
+    spans = np.column_stack([owners[is_local], starts[is_local], ends[is_local] - 1])
     return Trajectory(
-        points=np.concatenate(pieces),
+        points=points,
         broadcast=inside & ~joins,
-        cells=np.repeat(np.array(owners, dtype=np.int64), sizes),
+        cells=np.repeat(owners.astype(np.int64), sizes),
         spans=spans.astype(np.int64).reshape(-1, 3),
     )

@@ -330,3 +330,21 @@ def test_random_aligned_scenes_keep_the_clearance_and_cover_every_empty_cell(cas
         gx, gy = np.meshgrid(np.linspace(x0, x1, 7), np.linspace(y0, y1, 7))
         reach = shapely.distance(shapely.points(gx.ravel(), gy.ravel()), swept).max()
         assert reach <= RESOLUTION / 2 + 0.5 + 1e-6
+
+
+@pytest.mark.parametrize("offset", [2.0, 30.0, 70.0])  # near, within _NEAR_M but not half, beyond
+def test_the_clearances_are_the_least_of_every_leg_measured(offset):
+    """The spatial index leaves out only legs that cannot be the nearest: the figures are those
+    of every leg measured against every obstacle and against the boundary, bit for bit."""
+    area = box(-100, -100, 300, 200)
+    obstacles = np.array([box(0, 0, 20, 10), shapely.Point(150, 80).buffer(6)], dtype=object)
+    ws = Workspace(area, obstacles, source="t")
+    xs = np.linspace(-40, 120, 17)
+    lanes = np.column_stack([xs, 10 + offset + 3 * (np.arange(17) % 2)])
+    side = np.column_stack([np.full(9, 300 - offset), np.linspace(-50, 150, 9)])
+    paths = [lanes, side, np.array([[100.0, 150.0 - offset]]), np.array([[100.0, 40.0]] * 2)]
+    segs = np.concatenate([shapely.linestrings(np.stack([p[:-1], p[1:]], 1)) for p in paths[:2]])
+    segs = np.concatenate([segs, shapely.points(paths[2]), shapely.linestrings(paths[3:])])
+    out = clearance_report(paths, ws)
+    assert out.min_to_obstacles_m == shapely.distance(segs[:, None], obstacles[None]).min()
+    assert out.min_to_fence_m == shapely.distance(segs, area.boundary).min()

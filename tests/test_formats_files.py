@@ -313,6 +313,15 @@ def test_compact_plan_is_what_the_json_encoder_writes(paper_scene_path) -> None:
 
     mission = plan_mission(paper_scene_path).sorties[0].mission
     odd = MissionItem(178, 2, (1.0, math.nan, -1.0, 0.1 + 0.2, 1e-300, -0.0, 7.0), False)
-    mission = replace(mission, items=(*mission.items, odd))
+    # items alike but for the sign of a zero are two kinds; integers are written as floats
+    signed = MissionItem(16, 3, (0.0, -0.0, 0, math.nan, math.nan, 1e16, 30))
+    mission = replace(
+        mission, items=(odd, *mission.items, odd, signed, replace(signed, params=(0.0,) * 7))
+    )
     want = json.dumps(plan_document(mission), separators=(",", ":"), allow_nan=False)
     assert compact_plan(mission) == want
+    for k in (1, 4):  # infinity in a param or in the position: refused, as the encoder does
+        params = list(odd.params)
+        params[k] = math.inf
+        with pytest.raises(InputError, match="infinite"):
+            dumps_plan(replace(mission, items=(*mission.items, replace(odd, params=tuple(params)))))

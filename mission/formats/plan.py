@@ -10,7 +10,11 @@ from __future__ import annotations
 
 import json
 import math
+from itertools import chain
+from operator import attrgetter
 from typing import Any
+
+import numpy as np
 
 from geo.errors import InputError, parse_json
 from mission import commands as cmd
@@ -33,6 +37,8 @@ _ALT_MODES = {
     **dict.fromkeys(cmd.AMSL_FRAMES, 2),
     **dict.fromkeys(cmd.TERRAIN_FRAMES, 4),
 }
+_HEADS = ("command", "frame", "autocontinue")
+_REST = [0, 1, 2, 3, 6]  # the params but latitude and longitude (MissionItem's 4 and 5)
 
 
 def _param(value: float) -> float | None:
@@ -60,7 +66,8 @@ def _item_json(item: MissionItem, jump_id: int) -> dict[str, Any]:
 
 def _plan_altitude_mode(items: tuple[MissionItem, ...]) -> int:
     """globalPlanAltitudeMode: the one mode every item with an altitude shares, else Mixed."""
-    modes = {_ALT_MODES[it.frame] for it in items if it.frame in _ALT_MODES}
+    frames = set(map(attrgetter("frame"), items))  # a few, however many items
+    modes = {_ALT_MODES[f] for f in frames if f in _ALT_MODES}
     return modes.pop() if len(modes) == 1 else _ALT_MODE_MIXED
 
 
@@ -105,33 +112,74 @@ def _param_text(value: float) -> str:
     return repr(float(value))
 
 
-def _item_text(item: MissionItem, jump_id: int) -> str:
-    """_item_json's object as compact JSON, without the dict and the encoder."""
-    finite = math.isfinite(sum(item.params))  # mostly: then no value needs a look
-    params = ",".join(
-        map(repr, map(float, item.params)) if finite else map(_param_text, item.params)
-    )
+def _kind_text(command: int, frame: int, autocontinue: bool, rest: list[float]) -> str:
+    """The compact JSON of _item_json's object for every item of one kind (its command, frame,
+    autoContinue and params but latitude and longitude: `rest`), with %d for its doJumpId and %s
+    for its latitude and longitude."""
+    p = [_param_text(v) for v in rest]
     text = (
-        f'{{"type":"SimpleItem","command":{int(item.command)},"frame":{int(item.frame)},'
-        f'"autoContinue":{"true" if item.autocontinue else "false"},"doJumpId":{jump_id},'
-        f'"params":[{params}]'
+        f'{{"type":"SimpleItem","command":{command},"frame":{frame},'
+        f'"autoContinue":{"true" if autocontinue else "false"},"doJumpId":%d,'
+        f'"params":[{p[0]},{p[1]},{p[2]},{p[3]},%s,%s,{p[4]}]'
     )
-    mode = _ALT_MODES.get(item.frame)
+    mode = _ALT_MODES.get(frame)
     if mode is not None:
-        text += (
-            f',"AltitudeMode":{mode},"Altitude":{_param_text(item.alt)},"AMSLAltAboveTerrain":null'
-        )
+        text += f',"AltitudeMode":{mode},"Altitude":{p[4]},"AMSLAltAboveTerrain":null'
     return text + "}"
+
+
+def _unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """np.unique(rows, axis=0, return_inverse=True) through lexsort: unique sorts rows as raw
+    bytes, many times slower."""
+    order = np.lexsort(rows.T[::-1])
+    ranked = rows[order]
+    new = np.r_[True, (ranked[1:] != ranked[:-1]).any(axis=1)]
+    of_row = np.empty(len(rows), dtype=np.int64)
+    of_row[order] = np.cumsum(new) - 1
+    return ranked[new], of_row
+
+
+def _columns(items: tuple[MissionItem, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 3) int command, frame and autoContinue, (n, 7) float params: iterators into numpy,
+    several times faster than arrays of tuples."""
+    n = len(items)
+    heads = [np.fromiter(map(attrgetter(a), items), np.int64, n) for a in _HEADS]
+    params = np.fromiter(chain.from_iterable(map(attrgetter("params"), items)), float, 7 * n)
+    return np.column_stack(heads), params.reshape(n, 7)
+
+
+def _coordinates(values: np.ndarray) -> list[float | str]:
+    """A column of latitudes or longitudes for %s: floats (str is repr), NaN as null; an
+    infinite value is refused."""
+    out: list[float | str] = values.tolist()
+    for k in np.flatnonzero(~np.isfinite(values)).tolist():
+        out[k] = _param_text(out[k])  # type: ignore[arg-type]
+    return out
+
+
+def _items_text(items: tuple[MissionItem, ...]) -> str:
+    """The items of _item_json as compact JSON, without the dicts and the encoder: the items
+    of one kind (command, frame, autoContinue and the bits of every param but the position)
+    share one text, so a float repr per latitude and longitude is nearly all the work."""
+    if not items:
+        return ""
+    heads, params = _columns(items)
+    kinds, of_item = _unique_rows(np.column_stack([heads, params[:, _REST].view(np.int64)]))
+    rest = np.ascontiguousarray(kinds[:, 3:]).view(float).tolist()
+    texts = [_kind_text(c, f, bool(a), r) for (c, f, a), r in zip(kinds[:, :3].tolist(), rest)]
+    values: list[Any] = [0] * (3 * len(items))  # per item: doJumpId, latitude, longitude
+    values[0::3] = range(1, len(items) + 1)
+    values[1::3], values[2::3] = _coordinates(params[:, 4]), _coordinates(params[:, 5])
+    return ",".join(np.array(texts, dtype=object)[of_item].tolist()) % tuple(values)
 
 
 def compact_plan(mission: Mission) -> str:
     """json.dumps(plan_document(mission), separators=(",", ":"), allow_nan=False), with the
-    items (nearly all of a big plan) written by _item_text: a third of the time."""
+    items (nearly all of a big plan) written by _items_text: half the time of a per-item text."""
     doc = plan_document(mission, items=False)
     text = json.dumps(doc, separators=(",", ":"), allow_nan=False)
-    items = ",".join(_item_text(it, i + 1) for i, it in enumerate(mission.items))
     head, tail = text.split('"items":[]', 1)
-    return f'{head}"items":[{items}]{tail}'
+    return f'{head}"items":[{_items_text(mission.items)}]{tail}'
 
 
 def dumps_plan(mission: Mission) -> str:

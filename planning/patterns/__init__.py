@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planning.patterns import circles, double_scan, hilbert, s_curves, scan
+from planning.patterns.frame import Framed, place
 
 Point = tuple[float, float]
 Bounds = tuple[float, float, float, float]
@@ -51,6 +52,26 @@ class Pattern:
         if self.takes_origin:
             return self.pattern(bounds, entry, exit_hint, r, origin=origin)
         return self.pattern(bounds, entry, exit_hint, r)
+
+    def in_cell(
+        self,
+        bounds: Bounds,
+        entry: Point,
+        exit_hint: Point | None,
+        r: float,
+        origin: Point | None = None,
+    ) -> tuple[np.ndarray, Point, Point]:
+        """The cell's points as place() takes them (a Framed pattern's in the cell's frame,
+        any other's placed) and the first and last of them placed."""
+        if isinstance(self.pattern, Framed):
+            return self.pattern.in_cell(bounds, entry, exit_hint, r, origin)
+        pts = np.asarray(self(bounds, entry, exit_hint, r, origin), dtype=float)
+        return pts, tuple(pts[0]), tuple(pts[-1])
+
+    def place(self, points: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+        """in_cell's points of many cells where they lie (`low`, `high`: each point's cell's
+        south-west and north-east corner)."""
+        return place(points, low, high) if isinstance(self.pattern, Framed) else points
 
 
 PATTERNS: dict[str, Pattern] = {

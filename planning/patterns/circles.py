@@ -25,7 +25,7 @@ from functools import lru_cache, partial
 import numpy as np
 
 from planning.patterns.ends import Cost, Ends, cheapest
-from planning.patterns.frame import framed, frozen
+from planning.patterns.frame import Framed, frozen
 
 Point = tuple[float, float]
 CHORD_ERROR = 0.1  # of r: the largest gap between a sampled arc and the true one
@@ -146,4 +146,4 @@ def compute(
     return frozen(flight(shape, a_in, a_out, parity) + centre)
 
 
-pattern = framed(compute)
+pattern = Framed(compute)

@@ -18,7 +18,7 @@ from itertools import product
 import numpy as np
 
 from planning.patterns.ends import Cost, Ends, cheapest
-from planning.patterns.frame import framed, frozen
+from planning.patterns.frame import Framed, frozen
 from planning.patterns.lanes import Sweep, lattice_phase, sweeps
 
 Point = tuple[float, float]
@@ -41,4 +41,4 @@ def compute(
     return frozen(first.points() + second.points())
 
 
-pattern = framed(compute, lattice_phase)
+pattern = Framed(compute, lattice_phase)

@@ -16,7 +16,7 @@ from functools import lru_cache, partial
 import numpy as np
 
 from planning.patterns.ends import Cost, Ends, cheapest
-from planning.patterns.frame import framed, frozen
+from planning.patterns.frame import Framed, frozen
 
 Point = tuple[float, float]
 
@@ -88,4 +88,4 @@ def compute(
     return frozen(np.column_stack([(ij[:, 0] + 0.5) * px, (ij[:, 1] + 0.5) * py]))
 
 
-pattern = framed(compute)
+pattern = Framed(compute)

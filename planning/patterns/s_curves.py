@@ -18,7 +18,7 @@ from functools import lru_cache, partial
 import numpy as np
 
 from planning.patterns.ends import Ends, cheapest
-from planning.patterns.frame import framed, frozen
+from planning.patterns.frame import Framed, frozen
 from planning.patterns.lanes import Sweep, lattice_phase, sweeps
 from planning.patterns.scan import sweep_cost
 
@@ -88,4 +88,4 @@ def compute(
     return frozen(np.concatenate(lanes))
 
 
-pattern = framed(compute, wave_phase)
+pattern = Framed(compute, wave_phase)
