@@ -7,7 +7,7 @@ outward only: each one still covers its obstacles, reaches at most `margin` m be
 keeps `margin` m from the path the vehicle flies, so the fence never stands on the mission.
 Where even that fence does not fit (a quarter of a city), each sortie carries a fence of its own:
 an inclusion polygon around the path it flies, and exclusion polygons only for the obstacles
-that polygon encloses (sortie_fence).
+that polygon encloses (sortie_fences).
 """
 
 from __future__ import annotations
@@ -25,7 +25,6 @@ from geo.frame import LocalFrame
 from mission.firmware import FIRMWARES, FenceCapacity
 from mission.model import FencePolygon
 from mission.report import FenceReport
-from planning.clearance import legs
 from planning.workspace import Workspace
 
 _MITRE_LIMIT = 2.0  # a mitred corner of a buffer by b stays within 2 b of the obstacle
@@ -65,10 +64,16 @@ def _pieces(geometry: BaseGeometry) -> shapely.STRtree:
     polygon is tested against the few legs near it, not against every flown path."""
     parts = shapely.get_parts(geometry)
     lines = shapely.get_type_id(parts) == 1
-    xy, part = shapely.get_coordinates(parts[lines], return_index=True)
-    same = part[:-1] == part[1:]
-    segs = shapely.linestrings(np.stack([xy[:-1][same], xy[1:][same]], axis=1)).reshape(-1)
+    segs, _ = _legs(*shapely.get_coordinates(parts[lines], return_index=True))
     return shapely.STRtree(np.concatenate([segs, parts[~lines]]))
+
+
+def _legs(xy: np.ndarray, line: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The straight legs of polylines given as their vertices and the polyline of each vertex,
+    and the polyline of each leg."""
+    same = line[:-1] == line[1:]
+    segs = shapely.linestrings(np.stack([xy[:-1][same], xy[1:][same]], axis=1)).reshape(-1)
+    return segs, line[:-1][same]
 
 
 def _outlines(
@@ -209,65 +214,129 @@ _KEEP_SEGS = 8
 _CHORD = 1.0 / math.cos(0.75 * math.pi / (2 * _KEEP_SEGS))
 
 
-def _ccw_ring(polygon: Polygon) -> np.ndarray:
-    """The exterior ring of a polygon, open and counter-clockwise."""
-    return np.asarray(shapely.geometry.polygon.orient(Polygon(polygon.exterior)).exterior.coords)[
-        :-1
-    ]
-
-
-def simplify_between(
-    ring: np.ndarray,
-    inner: np.ndarray,
-    outer: BaseGeometry,
-    reach: float = 0.0,
-    off: np.ndarray | None = None,
-    off_reach: float = 0.0,
+def simplify_rings(
+    polygons: np.ndarray,
+    owner: np.ndarray,
+    inner: Owned,
+    outer: np.ndarray,
+    off: Owned | None = None,
 ) -> np.ndarray:
-    """Vertices of an open counter-clockwise ring dropped while its polygon keeps more than
-    `reach` off every geometry of `inner` (touching them when `reach` is 0), inside `outer` and
-    more than `off_reach` off every geometry of `off` (the ring must start between them). Why
-    not Douglas-Peucker: that moves the boundary both ways by its tolerance, onto the path or
-    into a building; here a convex vertex goes only if the triangle it cuts off misses `inner`,
-    a reflex one only if the triangle it fills lies in `outer` and misses `off`, and neither if
-    another vertex lies in that triangle (the ring stays simple). Each pass drops the smallest
-    such triangles, no two within two vertices; an ear is tested again only when one of its
-    vertices changed (vertices are only ever removed). `inner` is searched
-    through a spatial index of its parts (a path's legs): the ears of a pass find the few parts
-    near them instead of each being tested against the whole."""
-    pts = np.asarray(ring, dtype=float)
-    near = shapely.STRtree(inner)
-    far = None if off is None else shapely.STRtree(off)
+    """The polygons' outer rings with vertices dropped while each keeps more than inner.reach off
+    the geometries of `inner` (touching none at 0), lies inside its `outer` and keeps more than
+    off.reach off those of `off`, of each only those its `owner` (a sortie) owns where they have
+    owners; each ring must start between them. Why not Douglas-Peucker: that moves the boundary
+    both ways by its tolerance, onto the path or into a building; here a convex vertex goes
+    only if the triangle it cuts off misses `inner`, a reflex one only if the triangle it fills
+    lies in `outer` and misses `off`, and neither if another vertex of its ring lies in that
+    triangle (the ring stays simple). Each pass drops the smallest such triangles, no two within
+    two vertices; an ear is tested again only when one of its vertices changed (vertices are
+    only ever removed, each ring a linked list). All rings of all sorties at once: a pass is a
+    few dozen numpy and GEOS calls however many rings it holds, paid once a pass, not a ring."""
+    pts, ring = _open_ccw_rings(polygons)
+    ahead, back = _links(ring)
+    count = np.bincount(ring, minlength=len(polygons))
+    corners = Owned.of(shapely.points(pts), ring)
     shapely.prepare(outer)
+    alive = np.ones(len(pts), dtype=bool)
     ok = np.zeros(len(pts), dtype=bool)
     size = np.zeros(len(pts))
     dirty = np.ones(len(pts), dtype=bool)
-    while len(pts) > 3:
-        n = len(pts)
-        at = np.flatnonzero(dirty)
-        prev, here, nxt = pts[(at - 1) % n], pts[at], pts[(at + 1) % n]
+    while True:
+        at = np.flatnonzero(dirty & (count[ring] > 3))
+        prev, here, nxt = pts[back[at]], pts[at], pts[ahead[at]]
         (ax, ay), (bx, by) = (here - prev).T, (nxt - here).T
         turn = ax * by - ay * bx
         ears = shapely.polygons(np.stack([prev, here, nxt, prev], axis=1))
+        whose = owner[ring[at]]
         fine = turn == 0
         convex, reflex = np.flatnonzero(turn > 0), np.flatnonzero(turn < 0)
-        fine[convex] = ~_touch(near, ears[convex], reach)
-        fine[reflex] = shapely.covers(outer, ears[reflex])
-        if far is not None:
-            fine[reflex] &= ~_touch(far, ears[reflex], off_reach)
-        ear, hit = shapely.STRtree(shapely.points(pts)).query(ears[fine], predicate="intersects")
+        fine[convex] = ~inner.touched(ears[convex], whose[convex])
+        fine[reflex] = shapely.covers(outer[ring[at[reflex]]], ears[reflex])
+        if off is not None:
+            fine[reflex] &= ~off.touched(ears[reflex], whose[reflex])
         own = np.flatnonzero(fine)
-        others = (hit - at[own[ear]] + 1) % n > 2  # a vertex of the ring other than the ear's own
-        fine[own[ear[others]]] = False
+        ear, hit = corners.pairs(ears[own], ring[at[own]])
+        tip = at[own[ear]]
+        mine = (hit == back[tip]) | (hit == tip) | (hit == ahead[tip])  # the ear's own corners
+        ear, hit = ear[alive[hit] & ~mine], hit[alive[hit] & ~mine]
+        fine[own[ear[shapely.intersects(ears[own[ear]], corners.geometries[hit])]]] = False
         ok[at], size[at] = fine, np.abs(turn)
-        drop = _spaced_smallest(ok, size)
-        if not drop.any() or n - drop.sum() < 3:
-            break
-        dirty = np.zeros(n, dtype=bool)
-        dirty[(np.flatnonzero(drop)[:, None] + [-1, 1]) % n] = True
-        keep = ~drop
-        pts, ok, size, dirty = pts[keep], ok[keep], size[keep], dirty[keep]
-    return pts
+        drop = np.flatnonzero(_spaced_smallest(ok & (count[ring] > 3), size, ahead, back))
+        if not len(drop):
+            return shapely.polygons(shapely.linearrings(pts[alive], indices=ring[alive]))
+        dirty = np.zeros(len(pts), dtype=bool)
+        dirty[back[drop]] = dirty[ahead[drop]] = True
+        ahead[back[drop]], back[ahead[drop]] = ahead[drop], back[drop]
+        alive[drop] = ok[drop] = False
+        count -= np.bincount(ring[drop], minlength=len(count))
+
+
+def _open_ccw_rings(polygons: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The polygons' exterior rings, open and counter-clockwise, as one array of vertices and the
+    polygon each belongs to."""
+    rings = shapely.get_exterior_ring(polygons)
+    xy, ring = shapely.get_coordinates(rings, return_index=True)
+    size = np.bincount(ring, minlength=len(rings))
+    first = np.cumsum(size) - size
+    place = np.arange(len(xy)) - first[ring]
+    flip = ~shapely.is_ccw(rings)[ring]
+    place[flip] = size[ring[flip]] - 1 - place[flip]  # a closed ring reversed starts where it did
+    xy = xy[first[ring] + place]
+    keep = place < size[ring] - 1  # the closing vertex
+    return xy[keep], ring[keep]
+
+
+def _links(ring: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each vertex's next and previous vertex in its ring (vertices grouped by ring, in order)."""
+    size = np.bincount(ring)
+    first = np.cumsum(size) - size
+    ahead, back = np.arange(len(ring)) + 1, np.arange(len(ring)) - 1
+    ahead[first + size - 1], back[first] = first, first + size - 1
+    return ahead, back
+
+
+@dataclass(frozen=True)
+class Owned:
+    """Geometries, each of one owner (a sortie, a ring), that a polygon of the same owner keeps
+    more than `reach` off (touches none of, at 0); without owners, every polygon keeps off all.
+    Indexed by envelope, each owner's in a copy of the plane of its own (`shift` apart along x):
+    the many sorties that share home's corner find their own legs there, not every sortie's
+    (15 times the pairs), and the large ears of late passes only their own ring's corners."""
+
+    geometries: np.ndarray
+    reach: float
+    owner: np.ndarray  # all 0 (and shift 0) where every polygon keeps off every geometry
+    shift: float
+    index: shapely.STRtree
+
+    @classmethod
+    def of(
+        cls, geometries: np.ndarray, owner: np.ndarray | None = None, reach: float = 0.0
+    ) -> Owned:
+        x0, y0, x1, y1 = shapely.bounds(geometries).T
+        if owner is None:
+            owner, shift = np.zeros(len(geometries), dtype=np.int64), 0.0
+        else:  # wider than all the geometries: no owner's copy reaches into the next one's
+            shift = float(x1.max(initial=0.0) - x0.min(initial=0.0)) + 2 * reach + 1.0
+        index = shapely.STRtree(shapely.box(x0 + owner * shift, y0, x1 + owner * shift, y1))
+        return cls(geometries, reach, owner, shift, index)
+
+    def pairs(self, polys: np.ndarray, whose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The (polygon, geometry) pairs of one owner whose envelopes come within reach."""
+        whose = whose if self.shift else np.zeros_like(whose)
+        x0, y0, x1, y1 = shapely.bounds(polys).T
+        pad, dx = self.reach + _SHIFT_SLACK, whose * self.shift
+        at, part = self.index.query(shapely.box(x0 - pad + dx, y0 - pad, x1 + pad + dx, y1 + pad))
+        same = self.owner[part] == whose[at]
+        return at[same], part[same]
+
+    def touched(self, polys: np.ndarray, whose: np.ndarray) -> np.ndarray:
+        """Per polygon: whether it comes within reach of a geometry of its owner `whose`."""
+        at, part = self.pairs(polys, whose)
+        return _hits(polys, at, self.geometries[part], self.reach)
+
+
+_SHIFT_SLACK = 1e-6  # m: an envelope shifted by thousands of km rounds by under a nanometre
 
 
 def _touch(tree: shapely.STRtree, polys: np.ndarray, reach: float) -> np.ndarray:
@@ -276,73 +345,165 @@ def _touch(tree: shapely.STRtree, polys: np.ndarray, reach: float) -> np.ndarray
     tree's own predicate query, which prepares every small polygon it is given."""
     x0, y0, x1, y1 = shapely.bounds(polys).T
     at, part = tree.query(shapely.box(x0 - reach, y0 - reach, x1 + reach, y1 + reach))
-    near = tree.geometries[part]
-    close = (
-        shapely.dwithin(polys[at], near, reach)
-        if reach > 0
-        else shapely.intersects(polys[at], near)
-    )
+    return _hits(polys, at, tree.geometries[part], reach)
+
+
+def _hits(polys: np.ndarray, at: np.ndarray, near: np.ndarray, reach: float) -> np.ndarray:
+    """Per polygon: whether one of the pairs (polys[at], near) comes within `reach` (touches).
+    Each polygon's first pair first, then the others of those it did not touch: a polygon that
+    touches the path mostly touches its first candidate, and its other pairs go untested."""
     hit = np.zeros(len(polys), dtype=bool)
-    hit[at[close]] = True
+    first = np.ones(len(at), dtype=bool)
+    first[1:] = at[1:] != at[:-1]
+    for pairs in (first, ~first):
+        pairs &= ~hit[at]
+        hit[at[pairs][_close(polys[at[pairs]], near[pairs], reach)]] = True
     return hit
 
 
-def _spaced_smallest(ok: np.ndarray, size: np.ndarray) -> np.ndarray:
-    """Of the ring's vertices flagged `ok`, as many as can go at once, smallest `size` first:
-    none within two vertices of another (each ear's triangle stays as tested). Rounds of
-    taking every candidate smaller than all others within two either side, then striking those
-    beside a taken one, until none is left: a greedy maximal set in a few numpy passes."""
-    n = len(ok)
-    rank = np.full(n, n, dtype=np.int64)
-    rank[ok] = np.argsort(np.argsort(size[ok], kind="stable"), kind="stable")
-    near = (np.arange(n)[:, None] + [-2, -1, 1, 2]) % n
+def _close(a: np.ndarray, b: np.ndarray, reach: float) -> np.ndarray:
+    """Pairwise: within `reach` (touching at 0)."""
+    return shapely.dwithin(a, b, reach) if reach > 0 else shapely.intersects(a, b)
+
+
+def _spaced_smallest(
+    ok: np.ndarray, size: np.ndarray, ahead: np.ndarray, back: np.ndarray
+) -> np.ndarray:
+    """Of the vertices flagged `ok` (rings linked by `ahead` and `back`), as many as can go at
+    once, smallest `size` first: none within two vertices of another (each ear's triangle stays
+    as tested). Rounds of taking every candidate smaller than all others within two either
+    side, then striking those beside a taken one, until none is left: a greedy maximal set in a
+    few numpy passes over the candidates alone."""
+    cand = np.flatnonzero(ok)
+    rank = np.full(len(ok), len(cand), dtype=np.int64)
+    rank[cand] = np.argsort(np.argsort(size[cand], kind="stable"), kind="stable")
+    near = np.stack([back[back[cand]], back[cand], ahead[cand], ahead[ahead[cand]]], axis=1)
     left = ok.copy()
-    drop = np.zeros(n, dtype=bool)
-    while left.any():
-        live = np.where(left, rank, n)
-        take = left & (live[:, None] < live[near]).all(axis=1)
-        drop |= take
-        left[take] = False
+    drop = np.zeros(len(ok), dtype=bool)
+    while left[cand].any():
+        live = np.where(left, rank, len(cand))
+        take = left[cand] & (live[cand][:, None] < live[near]).all(axis=1)
+        drop[cand[take]] = True
+        left[cand[take]] = False
         left[near[take]] = False
     return drop
 
 
-def _largest(geometry: BaseGeometry) -> Polygon:
-    return max(shapely.get_parts(geometry), key=lambda g: g.area)
+_RUN_LEGS = 64  # legs of the longest runs of a path whose hulls _outlines_of tries first
+
+
+def _outlines_of(paths: list[np.ndarray], distance: float, room: BaseGeometry) -> np.ndarray:
+    """Per path: the largest polygon of the union of the buffers by `distance` of the convex
+    hulls of runs of its legs, each run halved until its buffer lies in `room` or it is a single
+    leg (whose hull buffer is the leg's own). Why not the buffer of the path: a zigzag of
+    hundreds of legs costs GEOS ~10 ms and outlines every lane end, which the simplification
+    then takes a dozen passes to fill; the runs' hulls cost a fraction of that and already fill
+    what `room` allows. It still holds the path's buffer by `distance` and, where it reaches
+    beyond that, lies in `room`. Every path's runs at once: one call a size, not one a path."""
+    shapely.prepare(room)
+    xy = np.concatenate(paths)
+    legs_of = np.array([len(p) - 1 for p in paths])
+    first = np.cumsum(legs_of + 1) - legs_of - 1
+    runs = -(-legs_of // _RUN_LEGS)
+    which = np.repeat(np.arange(len(paths)), runs)
+    start = first[which] + _RUN_LEGS * (
+        np.arange(runs.sum()) - np.repeat(np.cumsum(runs) - runs, runs)
+    )
+    size, pieces, owner = _RUN_LEGS, [], []
+    while len(start):
+        end = np.minimum(start + size, first[which] + legs_of[which])
+        count = end - start + 1  # the vertices of each run, ends shared with the next run
+        run = np.repeat(np.arange(len(start)), count)
+        at = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count - start, count)
+        hull = shapely.convex_hull(shapely.linestrings(xy[at], indices=run))
+        grown = shapely.buffer(
+            hull, distance, quad_segs=_ARC_SEGS, join_style="mitre", mitre_limit=_MITRE_LIMIT
+        )
+        fine = (count == 2) | shapely.covers(room, grown)
+        pieces.append(grown[fine])
+        owner.append(which[fine])
+        size //= 2
+        more = ~fine & (start + size < end)
+        start = np.concatenate([start[~fine], start[more] + size])
+        which = np.concatenate([which[~fine], which[more]])
+    return _largest_each(_union_each(np.concatenate(pieces), np.concatenate(owner), len(paths)))
+
+
+def _union_each(polys: np.ndarray, owner: np.ndarray, groups: int) -> np.ndarray:
+    """Per group: the union of the polygons it owns (one GEOS call over a table of them)."""
+    order = np.argsort(owner, kind="stable")
+    owner = owner[order]
+    count = np.bincount(owner, minlength=groups)
+    table = np.full((groups, max(count.max(), 1)), None, dtype=object)
+    table[owner, np.arange(len(owner)) - (np.cumsum(count) - count)[owner]] = polys[order]
+    return shapely.union_all(table, axis=1)
+
+
+def _largest_each(geometries: np.ndarray) -> np.ndarray:
+    """Per geometry: its largest polygon."""
+    parts, of = shapely.get_parts(geometries, return_index=True)
+    order = np.lexsort((-shapely.area(parts), of))
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = of[order][1:] != of[order][:-1]
+    return parts[order][first]
 
 
 def sortie_fence(
     path: np.ndarray, room: BaseGeometry, obstacles: np.ndarray, clearance: float
 ) -> Fence | None:
-    """The fence of one sortie that flies `path` (local metres) through `room` (the area, plus an
-    outside home's corridor, less the obstacles), or None where the path is not `clearance` clear.
+    """The fence of one sortie (sortie_fences)."""
+    return sortie_fences([path], room, obstacles, clearance)[0]
+
+
+def sortie_fences(
+    paths: list[np.ndarray], room: BaseGeometry, obstacles: np.ndarray, clearance: float
+) -> list[Fence | None]:
+    """Per sortie that flies a path (local metres) through `room` (the area, plus an outside
+    home's corridor, less the obstacles): its fence, or None where the path is not `clearance`
+    clear.
 
     The path keeps `clearance` from obstacles and fence, so its buffer by (margin + clearance) / 2
-    touches no obstacle: its outline, simplified between the path's buffer by the margin and
-    `room`, is the inclusion polygon. ArduPilot breaches outside it (AC_PolyFence_loader::
-    breached), so the whole sortie, takeoff and return included, stays the margin inside it. The
-    outline's holes that hold obstacles (a block the sortie flies round) become exclusion
-    polygons, simplified between those obstacles and the margin; obstacles outside the outline
-    need none. margin = min(FENCE_MARGIN_M, 2/3 of the clearance) leaves room to simplify."""
+    touches no obstacle: that buffer's outline, or one that also fills room the path encloses
+    (_outlines_of), simplified between the path's buffer by the margin and `room`, is the
+    inclusion polygon. ArduPilot breaches outside it (AC_PolyFence_loader::breached), so the
+    whole sortie, takeoff and return included, stays the margin inside it. The outline's holes
+    that hold obstacles (a block the sortie flies round) become exclusion polygons, simplified
+    between those obstacles and the margin; obstacles outside the outline need none.
+    margin = min(FENCE_MARGIN_M, 2/3 of the clearance) leaves room to simplify. All sorties at
+    once: a few dozen numpy and GEOS calls a simplification pass, whatever their number."""
     margin = min(FENCE_MARGIN_M, 2.0 * clearance / 3.0)
-    if margin <= 0 or len(path) < 2:
-        return None
-    line, segs = shapely.linestrings(path), legs(path)
+    flown = [i for i, p in enumerate(paths) if len(p) >= 2]
+    fences: list[Fence | None] = [None] * len(paths)
+    if margin <= 0 or not flown:
+        return fences
+    xy = np.concatenate([paths[i] for i in flown])
+    sortie = np.repeat(np.arange(len(flown)), [len(paths[i]) for i in flown])
+    lines = shapely.linestrings(xy, indices=sortie)
     reach = margin * _CHORD  # the path's margin, chords included: what the fence keeps off
-    outline = _largest(shapely.buffer(line, (margin + clearance) / 2, quad_segs=_ARC_SEGS))
-    inclusion = Polygon(simplify_between(_ccw_ring(outline), segs, room, reach))
-    holes = np.array([Polygon(r) for r in outline.interiors], dtype=object)
-    at, obstacle = shapely.STRtree(obstacles).query(holes, predicate="intersects")
-    exclusion = []
-    for h in np.unique(at):
-        # Grown within the clearance of the hole, and off the path's margin by exact distances
-        # to its legs: no buffer of the path to build, and no chord of one to slip through.
-        beside = shapely.buffer(holes[h], clearance)
-        ring = _ccw_ring(holes[h])
-        inside = obstacles[obstacle[at == h]]
-        exclusion.append(Polygon(simplify_between(ring, inside, beside, 0.0, segs, reach)))
-    fence = Fence((inclusion,), tuple(exclusion))
-    return fence if _keeps_rules(fence, line, reach, obstacles) else None
+    track = Owned.of(*_legs(xy, sortie), reach)
+    outline = _outlines_of([paths[i] for i in flown], (margin + clearance) / 2, room)
+    sortie = np.arange(len(flown))
+    inclusion = simplify_rings(outline, sortie, track, np.full(len(flown), room, dtype=object))
+    holes, of = _holes(outline)
+    # Grown within the clearance of the hole, and off the path's margin by exact distances to its
+    # legs: no buffer of the path to build, and no chord of one to slip through.
+    held = np.unique(shapely.STRtree(obstacles).query(holes, predicate="intersects")[0])
+    beside = shapely.buffer(holes[held], clearance)
+    blocks = Owned.of(obstacles)
+    exclusion = simplify_rings(holes[held], of[held], blocks, beside, track)
+    apart = np.split(exclusion, np.searchsorted(of[held], sortie[1:]))  # of[held] is sorted
+    for k, i in enumerate(flown):
+        fence = Fence((inclusion[k],), tuple(apart[k]))
+        fences[i] = fence if _keeps_rules(fence, lines[k], reach, obstacles) else None
+    return fences
+
+
+def _holes(polygons: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The polygons' holes as polygons, and the polygon each is a hole of."""
+    count = shapely.get_num_interior_rings(polygons)
+    of = np.repeat(np.arange(len(polygons)), count)
+    nth = np.arange(len(of)) - np.repeat(np.cumsum(count) - count, count)
+    return shapely.polygons(shapely.get_interior_ring(polygons[of], nth)), of
 
 
 def _keeps_rules(fence: Fence, line: BaseGeometry, reach: float, obstacles: np.ndarray) -> bool:

@@ -27,7 +27,15 @@ from mission.build.beacon import (
     trigger_distance,
     trigger_legs,
 )
-from mission.build.fence import Fence, fence_polygons, fits, sortie_fence, sortie_room, whole_fence
+from mission.build.fence import (
+    Fence,
+    fence_polygons,
+    fits,
+    sortie_fence,
+    sortie_fences,
+    sortie_room,
+    whole_fence,
+)
 from mission.build.items import FlightSettings, Route, Stop, build_route, mission_items
 from mission.firmware import FIRMWARES
 from mission.fly.dynamics import VehicleParams
@@ -450,16 +458,23 @@ def build_sorties(ctx: SortieContext) -> list[Sortie]:
 
 
 def _fenced_apart(builder: _Builder, built: dict[Slice, Sortie]) -> list[Sortie]:
-    """Every sortie with a fence of its own (mission.build.fence.sortie_fence), where one fence
-    for the whole area cannot fit the storage. A sortie whose fence still does not fit is flown
-    as two, split at its middle route point: a shorter sortie flies round fewer blocks."""
+    """Every sortie with a fence of its own (mission.build.fence.sortie_fences, all built sorties
+    at once), where one fence for the whole area cannot fit the storage. A sortie whose fence
+    still does not fit is flown as two, split at its middle route point: a shorter sortie flies
+    round fewer blocks."""
     ctx, ws = builder.ctx, builder.ctx.workspace
     room = sortie_room(ws, builder.transits.corridor)
+    paths = [s.path for s in built.values()]
+    first = dict(zip(built, sortie_fences(paths, room, ws.obstacles, ws.clearance)))
     queue, done, fired = list(built), [], 0
     while queue:
         sl = queue.pop(0)
         sortie = built.get(sl) or builder.sortie(sl, fired)
-        fence = sortie_fence(sortie.path, room, ws.obstacles, ws.clearance)
+        fence = (
+            first.pop(sl)
+            if sl in first
+            else sortie_fence(sortie.path, room, ws.obstacles, ws.clearance)
+        )
         if fence is None or not fits(fence, ctx.firmware):
             if sl.last - sl.first < 2:
                 raise InputError(_unfit(ws.source, len(done) + 1, fence, ctx.firmware))

@@ -1,0 +1,43 @@
+"""Sortie fences made all at once (sortie_fences) are the fences each sortie gets alone: the
+batch's spatial indexes keep every sortie to its own legs and every ring to its own vertices,
+even where sorties fly the same legs home."""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+
+from mission.build.fence import FENCE_MARGIN_M, sortie_fence, sortie_fences
+from tests.test_fence import AREA, scattered_triangles
+
+CLEARANCE = 3.0
+
+
+def _paths() -> list[np.ndarray]:
+    """Three sorties from home at (0, 0) along the clear lanes between the triangles' rows (20 m
+    from the nearest): a loop round a row (a hole that holds triangles), a loop below it that
+    shares its last leg home, and a zigzag; then a sortie that never leaves home."""
+    loop = [(0, 0), (-120, 0), (-120, 60), (120, 60), (120, 0), (0, 0)]
+    below = [(0, 0), (0, -60), (120, -60), (120, 0), (0, 0)]
+    zigzag = [(0, 0), (0, -60), (-120, -60), (-120, -120), (120, -120), (120, -60), (0, -60)]
+    return [np.array(p, dtype=float) for p in (loop, below, zigzag + [(0, 0)], [(0, 0)])]
+
+
+def test_sorties_fenced_together_get_the_fences_they_get_alone() -> None:
+    obstacles = np.array(scattered_triangles(), dtype=object)
+    room = shapely.difference(AREA, shapely.union_all(obstacles))
+    paths = _paths()
+    together = sortie_fences(paths, room, obstacles, CLEARANCE)
+    assert together[-1] is None  # no leg, no fence
+    assert len(together[0].exclusion) >= 1  # the row the loop flies round
+    for path, fence in zip(paths[:-1], together[:-1]):
+        alone = sortie_fence(path, room, obstacles, CLEARANCE)
+        assert fence is not None and alone is not None
+        assert len(fence.exclusion) == len(alone.exclusion)
+        for a, b in zip([*fence.inclusion, *fence.exclusion], [*alone.inclusion, *alone.exclusion]):
+            assert a.equals_exact(b, 0.0)
+        line = shapely.LineString(path)
+        assert fence.inclusion[0].covers(line.buffer(FENCE_MARGIN_M - 0.01))
+        assert all(e.distance(line) >= FENCE_MARGIN_M - 0.01 for e in fence.exclusion)
+        for t in obstacles[shapely.intersects(obstacles, fence.inclusion[0])]:
+            assert any(e.covers(t) for e in fence.exclusion)
