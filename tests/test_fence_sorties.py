@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
+from mission.build import fence as fence_module
 from mission.build.fence import FENCE_MARGIN_M, sortie_fence, sortie_fences
 from tests.test_fence import AREA, scattered_triangles
 
@@ -41,3 +42,18 @@ def test_sorties_fenced_together_get_the_fences_they_get_alone() -> None:
         assert all(e.distance(line) >= FENCE_MARGIN_M - 0.01 for e in fence.exclusion)
         for t in obstacles[shapely.intersects(obstacles, fence.inclusion[0])]:
             assert any(e.covers(t) for e in fence.exclusion)
+
+
+def test_sorties_beyond_one_batch_get_the_fences_of_a_single_batch(monkeypatch) -> None:
+    obstacles = np.array(scattered_triangles(), dtype=object)
+    room = shapely.difference(AREA, shapely.union_all(obstacles))
+    paths = _paths() * 3  # twelve sorties, four batches of three
+    whole = sortie_fences(paths, room, obstacles, CLEARANCE)
+    monkeypatch.setattr(fence_module, "_BATCH_SORTIES", 3)
+    batched = sortie_fences(paths, room, obstacles, CLEARANCE)
+    assert len(batched) == len(paths) and batched[-1] is None
+    for a, b in zip(whole, batched):
+        assert (a is None) == (b is None)
+        if a is not None:
+            pairs = zip([*a.inclusion, *a.exclusion], [*b.inclusion, *b.exclusion], strict=True)
+            assert all(p.equals_exact(q, 0.0) for p, q in pairs)

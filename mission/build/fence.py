@@ -455,6 +455,11 @@ def sortie_fence(
     return sortie_fences([path], room, obstacles, clearance)[0]
 
 
+# Sorties fenced in one batch: the calls' overhead shared, the legs of only so many in memory at
+# once (all 949 of the 4 km bench scene together took 385 MB more peak memory than one by one).
+_BATCH_SORTIES = 64
+
+
 def sortie_fences(
     paths: list[np.ndarray], room: BaseGeometry, obstacles: np.ndarray, clearance: float
 ) -> list[Fence | None]:
@@ -471,6 +476,12 @@ def sortie_fences(
     between those obstacles and the margin; obstacles outside the outline need none.
     margin = min(FENCE_MARGIN_M, 2/3 of the clearance) leaves room to simplify. All sorties at
     once: a few dozen numpy and GEOS calls a simplification pass, whatever their number."""
+    if len(paths) > _BATCH_SORTIES:  # each sortie's fence is its own: batches give the same
+        return [
+            fence
+            for k in range(0, len(paths), _BATCH_SORTIES)
+            for fence in sortie_fences(paths[k : k + _BATCH_SORTIES], room, obstacles, clearance)
+        ]
     margin = min(FENCE_MARGIN_M, 2.0 * clearance / 3.0)
     flown = [i for i, p in enumerate(paths) if len(p) >= 2]
     fences: list[Fence | None] = [None] * len(paths)
