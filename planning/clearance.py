@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
+from scipy import ndimage
 
 from planning.workspace import Workspace
 
@@ -22,6 +23,10 @@ _OUTSIDE_STEP_M = 0.1  # sampling of the parts of a leg outside the area, for th
 # one (a clearance is a few metres); if none of them is within half of it, the least distance is
 # the nearest obstacle's of all legs (the boundary's of all legs).
 _NEAR_M = 50.0
+# cut_turns at scale: the grid of cells clear of C_free's boundary, at most this many cells a side,
+# and the slack (m) on a turn's reach for the rounding of its points and of the cell bounds.
+_GRID_CELLS = 2048
+_GRID_SLACK_M = 1e-6
 
 
 def legs_of(paths: Sequence[np.ndarray]) -> np.ndarray:
@@ -134,17 +139,76 @@ def corner_regions(
     return regions
 
 
+def _boundary_cells(
+    free: shapely.Geometry, origin: np.ndarray, cell: float, shape: tuple[int, int], reach: float
+) -> np.ndarray:
+    """(nx, ny) bool grid: the cells that some point within `reach` of free's boundary may lie in
+    (a superset). Each boundary edge in pieces no longer than a cell, each piece's box grown by
+    `reach` marks every cell it overlaps: numpy over the pieces, no geometry per cell."""
+    xy, ring = shapely.get_coordinates(
+        shapely.get_rings(shapely.get_parts(free)), return_index=True
+    )
+    same = ring[:-1] == ring[1:]
+    a, b = xy[:-1][same], xy[1:][same]
+    n = np.maximum(1, np.ceil(np.hypot(*(b - a).T) / cell)).astype(np.int64)
+    seg = np.repeat(np.arange(len(n)), n)
+    t = (np.arange(len(seg)) - np.repeat(np.cumsum(n) - n, n))[:, None] / n[seg][:, None]
+    p0, p1 = a[seg] + (b - a)[seg] * t, a[seg] + (b - a)[seg] * (t + 1.0 / n[seg][:, None])
+    lo = np.floor((np.minimum(p0, p1) - reach - origin) / cell).astype(np.int64)
+    hi = np.floor((np.maximum(p0, p1) + reach - origin) / cell).astype(np.int64)
+    grid = np.zeros(shape, dtype=bool)
+    span = int((cell + 2 * reach) // cell) + 2
+    for dx in range(span):
+        for dy in range(span):
+            ix, iy = lo[:, 0] + dx, lo[:, 1] + dy
+            keep = (ix <= hi[:, 0]) & (iy <= hi[:, 1])
+            grid[ix[keep], iy[keep]] = True
+    return grid
+
+
+def _far_inside(
+    free: shapely.Geometry, pts: np.ndarray, reach: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Of the points: those whose disc of `reach` surely misses free's boundary (`far`), and
+    whether each lies in free (valid where far). Why: a disc clear of the boundary lies all in
+    free or all out, so a turn inside it needs no covers test; the cells clear of the boundary
+    fall into connected pieces each on one side, so one point a piece is tested."""
+    bounds = shapely.bounds(free)
+    lo = np.minimum(bounds[:2], pts.min(axis=0))
+    hi = np.maximum(bounds[2:], pts.max(axis=0))
+    cell = max(4.0 * reach, float(np.max(hi - lo)) / _GRID_CELLS)
+    origin = lo - reach - cell
+    shape = tuple(np.floor((hi + reach + cell - origin) / cell).astype(np.int64) + 1)
+    clear = ~_boundary_cells(free, origin, cell, shape, reach)
+    at = np.floor((pts - origin) / cell).astype(np.int64)
+    far = clear[at[:, 0], at[:, 1]]
+    piece = ndimage.label(clear)[0][at[:, 0], at[:, 1]]
+    _, first, back = np.unique(piece[far], return_index=True, return_inverse=True)
+    one = pts[far][first]
+    inside = np.zeros(len(pts), dtype=bool)
+    inside[far] = shapely.intersects_xy(free, one[:, 0], one[:, 1])[back.reshape(-1)]
+    return far, inside
+
+
 def cut_turns(
     points: np.ndarray, free: shapely.Geometry, radius: float, at: np.ndarray | None = None
 ) -> np.ndarray:
     """(N,) bool: the vertex's rounded turn would leave `free` (never the two ends). With `at`
     (inner vertex indices) only those are tested, the others left False: a sortie whose inner
-    route points were tested with the whole route tests its transits and joins alone."""
+    route points were tested with the whole route tests its transits and joins alone. Many
+    corners (more than free has vertices): those far from free's boundary by their point alone
+    (_far_inside), the rest, and any on a zero-length leg, by covers of their turn's region."""
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     flags = np.zeros(len(pts), dtype=bool)
     if len(pts) < 3:
         return flags
     k = np.arange(1, len(pts) - 1) if at is None else np.asarray(at, dtype=np.int64)
+    many = len(k) > shapely.get_num_coordinates(free) and not shapely.is_empty(free)
+    if many and shapely.get_type_id(free) in (3, 6):
+        far, inside = _far_inside(free, pts[k], radius * (1 + 1e-9) + _GRID_SLACK_M)
+        far &= np.any(pts[k - 1] != pts[k], axis=1) & np.any(pts[k + 1] != pts[k], axis=1)
+        flags[k[far]] = ~inside[far]
+        k = k[~far]
     if len(k):
         flags[k] = ~shapely.covers(free, corner_regions(pts[k - 1], pts[k], pts[k + 1], radius))
     return flags

@@ -348,3 +348,29 @@ def test_the_clearances_are_the_least_of_every_leg_measured(offset):
     out = clearance_report(paths, ws)
     assert out.min_to_obstacles_m == shapely.distance(segs[:, None], obstacles[None]).min()
     assert out.min_to_fence_m == shapely.distance(segs, area.boundary).min()
+
+
+def test_cut_turns_of_many_corners_match_a_covers_test_of_each() -> None:
+    """Past as many corners as C_free has vertices, corners far from its boundary skip the
+    covers test: the flags stay exactly those of testing every corner's region (near and on the
+    boundary, on zero-length legs, inside and outside the area)."""
+    from planning.clearance import corner_regions, cut_turns
+
+    free = shapely.difference(
+        box(0, 0, 200, 200), shapely.union_all([box(40, 40, 80, 90), box(120, 30, 125, 170)])
+    )
+    shapely.prepare(free)
+    rng = np.random.default_rng(5)
+    edge = shapely.get_coordinates(shapely.segmentize(shapely.boundary(free), 1.0))
+    pts = np.concatenate(
+        [
+            edge[rng.integers(0, len(edge), 3000)] + rng.normal(0, 2, (3000, 2)),
+            rng.uniform(-20, 220, (3000, 2)),
+        ]
+    )
+    pts[::9] = pts[1::9]
+    for radius in (0.5, 2.0, 8.0):
+        k = np.arange(1, len(pts) - 1)
+        expected = np.zeros(len(pts), dtype=bool)
+        expected[k] = ~shapely.covers(free, corner_regions(pts[k - 1], pts[k], pts[k + 1], radius))
+        assert np.array_equal(cut_turns(pts, free, radius), expected)

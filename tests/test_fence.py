@@ -220,3 +220,16 @@ def test_a_sortie_fence_that_cannot_fit_is_refused_in_one_line(
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and not out.exists()
     assert "triangles.geojson: the geofence of sortie 1 needs" in err and "stores 3;" in err
+
+
+def test_a_fence_that_lanes_keep_apart_is_refused_before_merging() -> None:
+    """Triangles between the lanes of a lawnmower path: no polygon may hold two of them, so the
+    count of them alone proves the fence cannot fit, and the refusal names the fence as it is."""
+    from mission.build.fence import _apart_at_least
+
+    triangles = scattered_triangles()
+    lanes = shapely.MultiLineString([[(-200, y), (200, y)] for y in range(-180, 181, 30)])
+    assert _apart_at_least(triangles, lanes, 2.0) >= 5
+    with pytest.raises(InputError, match=r"^the geofence needs 94 vertices in 31 polygons "):
+        fit_fence(AREA, triangles, 20, 2.0, lanes, 0.25)
+    assert _apart_at_least(triangles, None, 2.0) == 0

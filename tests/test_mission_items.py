@@ -216,3 +216,24 @@ def test_trigger_positions_use_straight_line_distance() -> None:
         trigger_positions(np.array([[0, 0], [4, 0], [4, 4]]), 5.0), [(0, 0), (4, 3)]
     )
     assert len(trigger_positions(np.array([[0, 0], [4, 0]]), 5.0)) == 1
+
+
+def test_simplify_keeps_what_a_point_by_point_greedy_merge_keeps() -> None:
+    """The run-at-once greedy merge keeps exactly the points of testing one point at a time
+    (pinned points, zero-length legs, collinear runs and points right at the tolerance)."""
+    from mission.build.items import _greedy_keep, _segment_distances
+
+    rng = np.random.default_rng(2)
+    pts = np.cumsum(rng.choice([0.0, 1.0, 2.0], (4000, 2)) * rng.choice([-1, 1], (4000, 2)), axis=0)
+    pts[::13] = pts[1::13]
+    pinned = rng.random(4000) < 0.05
+    pinned[[0, -1]] = True
+    for tolerance in (0.5, 1.0, 2.0**-0.5, 3.0):
+        keep, anchor = [0], 0
+        for j in range(1, len(pts) - 1):
+            dropped = pts[anchor + 1 : j + 1]
+            if pinned[j] or _segment_distances(dropped, pts[anchor], pts[j + 1]).max() > tolerance:
+                keep.append(j)
+                anchor = j
+        keep.append(len(pts) - 1)
+        assert np.array_equal(_greedy_keep(pts, pinned, tolerance), keep)

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
+from scipy import sparse
+from scipy.sparse import csgraph
 from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
@@ -71,9 +73,14 @@ def _pieces(geometry: BaseGeometry) -> shapely.STRtree:
 def _legs(xy: np.ndarray, line: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The straight legs of polylines given as their vertices and the polyline of each vertex,
     and the polyline of each leg."""
+    ends, of = _leg_ends(xy, line)
+    return shapely.linestrings(ends).reshape(-1), of
+
+
+def _leg_ends(xy: np.ndarray, line: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 2, 2): the ends of the legs of polylines given as in _legs, and the polyline of each."""
     same = line[:-1] == line[1:]
-    segs = shapely.linestrings(np.stack([xy[:-1][same], xy[1:][same]], axis=1)).reshape(-1)
-    return segs, line[:-1][same]
+    return np.stack([xy[:-1][same], xy[1:][same]], axis=1), line[:-1][same]
 
 
 def _outlines(
@@ -139,6 +146,53 @@ def _hulls(polygons: tuple[Polygon, ...], keep_clear: shapely.STRtree, gap: floa
         polys = step
 
 
+# The early bound of fit_fence looks at this many obstacles, those nearest the first one, and
+# at the segment from one to another up to this many metres beyond the first one's box.
+_BOUND_OBSTACLES = 30
+_PROBE_M = 25.0
+
+
+def _apart_at_least(
+    obstacles: list[Polygon], keep_clear: BaseGeometry | None, margin: float
+) -> int:
+    """A lower bound on the exclusion polygons of any fence fit_fence makes (0: none found).
+    An exclusion polygon is an obstacle's own outline, an outline merged from obstacles chained
+    within `margin` (and those it covers, within `margin` of them), or a convex polygon off
+    the flown path by more than `margin`, which holds the segment between any two of its
+    obstacles. So two obstacles in different chains whose segment crosses a flown leg (just
+    past the first, where it mostly does) never share one; some obstacles pairwise so apart (greedily, among the nearest few) each need
+    their own. Why: at a city's scale the fitting steps cost seconds only to end in a refusal
+    this count proves at once."""
+    if keep_clear is None or margin <= 0 or len(obstacles) < 2:
+        return 0
+    obs = np.array(obstacles, dtype=object)
+    a, b = shapely.STRtree(obs).query(obs, predicate="dwithin", distance=margin)
+    graph = sparse.coo_matrix((np.ones(len(a)), (a, b)), shape=(len(obs), len(obs)))
+    chain = csgraph.connected_components(graph, directed=False)[1]
+    rep = shapely.get_coordinates(shapely.point_on_surface(obs))
+    pick = np.argsort(np.hypot(*(rep - rep[0]).T), kind="stable")[:_BOUND_OBSTACLES]
+    legs, _ = _leg_ends(*shapely.get_coordinates(shapely.get_parts(keep_clear), return_index=True))
+    x0, y0, x1, y1 = shapely.bounds(obs[pick]).T
+    reach = np.hypot(x1 - x0, y1 - y0) + _PROBE_M  # out of the obstacle, then _PROBE_M on
+    lo, hi = rep[pick].min(axis=0) - reach.max(), rep[pick].max(axis=0) + reach.max()
+    p0, p1 = legs[:, 0], legs[:, 1]
+    near = np.all((np.maximum(p0, p1) >= lo) & (np.minimum(p0, p1) <= hi), axis=1)
+    i, j = np.triu_indices(len(pick), 1)
+    start, way = rep[pick[i]], rep[pick[j]] - rep[pick[i]]
+    share = np.minimum(reach[i] / np.maximum(np.hypot(*way.T), 1e-12), 1.0)[:, None]
+    pairs = shapely.linestrings(np.stack([start, start + way * share], axis=1))
+    crossed = np.zeros(len(pairs), dtype=bool)
+    crossed[shapely.STRtree(shapely.linestrings(legs[near])).query(pairs, "intersects")[0]] = True
+    apart = np.zeros((len(pick), len(pick)), dtype=bool)
+    apart[i, j] = crossed & (chain[pick[i]] != chain[pick[j]])
+    apart |= apart.T
+    chosen: list[int] = []
+    for c in range(len(pick)):
+        if apart[c, chosen].all():
+            chosen.append(c)
+    return len(chosen)
+
+
 def fit_fence(
     area: BaseGeometry,
     obstacles: list[Polygon],
@@ -163,6 +217,8 @@ def fit_fence(
     fence = Fence(inclusion, tuple(near))
     if fence.cost(capacity) <= capacity.vertices:
         return fence
+    if _hopeless(inclusion, near, keep_clear, margin, capacity):  # the steps below cannot fit
+        raise _unfitting(fence, capacity, margin, source)
     pieces = None if keep_clear is None else _pieces(keep_clear)
     for share in _GROWTH if near else ():
         fence = min(
@@ -180,9 +236,29 @@ def fit_fence(
         )
         if fence.cost(capacity) <= capacity.vertices:
             return fence
+    raise _unfitting(fence, capacity, margin, source)
+
+
+def _hopeless(
+    inclusion: tuple[Polygon, ...],
+    near: list[Polygon],
+    keep_clear: BaseGeometry | None,
+    margin: float,
+    capacity: FenceCapacity,
+) -> bool:
+    """Whether the exclusion polygons any fitting step can make (_apart_at_least, 3 vertices
+    each at least) already overfill the storage beside the area's own polygons."""
+    apart = _apart_at_least(near, keep_clear, margin)
+    least = Fence(inclusion, ()).cost(capacity) + (3 + capacity.per_polygon) * apart
+    return apart > 0 and least > capacity.vertices
+
+
+def _unfitting(fence: Fence, capacity: FenceCapacity, margin: float, source: str) -> InputError:
+    """The one-line refusal of the best fence tried (the obstacles as they are, if refused
+    early), which the storage cannot hold."""
     name = f"{source}: " if source else ""
     polygons = len(fence.inclusion) + len(fence.exclusion)
-    raise InputError(
+    return InputError(
         f"{name}the geofence needs {fence.vertices} vertices in {polygons} polygons (storage for "
         f"{fence.cost(capacity):g}, obstacles merged and simplified within {margin:.2f} m) but "
         f"the autopilot stores {capacity.vertices:g}; use --no-fence"

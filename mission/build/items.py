@@ -147,6 +147,57 @@ def _point_distance(xs: list[float], ys: list[float], i: int, a: int, b: int) ->
     return math.hypot(px - t * abx, py - t * aby)
 
 
+def _far_between_neighbours(points: np.ndarray, pinned: np.ndarray, tolerance: float) -> np.ndarray:
+    """(M,) bool, inner points: pinned, or farther than `tolerance` from the segment of their two
+    neighbours, decided as _point_distance decides (numpy where the margin is clear, that very
+    function where hypot's last bit could matter). Why: at a thousand sorties most points are
+    kept by this test alone, and one numpy pass replaces a Python call per point."""
+    a, p, b = points[:-2], points[1:-1], points[2:]
+    ab, ap = b - a, p - a
+    denom = ab[:, 0] * ab[:, 0] + ab[:, 1] * ab[:, 1]
+    dot = ap[:, 0] * ab[:, 0] + ap[:, 1] * ab[:, 1]
+    t = np.clip(np.divide(dot, denom, out=np.zeros_like(dot), where=denom > 0), 0.0, 1.0)
+    d = np.hypot(ap[:, 0] - t * ab[:, 0], ap[:, 1] - t * ab[:, 1])
+    far = d > tolerance
+    close = np.flatnonzero(np.abs(d - tolerance) <= 1e-9 * max(tolerance, 1.0))
+    if len(close):
+        xs, ys = points[:, 0].tolist(), points[:, 1].tolist()
+        for i in close.tolist():
+            far[i] = _point_distance(xs, ys, i + 1, i, i + 2) > tolerance
+    out = np.ones(len(points), dtype=bool)
+    out[1:-1] = far | pinned[1:-1]
+    return out
+
+
+def _greedy_keep(points: np.ndarray, pinned: np.ndarray, tolerance: float) -> np.ndarray:
+    """Indices kept by the greedy merge: from the last kept point (the anchor), a point goes if
+    it and every point dropped since stay within `tolerance` of the leg from the anchor to the
+    next point; pinned points stay. Runs of points kept by their neighbours alone are taken in one
+    step (_far_between_neighbours); only the points after a drop are tested one by one."""
+    m = len(points)
+    near = np.flatnonzero(~_far_between_neighbours(points, pinned, tolerance))
+    pieces = [np.zeros(1, dtype=np.int64)]
+    anchor, j = 0, 1
+    while j < m - 1:
+        if j == anchor + 1:  # a run kept by its neighbours, up to the next near point (dropped)
+            nxt = int(near[np.searchsorted(near, j)]) if near.size and near[-1] >= j else m - 1
+            if nxt > j:
+                pieces.append(np.arange(j, nxt))
+                anchor = nxt - 1
+            j = nxt + 1
+            continue
+        dropped = points[anchor + 1 : j + 1]
+        if (
+            pinned[j]
+            or _segment_distances(dropped, points[anchor], points[j + 1]).max() > tolerance
+        ):
+            pieces.append(np.array([j]))
+            anchor = j
+        j += 1
+    pieces.append(np.array([m - 1]))
+    return np.concatenate(pieces)
+
+
 def simplify(route: Route, tolerance: float, free: shapely.Geometry | None) -> Route:
     """Merge near-collinear points: a point goes if every dropped point stays within `tolerance`
     of the merged leg. Virtual beacons and broadcast on/off points stay. A merged leg that would
@@ -157,23 +208,8 @@ def simplify(route: Route, tolerance: float, free: shapely.Geometry | None) -> R
     fixed = route.beacon.copy()
     fixed[[0, -1]] = True
     fixed[1:-1] |= route.broadcast[1:] != route.broadcast[:-1]
+    kept = _greedy_keep(route.points, fixed, tolerance)
     pts = route.points
-    xs, ys, pinned = pts[:, 0].tolist(), pts[:, 1].tolist(), fixed.tolist()
-    keep = [0]
-    anchor = 0
-    for j in range(1, m - 1):
-        if pinned[j]:
-            far = True
-        elif j == anchor + 1:  # one point between: Python floats, no array per point
-            far = _point_distance(xs, ys, j, anchor, j + 1) > tolerance
-        else:
-            dropped = pts[anchor + 1 : j + 1]
-            far = _segment_distances(dropped, pts[anchor], pts[j + 1]).max() > tolerance
-        if far:
-            keep.append(j)
-            anchor = j
-    keep.append(m - 1)
-    kept = np.array(keep)
     if free is not None:
         merged = np.flatnonzero(np.diff(kept) > 1)
         if len(merged):
