@@ -230,6 +230,10 @@ def test_a_fence_that_lanes_keep_apart_is_refused_before_merging() -> None:
     triangles = scattered_triangles()
     lanes = shapely.MultiLineString([[(-200, y), (200, y)] for y in range(-180, 181, 30)])
     assert _apart_at_least(triangles, lanes, 2.0) >= 5
-    with pytest.raises(InputError, match=r"^the geofence needs 94 vertices in 31 polygons "):
+    with pytest.raises(
+        InputError,
+        match=r"^the geofence needs 94 vertices in 31 polygons \(storage for 101.75, obstacles as "
+        r"they are; at least \d+ exclusion polygons however they are merged within 2.00 m\) ",
+    ):
         fit_fence(AREA, triangles, 20, 2.0, lanes, 0.25)
     assert _apart_at_least(triangles, None, 2.0) == 0

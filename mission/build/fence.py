@@ -217,8 +217,9 @@ def fit_fence(
     fence = Fence(inclusion, tuple(near))
     if fence.cost(capacity) <= capacity.vertices:
         return fence
-    if _hopeless(inclusion, near, keep_clear, margin, capacity):  # the steps below cannot fit
-        raise _unfitting(fence, capacity, margin, source)
+    least = _hopeless(inclusion, near, keep_clear, margin, capacity)
+    if least:  # the steps below cannot fit
+        raise _unfitting(fence, capacity, margin, source, least)
     pieces = None if keep_clear is None else _pieces(keep_clear)
     for share in _GROWTH if near else ():
         fence = min(
@@ -245,23 +246,32 @@ def _hopeless(
     keep_clear: BaseGeometry | None,
     margin: float,
     capacity: FenceCapacity,
-) -> bool:
-    """Whether the exclusion polygons any fitting step can make (_apart_at_least, 3 vertices
-    each at least) already overfill the storage beside the area's own polygons."""
+) -> int:
+    """The exclusion polygons any fitting step must make (_apart_at_least) where they, 3
+    vertices each at least, already overfill the storage beside the area's own polygons; else 0."""
     apart = _apart_at_least(near, keep_clear, margin)
     least = Fence(inclusion, ()).cost(capacity) + (3 + capacity.per_polygon) * apart
-    return apart > 0 and least > capacity.vertices
+    return apart if apart > 0 and least > capacity.vertices else 0
 
 
-def _unfitting(fence: Fence, capacity: FenceCapacity, margin: float, source: str) -> InputError:
-    """The one-line refusal of the best fence tried (the obstacles as they are, if refused
-    early), which the storage cannot hold."""
+def _unfitting(
+    fence: Fence, capacity: FenceCapacity, margin: float, source: str, least: int = 0
+) -> InputError:
+    """The one-line refusal of the best fence tried, which the storage cannot hold; refused
+    early (least > 0: _apart_at_least), of the obstacles as they are and the bound that holds
+    however they are merged."""
     name = f"{source}: " if source else ""
     polygons = len(fence.inclusion) + len(fence.exclusion)
+    how = (
+        f"obstacles as they are; at least {least} exclusion polygons however they are merged "
+        f"within {margin:.2f} m"
+        if least
+        else f"obstacles merged and simplified within {margin:.2f} m"
+    )
     return InputError(
         f"{name}the geofence needs {fence.vertices} vertices in {polygons} polygons (storage for "
-        f"{fence.cost(capacity):g}, obstacles merged and simplified within {margin:.2f} m) but "
-        f"the autopilot stores {capacity.vertices:g}; use --no-fence"
+        f"{fence.cost(capacity):g}, {how}) but the autopilot stores {capacity.vertices:g}; "
+        "use --no-fence"
     )
 
 
