@@ -77,7 +77,7 @@ class FreePaths:
     @cached_property
     def edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The visibility graph (rows, columns, lengths; both directions), built on the first
-        path asked for: a plan whose points all see their cells' centres never needs it."""
+        path not in straight sight: a plan whose ways are all straight never needs it."""
         prev, nxt = self._prev, self._next
         n = len(self.nodes)
         rows, cols = [], []
@@ -115,13 +115,26 @@ class FreePaths:
         return ok
 
     def paths(self, a: np.ndarray, targets: np.ndarray) -> list[np.ndarray | None]:
-        """The shortest path from a to each target (a polyline a .. target), None if none."""
-        from scipy import sparse  # here, not at import: scipy costs start-up (bench/startup.py)
-        from scipy.sparse import csgraph
-
+        """The shortest path from a to each target (a polyline a .. target), None if none. The
+        visibility graph is searched only if some target is not in straight sight of a."""
         given_a = np.asarray(a, float)
         given = np.asarray(targets, float).reshape(-1, 2)
         a, targets = self._snap(given_a[None, :])[0], self._snap(given)
+        direct = self.clear(a, targets)
+        tree = self._tree(a) if not direct.all() else None
+        out: list[np.ndarray | None] = []
+        for t, straight in zip(targets, direct):
+            out.append(np.array([given_a, t]) if straight else self._via_nodes(given_a, t, tree))
+        for w, t in zip(out, given):
+            if w is not None:
+                w[-1] = t
+        return out
+
+    def _tree(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Dijkstra from a over the visibility graph (a is node n): distances, predecessors."""
+        from scipy import sparse  # here, not at import: scipy costs start-up (bench/startup.py)
+        from scipy.sparse import csgraph
+
         n = len(self.nodes)
         sees = np.flatnonzero(self.clear(a, self.nodes)) if n else np.zeros(0, np.int64)
         r, c, w = self.edges
@@ -133,26 +146,22 @@ class FreePaths:
             ),
             shape=(n + 1, n + 1),
         )
-        dist, pred = csgraph.dijkstra(graph, indices=n, return_predecessors=True)
-        direct = self.clear(a, targets)
-        out: list[np.ndarray | None] = []
-        for t, straight in zip(targets, direct):
-            if straight:
-                out.append(np.array([given_a, t]))
-                continue
-            seen = np.flatnonzero(self.clear(t, self.nodes)) if n else np.zeros(0, np.int64)
-            cost = dist[seen] + np.hypot(*(self.nodes[seen] - t).T)
-            if not len(seen) or not np.isfinite(cost.min()):
-                out.append(None)
-                continue
-            chain = [int(seen[np.argmin(cost)])]
-            while chain[-1] != n:
-                chain.append(int(pred[chain[-1]]))
-            out.append(np.vstack([given_a, self.nodes[chain[-2::-1]], t]))
-        for w, t in zip(out, given):
-            if w is not None:
-                w[-1] = t
-        return out
+        return csgraph.dijkstra(graph, indices=n, return_predecessors=True)
+
+    def _via_nodes(
+        self, given_a: np.ndarray, t: np.ndarray, tree: tuple[np.ndarray, np.ndarray]
+    ) -> np.ndarray | None:
+        """The shortest path given_a .. t through the nodes of `tree`, None if none."""
+        dist, pred = tree
+        n = len(self.nodes)
+        seen = np.flatnonzero(self.clear(t, self.nodes)) if n else np.zeros(0, np.int64)
+        cost = dist[seen] + np.hypot(*(self.nodes[seen] - t).T)
+        if not len(seen) or not np.isfinite(cost.min()):
+            return None
+        chain = [int(seen[np.argmin(cost)])]
+        while chain[-1] != n:
+            chain.append(int(pred[chain[-1]]))
+        return np.vstack([given_a, self.nodes[chain[-2::-1]], t])
 
     def _snap(self, pts: np.ndarray) -> np.ndarray:
         """Points just outside the space moved onto it (within _SNAP_M); the rest as they are."""

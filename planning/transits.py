@@ -11,6 +11,8 @@ fence must add for it.
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
@@ -32,6 +34,9 @@ _ENTRY_CANDIDATES = 16  # nearest empty cells an outside home tries to reach
 MAX_HOME_DISTANCE_M = 1000.0
 # String pulling tests every later point within this many, and points at doubling steps beyond.
 TAUT_WINDOW = 64
+# A cell grown by this much inside C_free needs no sight test from its centre (round-off).
+CELL_SLACK_M = 1e-3
+TAUT_CHUNK = 4  # tried points tested at once, farthest first
 
 
 def segments(start: np.ndarray, ends: np.ndarray) -> np.ndarray:
@@ -134,6 +139,14 @@ class Transits:
         )
         self.dist = dist + length(way_in)
         self.hops = self._hops(dist)
+        self._pred = self.pred.tolist()
+        empty = np.zeros(0, np.int64)
+        self._tested: tuple[np.ndarray, np.ndarray, np.ndarray, dict[int, np.ndarray]] = (
+            empty,
+            np.zeros((0, 2)),
+            empty,
+            {},
+        )
         self._ways: dict[tuple[int, float, float], np.ndarray] = {}
 
     def _bridges(self) -> dict[tuple[int, int], np.ndarray]:
@@ -177,7 +190,8 @@ class Transits:
         """The ways from a vertex's centre to its point that cannot be straight (the point is
         not in sight: a point of a join between components), by index: C_free shortest paths."""
         v = np.asarray(v)
-        blind = np.flatnonzero(~self.paths.clear(self.centres[v], points))
+        test = np.flatnonzero(~self._in_free_cell(v, points))
+        blind = test[~self.paths.clear(self.centres[v[test]], points[test])]
         blind = blind[
             ~shapely.covers(self.free, segments_between(self.centres[v[blind]], points[blind]))
         ]
@@ -189,6 +203,29 @@ class Transits:
                     ways[int(k)] = w
         return ways
 
+    @cached_property
+    def _edges_tree(self) -> shapely.STRtree:
+        """The segments of C_free's boundary, for one bulk query of many cells."""
+        rings = shapely.get_parts(shapely.boundary(self.free))
+        xy, ring = shapely.get_coordinates(rings, return_index=True)
+        same = np.flatnonzero(ring[1:] == ring[:-1])
+        return shapely.STRtree(segments_between(xy[same], xy[same + 1]))
+
+    def _in_free_cell(self, v: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """Whether each point lies in vertex v's cell and that cell, grown by CELL_SLACK_M, in
+        C_free's interior (it meets no edge of C_free's boundary and its centre is inside):
+        then the segment from the centre is clear without a test (the cell is convex), and the
+        tests of the many points far from any obstacle are saved."""
+        u, back = np.unique(v, return_inverse=True)
+        box = self.graph.grid.bounds(self.graph.cells[u])
+        grown = shapely.box(*(box + CELL_SLACK_M * np.array([-1, -1, 1, 1])).T)
+        crossed = np.zeros(len(u), bool)
+        crossed[self._edges_tree.query(grown, predicate="intersects")[0]] = True
+        centre = self.centres[u]
+        inner = (~crossed & shapely.contains_xy(self.free, centre[:, 0], centre[:, 1]))[back]
+        box = box[back]
+        return inner & np.all((points >= box[:, :2]) & (points <= box[:, 2:]), axis=1)
+
     def bounds(self, cells: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per route point: an upper bound on the transit length home and on its waypoints
         (straight from its cell's centre, as arrays; the few detours one by one)."""
@@ -196,8 +233,10 @@ class Transits:
         points = np.asarray(points, dtype=float)
         extra = np.hypot(*(points - self.centres[v]).T)
         hops = np.zeros(len(v), dtype=np.int64)
-        for k, w in self._detours(v, points).items():
+        detours = self._detours(v, points)
+        for k, w in detours.items():
             extra[k], hops[k] = length(w), len(w) - 2
+        self._remember_last_legs(cells, points, detours)
         return self.dist[v] + extra, self.hops[v] + hops + len(self.entry)
 
     def path_from_home(self, xy: np.ndarray, cell: int) -> np.ndarray:
@@ -205,42 +244,81 @@ class Transits:
         ask for the same ways (read-only: do not modify the returned array)."""
         key = (int(cell), float(xy[0]), float(xy[1]))
         if key not in self._ways:
-            self._ways[key] = self._path_from_home(np.asarray(xy, dtype=float), int(cell))
+            self._ways[key] = self._path_from_home(np.asarray(xy, dtype=float), key)
         return self._ways[key]
 
-    def _path_from_home(self, xy: np.ndarray, cell: int) -> np.ndarray:
-        v = int(self._vertices(np.array([cell]))[0])
-        chain = [v]
+    def _remember_last_legs(
+        self, cells: np.ndarray, points: np.ndarray, detours: dict[int, np.ndarray]
+    ) -> None:
+        """Keep the points `bounds` tested (sorted by cell) and the detours it found: the ways
+        home of the same points then need no sight test again."""
+        order = np.argsort(cells, kind="stable")
+        self._tested = (np.asarray(cells)[order], points[order], order, detours)
+
+    def _last_leg(self, v: int, xy: np.ndarray, cell: int) -> np.ndarray:
+        """The way from vertex v's centre to xy (straight if in sight, else a detour)."""
+        cells, points, order, detours = self._tested
+        lo, hi = np.searchsorted(cells, [cell, cell + 1])
+        same = np.flatnonzero((points[lo:hi] == xy).all(axis=1))
+        if len(same):
+            known = detours.get(int(order[lo + same[0]]))
+        else:
+            known = self._detours(np.array([v]), xy[None, :]).get(0)
+        return np.array([self.centres[v], xy]) if known is None else known
+
+    def _path_from_home(self, xy: np.ndarray, key: tuple[int, float, float]) -> np.ndarray:
+        v = int(self._vertices(np.array([key[0]]))[0])
+        last = self._last_leg(v, xy, key[0])
+        pts = np.vstack([self.home, *self.entry, self._chain_points(v), last[1:]])
+        return self._taut(pts, len(self.entry) + 1 if self.outside else 0)
+
+    def _chain_points(self, v: int) -> np.ndarray:
+        """The centres home's vertex .. v on the shortest-path tree, a bridge's inner points
+        between its two ends (a Python walk over a list: numpy scalar indexing costs more)."""
+        pred, chain = self._pred, [v]
         while chain[-1] != self.home_v:
-            chain.append(int(self.pred[chain[-1]]))
+            chain.append(pred[chain[-1]])
         chain.reverse()
-        pts = [self.home, *self.entry, self.centres[chain[0]]]
-        for a, b in zip(chain[:-1], chain[1:]):
-            bridge = self.bridges.get((a, b))
-            back = self.bridges.get((b, a))
-            pts += list(bridge[1:-1]) if bridge is not None else []
-            pts += list(back[-2:0:-1]) if back is not None else []
-            pts.append(self.centres[b])
-        last = self._detours(np.array([v]), xy[None, :]).get(0, np.array([self.centres[v], xy]))
-        pts += list(last[1:])
-        return self._taut(np.array(pts), len(self.entry) + 1 if self.outside else 0)
+        where = {u: k for k, u in enumerate(chain)}
+        inserts = []  # (position in chain after which, inner points)
+        for (a, b), bridge in self.bridges.items():
+            for u, w, inner in ((a, b, bridge[1:-1]), (b, a, bridge[-2:0:-1])):
+                k = where.get(u)
+                if k is not None and k + 1 < len(chain) and chain[k + 1] == w:
+                    inserts.append((k, inner))
+        pieces, start = [], 0
+        for k, inner in sorted(inserts, key=lambda e: e[0]):
+            pieces += [self.centres[chain[start : k + 1]], inner]
+            start = k + 1
+        pieces.append(self.centres[chain[start:]])
+        return np.vstack(pieces)
 
     def _taut(self, pts: np.ndarray, first: int) -> np.ndarray:
         """String pulling: from each kept point, jump to the farthest later point seen in C_free.
         The first `first` legs (an outside home's way in) stay as they are. Later points are
         tried all within TAUT_WINDOW and at doubling steps beyond it, so a way across a large
-        area costs about TAUT_WINDOW + log(points) segment tests per kept point, not all points."""
+        area costs about TAUT_WINDOW + log(points) segment tests per kept point, not all points;
+        they are tested farthest first, TAUT_CHUNK at a time, as the farthest seen is the jump."""
         out = [pts[i] for i in range(first + 1)]
         i = first
         while i < len(pts) - 1:
-            rest = len(pts) - 1 - i
-            ahead = np.arange(1, min(rest, TAUT_WINDOW) + 1)
-            if rest > TAUT_WINDOW:
-                far = TAUT_WINDOW * 2 ** np.arange(1, int(np.log2(rest / TAUT_WINDOW)) + 1)
-                ahead = np.r_[ahead, far[far < rest], rest]
-            seen = np.flatnonzero(shapely.covers(self.free, segments(pts[i], pts[i + ahead])))
-            i = i + (int(ahead[seen[-1]]) if len(seen) else 1)
+            i = i + self._jump(pts, i)
             out.append(pts[i])
         pts = np.array(out)
         keep = np.r_[True, np.any(np.diff(pts, axis=0) != 0, axis=1)]
         return pts[keep]
+
+    def _jump(self, pts: np.ndarray, i: int) -> int:
+        """How far ahead of point i the farthest tried point in sight is (1 if none is)."""
+        rest = len(pts) - 1 - i
+        ahead = np.arange(1, min(rest, TAUT_WINDOW) + 1)
+        if rest > TAUT_WINDOW:
+            far = TAUT_WINDOW * 2 ** np.arange(1, int(np.log2(rest / TAUT_WINDOW)) + 1)
+            ahead = np.r_[ahead, far[far < rest], rest]
+        lines = segments(pts[i], pts[i + ahead])
+        for hi in range(len(ahead), 0, -TAUT_CHUNK):
+            lo = max(hi - TAUT_CHUNK, 0)
+            seen = np.flatnonzero(shapely.covers(self.free, lines[lo:hi]))
+            if len(seen):
+                return int(ahead[lo + seen[-1]])
+        return 1
