@@ -29,6 +29,20 @@ _GRID_CELLS = 2048
 _GRID_SLACK_M = 1e-6
 
 
+def leg_ends(xy: np.ndarray, line: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 2, 2): the ends of the straight legs of polylines given as their vertices, in order,
+    and the polyline of each vertex (no leg from one polyline's end to the next one's start);
+    and the polyline of each leg."""
+    same = line[:-1] == line[1:]
+    return np.stack([xy[:-1][same], xy[1:][same]], axis=1), line[:-1][same]
+
+
+def boundary_leg_ends(geometry: shapely.Geometry) -> np.ndarray:
+    """(n, 2, 2): the ends of the edges of a geometry's boundary (a polygon's rings)."""
+    parts = shapely.get_parts(shapely.boundary(geometry))
+    return leg_ends(*shapely.get_coordinates(parts, return_index=True))[0]
+
+
 def legs_of(paths: Sequence[np.ndarray]) -> np.ndarray:
     """The straight legs of polylines as shapely segments, in one shapely call (a call per path
     costs more than its legs at a thousand sorties): zero-length legs as they are, a one-point
@@ -36,9 +50,7 @@ def legs_of(paths: Sequence[np.ndarray]) -> np.ndarray:
     pts = [np.asarray(p, dtype=float).reshape(-1, 2) for p in paths]
     sizes = np.array([len(p) for p in pts], dtype=np.int64)
     joined = np.concatenate([np.empty((0, 2)), *pts])
-    path = np.repeat(np.arange(len(pts)), sizes)
-    leg = path[:-1] == path[1:]  # no leg from one path's end to the next one's start
-    ends = np.stack([joined[:-1][leg], joined[1:][leg]], axis=1)
+    ends, _ = leg_ends(joined, np.repeat(np.arange(len(pts)), sizes))
     alone = joined[(np.cumsum(sizes) - sizes)[sizes == 1]]
     return np.concatenate([shapely.linestrings(ends), shapely.points(alone)])
 
@@ -75,9 +87,7 @@ def _to_fence(segs: np.ndarray, tree: shapely.STRtree, area: shapely.Geometry) -
     boundary = shapely.boundary(area)
     out = np.flatnonzero(~shapely.covers(area, segs))
     if not len(out):
-        rings = shapely.get_coordinates(shapely.get_parts(boundary), return_index=True)
-        edges = legs_of(np.split(rings[0], np.flatnonzero(np.diff(rings[1])) + 1))
-        low = _near_min(segs, tree, edges)
+        low = _near_min(segs, tree, shapely.linestrings(boundary_leg_ends(area)))
         if low is not None:
             return low
     to_fence = shapely.distance(segs, boundary)
@@ -145,11 +155,8 @@ def _boundary_cells(
     """(nx, ny) bool grid: the cells that some point within `reach` of free's boundary may lie in
     (a superset). Each boundary edge in pieces no longer than a cell, each piece's box grown by
     `reach` marks every cell it overlaps: numpy over the pieces, no geometry per cell."""
-    xy, ring = shapely.get_coordinates(
-        shapely.get_rings(shapely.get_parts(free)), return_index=True
-    )
-    same = ring[:-1] == ring[1:]
-    a, b = xy[:-1][same], xy[1:][same]
+    ends = boundary_leg_ends(free)
+    a, b = ends[:, 0], ends[:, 1]
     n = np.maximum(1, np.ceil(np.hypot(*(b - a).T) / cell)).astype(np.int64)
     seg = np.repeat(np.arange(len(n)), n)
     t = (np.arange(len(seg)) - np.repeat(np.cumsum(n) - n, n))[:, None] / n[seg][:, None]

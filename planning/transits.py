@@ -18,6 +18,7 @@ import shapely
 from shapely.geometry import Point, Polygon
 
 from geo.errors import InputError
+from planning.clearance import boundary_leg_ends
 from planning.freepaths import free_paths, length
 from planning.graph import ConnectivityGraph
 from planning.workspace import Workspace
@@ -206,10 +207,7 @@ class Transits:
     @cached_property
     def _edges_tree(self) -> shapely.STRtree:
         """The segments of C_free's boundary, for one bulk query of many cells."""
-        rings = shapely.get_parts(shapely.boundary(self.free))
-        xy, ring = shapely.get_coordinates(rings, return_index=True)
-        same = np.flatnonzero(ring[1:] == ring[:-1])
-        return shapely.STRtree(segments_between(xy[same], xy[same + 1]))
+        return shapely.STRtree(shapely.linestrings(boundary_leg_ends(self.free)))
 
     def _in_free_cell(self, v: np.ndarray, points: np.ndarray) -> np.ndarray:
         """Whether each point lies in vertex v's cell and that cell, grown by CELL_SLACK_M, in

@@ -27,6 +27,7 @@ from geo.frame import LocalFrame
 from mission.firmware import FIRMWARES, FenceCapacity
 from mission.model import FencePolygon
 from mission.report import FenceReport
+from planning.clearance import leg_ends
 from planning.workspace import Workspace
 
 _MITRE_LIMIT = 2.0  # a mitred corner of a buffer by b stays within 2 b of the obstacle
@@ -71,16 +72,10 @@ def _pieces(geometry: BaseGeometry) -> shapely.STRtree:
 
 
 def _legs(xy: np.ndarray, line: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The straight legs of polylines given as their vertices and the polyline of each vertex,
-    and the polyline of each leg."""
-    ends, of = _leg_ends(xy, line)
+    """The straight legs of polylines (planning.clearance.leg_ends) as shapely segments, and the
+    polyline of each leg."""
+    ends, of = leg_ends(xy, line)
     return shapely.linestrings(ends).reshape(-1), of
-
-
-def _leg_ends(xy: np.ndarray, line: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(n, 2, 2): the ends of the legs of polylines given as in _legs, and the polyline of each."""
-    same = line[:-1] == line[1:]
-    return np.stack([xy[:-1][same], xy[1:][same]], axis=1), line[:-1][same]
 
 
 def _outlines(
@@ -171,7 +166,7 @@ def _apart_at_least(
     chain = csgraph.connected_components(graph, directed=False)[1]
     rep = shapely.get_coordinates(shapely.point_on_surface(obs))
     pick = np.argsort(np.hypot(*(rep - rep[0]).T), kind="stable")[:_BOUND_OBSTACLES]
-    legs, _ = _leg_ends(*shapely.get_coordinates(shapely.get_parts(keep_clear), return_index=True))
+    legs, _ = leg_ends(*shapely.get_coordinates(shapely.get_parts(keep_clear), return_index=True))
     x0, y0, x1, y1 = shapely.bounds(obs[pick]).T
     reach = np.hypot(x1 - x0, y1 - y0) + _PROBE_M  # out of the obstacle, then _PROBE_M on
     lo, hi = rep[pick].min(axis=0) - reach.max(), rep[pick].max(axis=0) + reach.max()
