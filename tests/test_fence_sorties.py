@@ -57,3 +57,28 @@ def test_sorties_beyond_one_batch_get_the_fences_of_a_single_batch(monkeypatch) 
         if a is not None:
             pairs = zip([*a.inclusion, *a.exclusion], [*b.inclusion, *b.exclusion], strict=True)
             assert all(p.equals_exact(q, 0.0) for p, q in pairs)
+
+
+def test_paths_touch_as_the_legs_one_by_one_do_even_at_the_reach() -> None:
+    """Polygons at the reach of a path to within a nanometre, and far inside or beyond it: the
+    pieces decide the sure ones, the legs one by one those at the reach; every answer is the one
+    of shapely.dwithin of the polygon and each leg of its own path (not another sortie's)."""
+    reach = 2.0
+    zigzag = np.array([(0.0, 0.0), (10.0, 0.0), (10.0, 5.0), (0.0, 5.0), (0.0, 10.0)] * 8)
+    zigzag[:, 0] += np.repeat(np.arange(8) * 20.0, 5)
+    other = zigzag + (0.0, 30.0)
+    paths = fence_module.Paths.of([zigzag, other], reach)
+    above = zigzag[:, 1].max()
+    triangles, whose = [], []
+    for gap in (0.5, reach - 1e-9, reach, reach + 1e-9, 3.0, 30.0):
+        for x in np.arange(-2.0, 160.0, 5.0):  # some right above a corner of the path
+            y = above + gap
+            triangles.append(shapely.Polygon([(x, y), (x + 4, y), (x + 2, y + 3)]))
+            whose.append(0)
+    polys = np.array(triangles, dtype=object)
+    whose = np.array(whose)
+    legs = shapely.linestrings(np.stack([zigzag[:-1], zigzag[1:]], axis=1))
+    expect = np.array([shapely.dwithin(p, legs, reach).any() for p in polys])
+    assert expect.any() and not expect.all()
+    assert (paths.touched(polys, whose) == expect).all()
+    assert not paths.touched(polys, whose + 1)[expect].any()  # the other sortie flies 30 m off

@@ -13,6 +13,7 @@ that polygon encloses (sortie_fences).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -298,9 +299,9 @@ _CHORD = 1.0 / math.cos(0.75 * math.pi / (2 * _KEEP_SEGS))
 def simplify_rings(
     polygons: np.ndarray,
     owner: np.ndarray,
-    inner: Owned,
+    inner: Owned | Paths,
     outer: np.ndarray,
-    off: Owned | None = None,
+    off: Paths | None = None,
 ) -> np.ndarray:
     """The polygons' outer rings with vertices dropped while each keeps more than inner.reach off
     the geometries of `inner` (touching none at 0), lies inside its `outer` and keeps more than
@@ -417,6 +418,93 @@ class Owned:
         return _hits(polys, at, self.geometries[part], self.reach)
 
 
+_PIECE_LEGS = 16  # legs of a path indexed and measured as one linestring (Paths)
+
+
+@dataclass(frozen=True)
+class Paths:
+    """Sorties' paths, each its own owner's (a sortie), that a polygon of the same owner keeps
+    more than `reach` off. Why not their legs in an Owned: at a city's scale the legs outnumber
+    the polygons tested against them a hundredfold, and a segment, an envelope and a GEOS call a
+    leg cost seconds; pieces of _PIECE_LEGS legs take the same leg distances in one call each."""
+
+    pieces: Owned  # linestrings of consecutive legs, of the paths' owners
+    bounds: np.ndarray  # (n, 4): the pieces' envelopes
+
+    @classmethod
+    def of(cls, paths: list[np.ndarray], reach: float) -> Paths:
+        xy = np.concatenate(paths)
+        legs = np.array([len(p) - 1 for p in paths])
+        which, start = _runs(legs, _PIECE_LEGS)
+        first = np.cumsum(legs + 1) - legs - 1
+        end = np.minimum(start + _PIECE_LEGS, first[which] + legs[which])
+        coords, run = _run_vertices(xy, start, end)
+        lines = shapely.linestrings(coords, indices=run)
+        return cls(Owned.of(lines, which, reach), shapely.bounds(lines))
+
+    @property
+    def reach(self) -> float:
+        return self.pieces.reach
+
+    def touched(self, polys: np.ndarray, whose: np.ndarray) -> np.ndarray:
+        """Per polygon: whether it comes within reach of a leg of its owner `whose` (as
+        shapely.dwithin of the polygon and each leg has it). A piece's distance is the least of
+        its legs', but GEOS skips legs by rounded envelope distances, so the pieces decide only
+        where they are surely _EPS_M within or beyond the reach; the legs one by one the rest."""
+        at, part = self.pieces.pairs(polys, whose)
+        order = np.lexsort((_gaps(_centres(polys)[at], self.bounds[part]), at))
+        at, near = at[order], self.pieces.geometries[part[order]]  # the likeliest hits first
+        band = np.zeros(len(polys), dtype=bool)
+
+        def within(pairs: np.ndarray) -> np.ndarray:
+            gap = shapely.distance(polys[at[pairs]], near[pairs])
+            band[at[pairs][np.abs(gap - self.reach) <= _EPS_M]] = True
+            return gap < self.reach - _EPS_M
+
+        hit = _first_hits(at, len(polys), within)
+        for k in np.flatnonzero(band & ~hit):  # within _EPS_M of the reach: next to never
+            legs = _legs(*shapely.get_coordinates(near[at == k], return_index=True))[0]
+            hit[k] = shapely.dwithin(polys[k], legs, self.reach).any()
+        return hit
+
+
+def _gaps(points: np.ndarray, bounds: np.ndarray) -> np.ndarray:
+    """Pairwise: the distance of a point (n, 2) from an envelope (n, 4)."""
+    x0, y0, x1, y1 = bounds.T
+    dx = np.maximum(np.maximum(x0 - points[:, 0], points[:, 0] - x1), 0.0)
+    dy = np.maximum(np.maximum(y0 - points[:, 1], points[:, 1] - y1), 0.0)
+    return np.hypot(dx, dy)
+
+
+def _centres(polys: np.ndarray) -> np.ndarray:
+    """(n, 2): the centres of the polygons' envelopes."""
+    x0, y0, x1, y1 = shapely.bounds(polys).T
+    return np.stack([x0 + x1, y0 + y1], axis=1) / 2
+
+
+def _runs(legs: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """Runs of `size` consecutive legs of polylines with `legs` legs each, their vertices in one
+    array (one polyline after another): the polyline of each run and its first vertex."""
+    first = np.cumsum(legs + 1) - legs - 1
+    runs = -(-legs // size)
+    which = np.repeat(np.arange(len(legs)), runs)
+    start = first[which] + size * (np.arange(runs.sum()) - np.repeat(np.cumsum(runs) - runs, runs))
+    return which, start
+
+
+def _run_vertices(
+    xy: np.ndarray, start: np.ndarray, end: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The vertices start..end (both included) of each run, and the run of each."""
+    count = end - start + 1
+    run = np.repeat(np.arange(len(start)), count)
+    at = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count - start, count)
+    return xy[at], run
+
+
+_EPS_M = 1e-6  # m: far beyond any rounding of a distance at a city's coordinates
+
+
 _SHIFT_SLACK = 1e-6  # m: an envelope shifted by thousands of km rounds by under a nanometre
 
 
@@ -430,21 +518,33 @@ def _touch(tree: shapely.STRtree, polys: np.ndarray, reach: float) -> np.ndarray
 
 
 def _hits(polys: np.ndarray, at: np.ndarray, near: np.ndarray, reach: float) -> np.ndarray:
-    """Per polygon: whether one of the pairs (polys[at], near) comes within `reach` (touches).
-    Each polygon's first pair first, then the others of those it did not touch: a polygon that
-    touches the path mostly touches its first candidate, and its other pairs go untested."""
-    hit = np.zeros(len(polys), dtype=bool)
-    first = np.ones(len(at), dtype=bool)
-    first[1:] = at[1:] != at[:-1]
-    for pairs in (first, ~first):
-        pairs &= ~hit[at]
-        hit[at[pairs][_close(polys[at[pairs]], near[pairs], reach)]] = True
+    """Per polygon: whether one of the pairs (polys[at], near) comes within `reach` (touches)."""
+    return _first_hits(at, len(polys), lambda pairs: _close(polys[at[pairs]], near[pairs], reach))
+
+
+def _first_hits(at: np.ndarray, count: int, test: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+    """Per polygon (of `count`): whether `test` holds for one of its pairs (polygon `at`; `test`
+    takes pair indices). Each polygon's pairs in stages of 1, 2, 4, ... in their order, each stage
+    only for those not hit yet: a polygon that touches the path mostly touches one of its first
+    few candidates, and its other pairs go untested."""
+    hit = np.zeros(count, dtype=bool)
+    order = np.argsort(at, kind="stable")
+    start = np.ones(len(at), dtype=bool)
+    start[1:] = at[order][1:] != at[order][:-1]
+    begin = np.flatnonzero(start)
+    rank = np.empty(len(at), dtype=np.int64)
+    rank[order] = np.arange(len(at)) - np.repeat(begin, np.diff(np.append(begin, len(at))))
+    low = 0
+    while low <= rank.max(initial=-1):
+        pairs = np.flatnonzero((rank >= low) & (rank < 2 * low + 1) & ~hit[at])
+        hit[at[pairs[test(pairs)]]] = True
+        low = 2 * low + 1
     return hit
 
 
 def _close(a: np.ndarray, b: np.ndarray, reach: float) -> np.ndarray:
-    """Pairwise: within `reach` (touching at 0)."""
-    return shapely.dwithin(a, b, reach) if reach > 0 else shapely.intersects(a, b)
+    """Pairwise: within `reach` (touching at 0; b first, which may be prepared)."""
+    return shapely.dwithin(a, b, reach) if reach > 0 else shapely.intersects(b, a)
 
 
 def _spaced_smallest(
@@ -485,22 +585,17 @@ def _outlines_of(paths: list[np.ndarray], distance: float, room: BaseGeometry) -
     xy = np.concatenate(paths)
     legs_of = np.array([len(p) - 1 for p in paths])
     first = np.cumsum(legs_of + 1) - legs_of - 1
-    runs = -(-legs_of // _RUN_LEGS)
-    which = np.repeat(np.arange(len(paths)), runs)
-    start = first[which] + _RUN_LEGS * (
-        np.arange(runs.sum()) - np.repeat(np.cumsum(runs) - runs, runs)
-    )
+    which, start = _runs(legs_of, _RUN_LEGS)
     size, pieces, owner = _RUN_LEGS, [], []
     while len(start):
         end = np.minimum(start + size, first[which] + legs_of[which])
-        count = end - start + 1  # the vertices of each run, ends shared with the next run
-        run = np.repeat(np.arange(len(start)), count)
-        at = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count - start, count)
-        hull = shapely.convex_hull(shapely.linestrings(xy[at], indices=run))
+        coords, run = _run_vertices(xy, start, end)
+        hull = shapely.convex_hull(shapely.linestrings(coords, indices=run))
         grown = shapely.buffer(
             hull, distance, quad_segs=_ARC_SEGS, join_style="mitre", mitre_limit=_MITRE_LIMIT
         )
-        fine = (count == 2) | shapely.covers(room, grown)
+        fine = end - start == 1  # a single leg: its hull's buffer is its own
+        fine[~fine] = shapely.covers(room, grown[~fine])
         pieces.append(grown[fine])
         owner.append(which[fine])
         size //= 2
@@ -557,12 +652,27 @@ def sortie_fences(
     between those obstacles and the margin; obstacles outside the outline need none.
     margin = min(FENCE_MARGIN_M, 2/3 of the clearance) leaves room to simplify. All sorties at
     once: a few dozen numpy and GEOS calls a simplification pass, whatever their number."""
-    if len(paths) > _BATCH_SORTIES:  # each sortie's fence is its own: batches give the same
-        return [
-            fence
-            for k in range(0, len(paths), _BATCH_SORTIES)
-            for fence in sortie_fences(paths[k : k + _BATCH_SORTIES], room, obstacles, clearance)
-        ]
+    obstacles = _prepared_copies(obstacles)
+    return [  # each sortie's fence is its own: batches give the same
+        fence
+        for k in range(0, len(paths), _BATCH_SORTIES)
+        for fence in _batch_fences(paths[k : k + _BATCH_SORTIES], room, obstacles, clearance)
+    ]
+
+
+def _prepared_copies(geometries: np.ndarray) -> np.ndarray:
+    """Exact copies of geometries, prepared: GEOS tests a small polygon against a prepared one
+    some times faster, and the caller's own stay unprepared (a prepared geometry takes another
+    way through some GEOS calls)."""
+    copies = shapely.from_wkb(shapely.to_wkb(geometries))
+    shapely.prepare(copies)
+    return copies
+
+
+def _batch_fences(
+    paths: list[np.ndarray], room: BaseGeometry, obstacles: np.ndarray, clearance: float
+) -> list[Fence | None]:
+    """The fences of a batch of sorties (sortie_fences), `obstacles` prepared."""
     margin = min(FENCE_MARGIN_M, 2.0 * clearance / 3.0)
     flown = [i for i, p in enumerate(paths) if len(p) >= 2]
     fences: list[Fence | None] = [None] * len(paths)
@@ -572,7 +682,7 @@ def sortie_fences(
     sortie = np.repeat(np.arange(len(flown)), [len(paths[i]) for i in flown])
     lines = shapely.linestrings(xy, indices=sortie)
     reach = margin * _CHORD  # the path's margin, chords included: what the fence keeps off
-    track = Owned.of(*_legs(xy, sortie), reach)
+    track = Paths.of([paths[i] for i in flown], reach)
     outline = _outlines_of([paths[i] for i in flown], (margin + clearance) / 2, room)
     sortie = np.arange(len(flown))
     inclusion = simplify_rings(outline, sortie, track, np.full(len(flown), room, dtype=object))
@@ -584,9 +694,9 @@ def sortie_fences(
     blocks = Owned.of(obstacles)
     exclusion = simplify_rings(holes[held], of[held], blocks, beside, track)
     apart = np.split(exclusion, np.searchsorted(of[held], sortie[1:]))  # of[held] is sorted
+    keeps = _keep_rules(inclusion, exclusion, of[held], lines, reach, obstacles)
     for k, i in enumerate(flown):
-        fence = Fence((inclusion[k],), tuple(apart[k]))
-        fences[i] = fence if _keeps_rules(fence, lines[k], reach, obstacles) else None
+        fences[i] = Fence((inclusion[k],), tuple(apart[k])) if keeps[k] else None
     return fences
 
 
@@ -598,22 +708,33 @@ def _holes(polygons: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return shapely.polygons(shapely.get_interior_ring(polygons[of], nth)), of
 
 
-def _keeps_rules(fence: Fence, line: BaseGeometry, reach: float, obstacles: np.ndarray) -> bool:
-    """Every polygon valid, everything within `reach` of the path (`line`) inside the inclusion
+def _keep_rules(
+    inclusion: np.ndarray,
+    exclusion: np.ndarray,
+    of: np.ndarray,
+    lines: np.ndarray,
+    reach: float,
+    obstacles: np.ndarray,
+) -> np.ndarray:
+    """Per sortie (its inclusion polygon, the exclusion polygons it owns by `of`, its path in
+    `lines`): every polygon valid, everything within `reach` of the path inside the inclusion
     and off every exclusion, and every obstacle that reaches into the inclusion covered by an
     exclusion. Distances to the path itself, not to a polygon round it: exact, and no buffer of
-    the whole path to build."""
-    polygons = np.array([*fence.inclusion, *fence.exclusion], dtype=object)
-    inclusion = fence.inclusion[0]
-    if not shapely.is_valid(polygons).all() or not inclusion.covers(line):
-        return False
-    if shapely.distance(inclusion.exterior, line) < reach:
-        return False
-    excluded = shapely.union_all(np.array(fence.exclusion, dtype=object))
-    if shapely.dwithin(excluded, line, reach):
-        return False
-    inside = obstacles[shapely.intersects(obstacles, inclusion)]
-    return bool(shapely.covers(excluded, inside).all()) if len(inside) else True
+    the whole path to build. Each rule tested only where the ones before it hold (GEOS may
+    refuse an invalid polygon), every sortie's in one call."""
+    ok = shapely.is_valid(inclusion)
+    np.logical_and.at(ok, of, shapely.is_valid(exclusion))
+    ok[ok] = shapely.covers(inclusion[ok], lines[ok])
+    ok[ok] = shapely.distance(shapely.get_exterior_ring(inclusion[ok]), lines[ok]) >= reach
+    mine = ok[of]
+    excluded = _union_each(exclusion[mine], of[mine], len(inclusion))
+    ok[ok] = ~shapely.dwithin(excluded[ok], lines[ok], reach)
+    at = np.flatnonzero(ok)
+    near, obstacle = shapely.STRtree(obstacles).query(inclusion[at])  # envelopes that meet
+    inside = shapely.intersects(obstacles[obstacle], inclusion[at[near]])
+    bare = ~shapely.covers(excluded[at[near[inside]]], obstacles[obstacle[inside]])
+    ok[at[near[inside][bare]]] = False
+    return ok
 
 
 def whole_fence(
