@@ -7,9 +7,14 @@ import os
 import shutil
 import tempfile
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from geo.errors import InputError
+
+# Threads that fsync a set's files: concurrent syncs share the file system's journal commits,
+# where one sync after another waits for a commit each (a thousand sorties, a thousand commits).
+SYNC_THREADS = 8
 
 
 def _directory(path: Path) -> Path:
@@ -24,11 +29,33 @@ def _cannot(path: Path, exc: OSError) -> InputError:
 
 
 def _write(path: Path, data: str | bytes) -> None:
+    """The file's bytes, not yet synced (_sync_all syncs the set)."""
     with open(path, "wb") as fh:
         fh.write(data.encode("utf-8") if isinstance(data, str) else data)
-        fh.flush()
-        os.fsync(fh.fileno())
     os.chmod(path, 0o644)
+
+
+def _sync(path: Path) -> OSError | None:
+    """fsync one written file: its data on disk, or the error."""
+    try:
+        fd = os.open(path, os.O_WRONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+    except OSError as exc:
+        return exc
+    return None
+
+
+def _sync_all(written: Sequence[Path], shown: Sequence[Path]) -> None:
+    """fsync every written file from SYNC_THREADS threads, all done before this returns; the
+    first failure named by its visible path (`shown`)."""
+    with ThreadPoolExecutor(max_workers=max(1, min(SYNC_THREADS, len(written)))) as pool:
+        errors = list(pool.map(_sync, written))
+    for path, exc in zip(shown, errors):
+        if exc is not None:
+            raise _cannot(path, exc)
 
 
 def atomic_write(path: str | Path, data: str | bytes) -> None:
@@ -50,7 +77,7 @@ def replace_set(files: Sequence[tuple[Path, str | bytes]], remove: Sequence[Path
     first = Path(files[0][0] if files else remove[0])
     directory = _directory(first)
     paths = [Path(p) for p, _ in files]
-    if len({p.parent.resolve() for p in [*paths, *map(Path, remove)]}) > 1:
+    if len({d.resolve() for d in {p.parent for p in [*paths, *map(Path, remove)]}}) > 1:
         raise ValueError("replace_set: every file must lie in one directory")
     try:
         work = Path(tempfile.mkdtemp(prefix=f".{first.name}.", suffix=".tmp", dir=directory))
@@ -67,6 +94,7 @@ def replace_set(files: Sequence[tuple[Path, str | bytes]], remove: Sequence[Path
                 _write(new / str(k), data)
             except OSError as exc:
                 raise _cannot(path, exc) from None
+        _sync_all([new / str(k) for k in range(len(files))], paths)
         for path in dict.fromkeys([*paths, *map(Path, remove)]):
             if path.exists():
                 os.replace(path, old / str(len(moved)))

@@ -127,21 +127,19 @@ def mission_report(
     from mission.build.fence import fence_report
     from planning.clearance import clearance_report
 
-    per = []
-    for s in sorties:
-        lon, lat = ctx.frame.to_wgs84(s.beacons[:, 0], s.beacons[:, 1])
-        per.append(
-            SortieReport(
-                items=len(s.mission.items),
-                uploaded_items=ctx.uploaded_count(len(s.mission.items)),
-                length_m=s.length_m,
-                transit_m=s.transit_m,
-                time_s=s.time_s,
-                beacons=len(s.beacons),
-                beacon_positions=np.column_stack([lat, lon]),
-                fence=fence_report(s.mission.fence, ctx.firmware),
-            )
+    per = [
+        SortieReport(
+            items=len(s.mission.items),
+            uploaded_items=ctx.uploaded_count(len(s.mission.items)),
+            length_m=s.length_m,
+            transit_m=s.transit_m,
+            time_s=s.time_s,
+            beacons=len(s.beacons),
+            beacon_positions=at,
+            fence=fence_report(s.mission.fence, ctx.firmware),
         )
+        for s, at in zip(sorties, _lat_lon([s.beacons for s in sorties], ctx.frame))
+    ]
     flight, beacon, limits = ctx.flight, ctx.beacon, ctx.limits
     command = {"points": beacon.command, "distance": "DO_SET_CAM_TRIGG_DIST"}.get(beacon.mode)
     home = sorties[0].mission.home
@@ -172,6 +170,14 @@ def mission_report(
         timing_s=timing,
         clearance=clearance_report([s.path for s in sorties], ctx.workspace),
     )
+
+
+def _lat_lon(parts: Sequence[np.ndarray], frame: LocalFrame) -> list[np.ndarray]:
+    """Each (k, 2) array of local points as (k, 2) lat, lon: all in one projection call."""
+    xy = np.vstack([np.empty((0, 2)), *parts])
+    lon, lat = frame.to_wgs84(xy[:, 0], xy[:, 1])
+    cuts = np.cumsum([len(p) for p in parts])[:-1]
+    return np.split(np.column_stack([lat, lon]), cuts)
 
 
 @dataclass(frozen=True)

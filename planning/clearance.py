@@ -27,6 +27,9 @@ _NEAR_M = 50.0
 # and the slack (m) on a turn's reach for the rounding of its points and of the cell bounds.
 _GRID_CELLS = 2048
 _GRID_SLACK_M = 1e-6
+# clearance_report at scale: the legs it measures are those whose boxes come this near an
+# obstacle's or a boundary edge's box (a clearance is a few metres), if that decides.
+_REPORT_NEAR_M = 10.0
 
 
 def leg_ends(xy: np.ndarray, line: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -120,12 +123,77 @@ class Clearance:
 
 
 def clearance_report(paths: Sequence[np.ndarray], ws: Workspace) -> Clearance:
-    """The clearance asked for and the smallest one achieved by the given paths' legs."""
+    """The clearance asked for and the smallest one achieved by the given paths' legs: from
+    the legs near an obstacle or the boundary where that decides it (_near_clearances), else
+    from every leg."""
     pts = [np.asarray(p, dtype=float).reshape(-1, 2) for p in paths if len(p)]
     if not pts:
         return Clearance(ws.clearance, None, None)
-    obstacles, fence = leg_clearances(legs_of(pts), ws)
+    near = _near_clearances(pts, ws)
+    obstacles, fence = near if near is not None else leg_clearances(legs_of(pts), ws)
     return Clearance(ws.clearance, obstacles if np.isfinite(obstacles) else None, fence)
+
+
+def _near_clearances(pts: list[np.ndarray], ws: Workspace) -> tuple[float, float] | None:
+    """leg_clearances of every leg of the paths, measured on the legs whose boxes come within
+    _REPORT_NEAR_M of an obstacle's or a boundary edge's box alone (and the one-point paths),
+    or None where those cannot decide: a leg farther from the boundary's boxes cannot cross it,
+    so it lies inside if its start does, and a least distance up to _REPORT_NEAR_M is one of
+    theirs. Why: at a thousand sorties, a segment geometry per leg is most of the report."""
+    sizes = np.array([len(p) for p in pts], dtype=np.int64)
+    joined = np.concatenate(pts)
+    ends, line = leg_ends(joined, np.repeat(np.arange(len(pts)), sizes))
+    alone = joined[(np.cumsum(sizes) - sizes)[sizes == 1]]
+    lo, hi = _boxes(ends)
+    near = _boxes_near(lo, hi, *_boxes(boundary_leg_ends(ws.area)), _REPORT_NEAR_M)
+    # A run of far legs of one path is joined and crosses no boundary: its first start decides.
+    far = ~near
+    first = far & ~np.r_[False, far[:-1] & (line[1:] == line[:-1])]
+    shapely.prepare(ws.area)
+    if not shapely.intersects_xy(ws.area, ends[first, 0, 0], ends[first, 0, 1]).all():
+        return None  # a leg far from the boundary lies outside the area
+    if len(ws.obstacles):
+        boxes = shapely.bounds(ws.obstacles)
+        near |= _boxes_near(lo, hi, boxes[:, :2], boxes[:, 2:], _REPORT_NEAR_M)
+    segs = np.concatenate([shapely.linestrings(ends[near]), shapely.points(alone)])
+    obstacles, fence = leg_clearances(segs, ws)
+    if (len(ws.obstacles) and obstacles > _REPORT_NEAR_M) or fence > _REPORT_NEAR_M:
+        return None
+    return obstacles, fence
+
+
+def _boxes(ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The (n, 2) low and high corners of the boxes of segments given by their (n, 2, 2) ends."""
+    return np.minimum(ends[:, 0], ends[:, 1]), np.maximum(ends[:, 0], ends[:, 1])
+
+
+def _boxes_near(
+    lo: np.ndarray, hi: np.ndarray, t_lo: np.ndarray, t_hi: np.ndarray, margin: float
+) -> np.ndarray:
+    """(n,) bool, a superset of the boxes (lo, hi: (n, 2) corners) that come within `margin`
+    of a target box: the grown targets marked on a grid (one cell more a side, for the
+    rounding), each box tested by the marks it spans through a summed-area table."""
+    if not len(t_lo) or not len(lo):
+        return np.zeros(len(lo), dtype=bool)
+    origin = np.minimum(lo.min(axis=0), t_lo.min(axis=0) - margin)
+    top = np.maximum(hi.max(axis=0), t_hi.max(axis=0) + margin)
+    cell = max(margin, float(np.max(top - origin)) / _GRID_CELLS)
+    shape = np.floor((top - origin) / cell).astype(np.int64) + 3
+
+    def index(xy: np.ndarray, shift: int) -> np.ndarray:
+        return np.clip(np.floor((xy - origin) / cell).astype(np.int64) + 1 + shift, 0, shape - 1)
+
+    a, b = index(t_lo - margin, -1), index(t_hi + margin, 1) + 1
+    diff = np.zeros(shape + 1, dtype=np.int64)
+    for x, y, sign in ((a[:, 0], a[:, 1], 1), (b[:, 0], a[:, 1], -1), (a[:, 0], b[:, 1], -1),
+                       (b[:, 0], b[:, 1], 1)):  # fmt: skip
+        np.add.at(diff, (x, y), sign)
+    marked = diff.cumsum(axis=0).cumsum(axis=1)[: shape[0], : shape[1]] > 0
+    table = np.zeros(shape + 1, dtype=np.int64)
+    table[1:, 1:] = marked.cumsum(axis=0).cumsum(axis=1)
+    i, j = index(lo, 0), index(hi, 0) + 1
+    spanned = table[j[:, 0], j[:, 1]] - table[i[:, 0], j[:, 1]] - table[j[:, 0], i[:, 1]]
+    return spanned + table[i[:, 0], i[:, 1]] > 0
 
 
 def corner_regions(

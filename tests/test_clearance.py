@@ -374,3 +374,34 @@ def test_cut_turns_of_many_corners_match_a_covers_test_of_each() -> None:
         expected = np.zeros(len(pts), dtype=bool)
         expected[k] = ~shapely.covers(free, corner_regions(pts[k - 1], pts[k], pts[k + 1], radius))
         assert np.array_equal(cut_turns(pts, free, radius), expected)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_the_report_from_the_legs_near_obstacles_and_fence_is_that_of_every_leg(seed) -> None:
+    """clearance_report measures the legs near an obstacle or the boundary alone where that
+    decides: the same figures, bit for bit, as every leg measured. Lanes with jittered
+    vertices between obstacles 4-6 m off; by seed no obstacle, one far from every leg alone, a
+    leg far outside the area, a leg across the boundary."""
+    from planning.clearance import leg_clearances, legs_of
+
+    rng = np.random.default_rng(seed)
+    area = shapely.Polygon([(0, 0), (400, 0), (400, 300), (200, 380), (0, 300)])
+    lanes = np.arange(20.0, 290.0, 20.0)
+    paths = []
+    for y in lanes:
+        x = np.sort(rng.uniform(12.0 + seed, 388.0, 50))
+        paths.append(np.column_stack([x, y + rng.uniform(-0.5, 0.5, 50)]))
+    gaps = rng.choice(lanes[:-1], 0 if seed % 4 == 1 else 2 * seed)
+    near = [box(x, y + 6, x + 15, y + 14) for x, y in zip(rng.uniform(20, 360, len(gaps)), gaps)]
+    far = [box(150, 330, 160, 340)] if seed % 4 == 1 else []
+    obstacles = np.array(near + far, dtype=object)
+    paths += [np.array([[5.0, 5.0], [5.0, 5.0], [9.0, 6.0]]), np.array([[100.0, 100.0]])]
+    if seed % 4 == 2:
+        paths.append(np.array([[600.0, 100.0], [610.0, 100.0]]))  # far outside the area
+    if seed % 4 == 3:
+        paths.append(np.array([[390.0, 10.0], [420.0, 10.0]]))  # across the boundary
+    ws = Workspace(area, obstacles, np.zeros((0, 2)), None, "", 3.0)
+    report = clearance_report(paths, ws)
+    obstacles_m, fence_m = leg_clearances(legs_of(paths), ws)
+    assert report.min_to_fence_m == fence_m
+    assert report.min_to_obstacles_m == (obstacles_m if np.isfinite(obstacles_m) else None)

@@ -237,3 +237,28 @@ def test_simplify_keeps_what_a_point_by_point_greedy_merge_keeps() -> None:
                 anchor = j
         keep.append(len(pts) - 1)
         assert np.array_equal(_greedy_keep(pts, pinned, tolerance), keep)
+
+
+def test_items_built_many_at_once_are_the_items_the_constructor_makes() -> None:
+    import copy
+    import dataclasses
+    import gc
+    import pickle
+
+    from mission.model import MissionItem
+
+    params = [(1.0, 0.0, 0.0, math.nan, 51.5, -0.1, 30.0), (-0.0, 0.0, 0.0, 0.0, 1e-9, 2.0, 5.0)]
+    many = MissionItem.many(16, FRAME_GLOBAL_RELATIVE_ALT, iter(params))
+    assert gc.isenabled()
+    for item, p in zip(many, params, strict=True):
+        made = MissionItem(16, FRAME_GLOBAL_RELATIVE_ALT, p)
+        assert repr(item) == repr(made) and item.autocontinue is True
+        assert hash(item) == hash(made) and item.lat == p[4] and item.alt == p[6]
+        back = pickle.loads(pickle.dumps(item))
+        assert repr(back) == repr(item) and copy.copy(item) is not item
+        assert dataclasses.replace(item, frame=2).frame == 2
+        assert dataclasses.asdict(item)["params"][5] == p[5]
+    assert many[1] == MissionItem(16, FRAME_GLOBAL_RELATIVE_ALT, params[1])
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        many[0].frame = 2  # type: ignore[misc]
+    assert not hasattr(many[0], "__dict__")

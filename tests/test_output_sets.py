@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 import mission.atomic
+from geo.errors import InputError
 from mission.cli import main
 from tests.paths import EXAMPLE
 
@@ -83,3 +84,35 @@ def test_a_failed_rename_puts_the_old_set_back(tmp_path, monkeypatch, capsys) ->
     assert _plan(tmp_path, "--altitude", "40") == 2
     monkeypatch.setattr(mission.atomic.os, "replace", real)
     assert _snapshot(tmp_path) == old
+
+
+def test_every_new_file_is_synced_before_any_rename(tmp_path, monkeypatch) -> None:
+    """The fsyncs run from threads, but all of them end before the set is swapped in."""
+    events: list[str] = []
+    real_fsync, real_replace = mission.atomic.os.fsync, mission.atomic.os.replace
+
+    def fsync(fd: int) -> None:
+        real_fsync(fd)
+        events.append("sync")
+
+    def replace(src, dst) -> None:
+        events.append("rename")
+        real_replace(src, dst)
+
+    monkeypatch.setattr(mission.atomic.os, "fsync", fsync)
+    monkeypatch.setattr(mission.atomic.os, "replace", replace)
+    files = [(tmp_path / f"out_{k}.plan", f"sortie {k}\n") for k in range(20)]
+    mission.atomic.replace_set(files)
+    assert events == ["sync"] * 20 + ["rename"] * 20
+    assert [p.read_text() for p, _ in files] == [t for _, t in files]
+
+
+def test_a_failed_sync_leaves_nothing(tmp_path, monkeypatch) -> None:
+    def fsync(fd: int) -> None:
+        raise OSError(errno.EIO, "Input/output error")
+
+    monkeypatch.setattr(mission.atomic.os, "fsync", fsync)
+    files = [(tmp_path / f"out_{k}.plan", "x") for k in range(3)]
+    with pytest.raises(InputError, match="out_0.plan: cannot write: Input/output error"):
+        mission.atomic.replace_set(files)
+    assert _snapshot(tmp_path) == {}

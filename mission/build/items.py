@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from itertools import repeat
 
 import numpy as np
 import shapely
@@ -252,11 +253,9 @@ def _navs(
     command: int, lat: list[float], lon: list[float], alt: float, fw: Firmware, p1: list[float]
 ) -> list[MissionItem]:
     """_nav at each position (Python floats, as numpy's tolist gives them), with its own p1."""
-    yaw, alt = fw.yaw(command), float(alt)
-    return [
-        MissionItem(command, FRAME_GLOBAL_RELATIVE_ALT, (h, 0.0, 0.0, yaw, la, lo, alt))
-        for h, la, lo in zip(p1, lat, lon)
-    ]
+    yaw, alt, zero = fw.yaw(command), float(alt), repeat(0.0)
+    params = zip(p1, zero, zero, repeat(yaw), lat, lon, repeat(alt))
+    return MissionItem.many(command, FRAME_GLOBAL_RELATIVE_ALT, params)
 
 
 def end_items(
