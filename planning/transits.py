@@ -18,7 +18,7 @@ import shapely
 from shapely.geometry import Point, Polygon
 
 from geo.errors import InputError
-from planning.clearance import boundary_leg_ends
+from planning.clearance import _boundary_cells
 from planning.freepaths import free_paths, length
 from planning.graph import ConnectivityGraph
 from planning.workspace import Workspace
@@ -38,11 +38,6 @@ TAUT_WINDOW = 64
 # A cell grown by this much inside C_free needs no sight test from its centre (round-off).
 CELL_SLACK_M = 1e-3
 TAUT_CHUNK = 4  # tried points tested at once, farthest first
-
-
-def segments(start: np.ndarray, ends: np.ndarray) -> np.ndarray:
-    """Shapely segments from one point to each of several."""
-    return segments_between(np.broadcast_to(start, ends.shape), ends)
 
 
 def segments_between(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
@@ -122,6 +117,7 @@ class Transits:
         from scipy.sparse import csgraph
 
         self.graph = graph
+        self.workspace = ws
         self.free = free = ws.free
         self.source = ws.source
         self.home = np.asarray(home, dtype=float)
@@ -139,7 +135,9 @@ class Transits:
             matrix, directed=False, indices=self.home_v, return_predecessors=True
         )
         self.dist = dist + length(way_in)
-        self.hops = self._hops(dist)
+        lift = _lifting(np.where(np.isfinite(dist) & (self.pred >= 0), self.pred, -1))
+        self.depth = _root_sums(lift, (lift[0] != np.arange(graph.n)).astype(np.int64))  # edges
+        self.hops = self._hops(dist, lift)
         self._pred = self.pred.tolist()
         empty = np.zeros(0, np.int64)
         self._tested: tuple[np.ndarray, np.ndarray, np.ndarray, dict[int, np.ndarray]] = (
@@ -149,6 +147,7 @@ class Transits:
             {},
         )
         self._ways: dict[tuple[int, float, float], np.ndarray] = {}
+        self._sight: dict[tuple[float, float, float, float], bool] = {}
 
     def _bridges(self) -> dict[tuple[int, int], np.ndarray]:
         """A shortest C_free path from home's cell to the nearest cell of each other component."""
@@ -164,22 +163,17 @@ class Transits:
             raise InputError(f"{self.source}: part of the route cannot be reached from home")
         return {(self.home_v, r): w for r, w in zip(reps, ways)}
 
-    def _hops(self, dist: np.ndarray) -> np.ndarray:
+    def _hops(self, dist: np.ndarray, lift: list[np.ndarray]) -> np.ndarray:
         """Number of waypoints on the way home from each vertex (-1: unreachable): each vertex's
         depth in the shortest-path tree, a bridge counting its inner points, by pointer doubling
         (log n numpy passes instead of a Python step per vertex)."""
-        n = self.graph.n
-        reached = np.isfinite(dist)
-        up = np.where(reached & (self.pred >= 0), self.pred, np.arange(n))
-        step = (up != np.arange(n)).astype(np.int64)
+        up = lift[0]
+        step = (up != np.arange(self.graph.n)).astype(np.int64)
         for (a, b), bridge in self.bridges.items():
             for u, p in ((a, b), (b, a)):
                 if up[u] == p:
                     step[u] += len(bridge) - 2
-        hops = step  # hops[v]: steps from v up to up[v]; roots (home, unreached) have 0
-        while not np.array_equal(up[up], up):
-            hops, up = hops + hops[up], up[up]
-        return np.where(reached, hops + 1, -1)
+        return np.where(np.isfinite(dist), _root_sums(lift, step) + 1, -1)
 
     def _vertices(self, cells: np.ndarray) -> np.ndarray:
         v = self.graph.vertex_of(cells)
@@ -205,23 +199,33 @@ class Transits:
         return ways
 
     @cached_property
-    def _edges_tree(self) -> shapely.STRtree:
-        """The segments of C_free's boundary, for one bulk query of many cells."""
-        return shapely.STRtree(shapely.linestrings(boundary_leg_ends(self.free)))
+    def _near_boundary(self) -> tuple[np.ndarray, np.ndarray]:
+        """A superset of the cells that, grown by CELL_SLACK_M, meet C_free's boundary, as a
+        bool grid [col, row] padded to hold all of C_free (planning.clearance's grid of boundary
+        pieces, with twice the slack for its round-off; no geometry per cell), and the padding
+        (cols, rows) before the grid's cell 0."""
+        grid, cell = self.graph.grid, self.graph.grid.cell_size
+        lo, hi = np.split(shapely.bounds(self.free), 2)
+        size = np.array([grid.ncols, grid.nrows])
+        pad = np.maximum(np.ceil((grid.origin - lo) / cell), 0).astype(np.int64) + 2
+        end = np.maximum(np.ceil((hi - grid.origin) / cell).astype(np.int64), size) + 2
+        origin = np.asarray(grid.origin) - pad * cell
+        near = _boundary_cells(self.free, origin, cell, tuple(pad + end), 2 * CELL_SLACK_M)
+        return near, pad
 
     def _in_free_cell(self, v: np.ndarray, points: np.ndarray) -> np.ndarray:
         """Whether each point lies in vertex v's cell and that cell, grown by CELL_SLACK_M, in
         C_free's interior (it meets no edge of C_free's boundary and its centre is inside):
         then the segment from the centre is clear without a test (the cell is convex), and the
-        tests of the many points far from any obstacle are saved."""
+        tests of the many points far from any obstacle are saved. A cell only near the boundary
+        is tested as if crossed: its points are tested, and found clear, one by one."""
         u, back = np.unique(v, return_inverse=True)
-        box = self.graph.grid.bounds(self.graph.cells[u])
-        grown = shapely.box(*(box + CELL_SLACK_M * np.array([-1, -1, 1, 1])).T)
-        crossed = np.zeros(len(u), bool)
-        crossed[self._edges_tree.query(grown, predicate="intersects")[0]] = True
+        rows, cols = self.graph.grid.rows_cols(self.graph.cells[u])
+        near, pad = self._near_boundary
+        crossed = near[cols + pad[0], rows + pad[1]]
         centre = self.centres[u]
         inner = (~crossed & shapely.contains_xy(self.free, centre[:, 0], centre[:, 1]))[back]
-        box = box[back]
+        box = self.graph.grid.bounds(self.graph.cells[u])[back]
         return inner & np.all((points >= box[:, :2]) & (points <= box[:, 2:]), axis=1)
 
     def bounds(self, cells: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -277,12 +281,11 @@ class Transits:
         while chain[-1] != self.home_v:
             chain.append(pred[chain[-1]])
         chain.reverse()
-        where = {u: k for k, u in enumerate(chain)}
         inserts = []  # (position in chain after which, inner points)
         for (a, b), bridge in self.bridges.items():
             for u, w, inner in ((a, b, bridge[1:-1]), (b, a, bridge[-2:0:-1])):
-                k = where.get(u)
-                if k is not None and k + 1 < len(chain) and chain[k + 1] == w:
+                k = int(self.depth[u])  # chain[k] is v's ancestor at u's depth
+                if k + 1 < len(chain) and chain[k] == u and chain[k + 1] == w:
                     inserts.append((k, inner))
         pieces, start = [], 0
         for k, inner in sorted(inserts, key=lambda e: e[0]):
@@ -296,27 +299,77 @@ class Transits:
         The first `first` legs (an outside home's way in) stay as they are. Later points are
         tried all within TAUT_WINDOW and at doubling steps beyond it, so a way across a large
         area costs about TAUT_WINDOW + log(points) segment tests per kept point, not all points;
-        they are tested farthest first, TAUT_CHUNK at a time, as the farthest seen is the jump."""
-        out = [pts[i] for i in range(first + 1)]
+        they are tested farthest first, TAUT_CHUNK at a time, as the farthest seen is the jump
+        (the points as tuples: the few tested per jump cost less than numpy's calls)."""
+        xy = list(map(tuple, pts.tolist()))
+        out = xy[: first + 1]
         i = first
-        while i < len(pts) - 1:
-            i = i + self._jump(pts, i)
-            out.append(pts[i])
-        pts = np.array(out)
-        keep = np.r_[True, np.any(np.diff(pts, axis=0) != 0, axis=1)]
-        return pts[keep]
+        while i < len(xy) - 1:
+            i = i + self._jump(xy, i)
+            out.append(xy[i])
+        way = np.array(out)
+        keep = np.r_[True, np.any(np.diff(way, axis=0) != 0, axis=1)]
+        return way[keep]
 
-    def _jump(self, pts: np.ndarray, i: int) -> int:
+    def _jump(self, xy: list[tuple[float, float]], i: int) -> int:
         """How far ahead of point i the farthest tried point in sight is (1 if none is)."""
-        rest = len(pts) - 1 - i
-        ahead = np.arange(1, min(rest, TAUT_WINDOW) + 1)
+        rest = len(xy) - 1 - i
+        ahead = list(range(1, min(rest, TAUT_WINDOW) + 1))
         if rest > TAUT_WINDOW:
-            far = TAUT_WINDOW * 2 ** np.arange(1, int(np.log2(rest / TAUT_WINDOW)) + 1)
-            ahead = np.r_[ahead, far[far < rest], rest]
-        lines = segments(pts[i], pts[i + ahead])
+            far = 2 * TAUT_WINDOW
+            while far < rest:
+                ahead.append(far)
+                far *= 2
+            ahead.append(rest)
         for hi in range(len(ahead), 0, -TAUT_CHUNK):
-            lo = max(hi - TAUT_CHUNK, 0)
-            seen = np.flatnonzero(shapely.covers(self.free, lines[lo:hi]))
-            if len(seen):
-                return int(ahead[lo + seen[-1]])
+            tried = ahead[max(hi - TAUT_CHUNK, 0) : hi][::-1]
+            for step, seen in zip(tried, self._sees([xy[i] + xy[i + k] for k in tried])):
+                if seen:
+                    return step
         return 1
+
+    def _sees(self, segs: list[tuple[float, ...]]) -> list[bool]:
+        """Whether each segment (x0, y0, x1, y1) lies in C_free; kept, as the ways home of nearby
+        points share most of their chains and so test the same segments (three in four). A
+        segment that meets an obstacle apart from C_free leaves it: only the others are covers'."""
+        todo = [seg for seg in segs if seg not in self._sight]
+        if todo:
+            lines = shapely.linestrings(np.array(todo).reshape(-1, 2, 2))
+            seen = np.zeros(len(todo), dtype=bool)
+            tested = np.ones(len(todo), dtype=bool)
+            if self._walls is not None:
+                tested = ~shapely.intersects(self._walls, lines)
+            if tested.any():
+                seen[tested] = shapely.covers(self.free, lines[tested])
+            self._sight.update(zip(todo, seen.tolist()))
+        return [self._sight[seg] for seg in segs]
+
+    @cached_property
+    def _walls(self) -> shapely.Geometry | None:
+        """The scene's own obstacles, prepared, if none meets C_free (a clearance keeps them
+        apart): a segment into one surely leaves C_free, and that test costs a few microseconds
+        where covers costs tens; None if they meet C_free (no clearance) or there are none."""
+        ws = self.workspace
+        if not len(ws.obstacles) or ws.clearance <= 0:
+            return None
+        walls = ws.obstacle_union_original
+        shapely.prepare(walls)
+        return None if shapely.intersects(self.free, walls) else walls
+
+
+def _lifting(up: np.ndarray) -> list[np.ndarray]:
+    """The 2**k-th ancestor of every vertex of a tree (parent `up`, -1 at roots), k = 0, 1, ..
+    until every vertex points at its root (a root points at itself)."""
+    lift = [np.where(up >= 0, up, np.arange(len(up)))]
+    while not np.array_equal(lift[-1][lift[-1]], lift[-1]):
+        lift.append(lift[-1][lift[-1]])
+    return lift
+
+
+def _root_sums(lift: list[np.ndarray], step: np.ndarray) -> np.ndarray:
+    """Per vertex: the sum of `step` over it and its ancestors below the root (pointer doubling,
+    log(depth) numpy passes)."""
+    total = step
+    for up in lift[:-1]:
+        total = total + total[up]
+    return total

@@ -7,7 +7,7 @@ import numpy as np
 import shapely
 
 from planning.pipeline import PlanOptions, plan
-from planning.transits import TAUT_WINDOW, Transits
+from planning.transits import CELL_SLACK_M, TAUT_WINDOW, Transits
 from planning.workspace import Workspace
 from tests.test_components import ROOMS
 
@@ -50,3 +50,35 @@ def test_long_chains_are_pulled_taut_inside_c_free() -> None:
     rows = [np.flatnonzero((chain == p).all(axis=1)) for p in way]
     assert all(len(r) for r in rows) and np.all(np.diff([r[0] for r in rows]) > 0)
     assert len(way) < k // 10
+
+
+def _blocks() -> tuple[Workspace, Transits]:
+    """A field with a block and a round obstacle, 3 m clearance, 7 m cells."""
+    obstacles = np.array([shapely.box(30, 30, 47, 61), shapely.Point(80, 20).buffer(9)])
+    ws = Workspace(shapely.box(0, 0, 120, 100), obstacles, source="blocks", clearance=3.0)
+    res = plan(ws, PlanOptions(cell_size=7.0, planner="dfs"))
+    return ws, Transits(res.graph, ws, (5.0, 5.0))
+
+
+def test_cells_taken_as_clear_lie_inside_c_free_grown() -> None:
+    """The cells whose points need no sight test (_in_free_cell) are a subset of the exact ones:
+    each, grown by CELL_SLACK_M, lies in C_free's interior; most cells away from obstacles are."""
+    ws, t = _blocks()
+    clear = t._in_free_cell(np.arange(t.graph.n), t.centres)
+    box = t.graph.grid.bounds(t.graph.cells) + CELL_SLACK_M * np.array([-1, -1, 1, 1])
+    assert shapely.contains_properly(ws.free, shapely.box(*box.T)[clear]).all()
+    assert clear.mean() > 0.5
+
+
+def test_sight_tests_answer_as_covers_does() -> None:
+    """Segments into an obstacle are refused without covers; every answer is covers' own, the
+    segments along or onto C_free's boundary included."""
+    ws, t = _blocks()
+    rng = np.random.default_rng(7)
+    corners = shapely.get_coordinates(shapely.boundary(ws.free))
+    pts = np.vstack([t.centres[rng.choice(t.graph.n, 300)], corners[rng.choice(len(corners), 100)]])
+    segs = np.concatenate([pts[rng.permutation(len(pts))], pts], axis=1)
+    got = t._sees([tuple(s) for s in segs.tolist()])
+    want = shapely.covers(ws.free, shapely.linestrings(segs.reshape(-1, 2, 2)))
+    assert t._walls is not None and got == want.tolist()
+    assert 0 < want.mean() < 1

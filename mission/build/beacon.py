@@ -139,15 +139,23 @@ def batch_trigger_positions(polylines: Sequence[np.ndarray], every: float) -> li
     """Where DO_SET_CAM_TRIGG_DIST fires along each polyline: at its start (p3 = 1), then wherever
     the vehicle gets `every` metres (straight line, as ArduPilot and PX4 measure it) from the
     previous trigger. Each trigger depends on the one before, so a polyline is a walk from leg to
-    leg; the polylines are walked in lockstep, one numpy step per leg tried across all of them
-    (a Python step per leg costs more than its arithmetic). The triggers after the first on a leg
-    are placed at once (from a trigger on the leg, the next one is `every` further along it), and
-    the legs that end less than `every` along the path after the last trigger are skipped by
-    bisection (the straight line is never longer than the path, so none of them can fire: on the
-    sampled arcs of flown corners, most legs)."""
-    if not polylines:
+    leg; the polylines are walked in lockstep, one numpy step across all of them (a Python step
+    per leg costs more than its arithmetic) trying each one's next _TRY_LEGS legs at once and
+    firing on the first that leaves the circle round its last trigger. The triggers after the
+    first on a leg are placed at once (from a trigger on the leg, the next one is `every` further
+    along it), and the legs that end less than `every` along the path after the last trigger are
+    skipped by bisection (the straight line is never longer than the path, so none of them can
+    fire: on the sampled arcs of flown corners, most legs)."""
+    pts = [np.asarray(p, dtype=float).reshape(-1, 2) for p in polylines]
+    xy = np.concatenate([np.zeros((0, 2)), *pts])
+    return _walk(xy[:, 0].copy(), xy[:, 1].copy(), np.array([len(p) for p in pts]), every)
+
+
+def _walk(x: np.ndarray, y: np.ndarray, sizes: np.ndarray, every: float) -> list[np.ndarray]:
+    """The triggers of polylines given end to end (x, y, and each one's number of points)."""
+    if not len(sizes):
         return []
-    walk = _Walk([np.asarray(p, dtype=float).reshape(-1, 2) for p in polylines], every)
+    walk = _Walk(x, y, sizes, every)
     while walk.step():
         pass
     return walk.fired()
@@ -157,17 +165,16 @@ class _Walk:
     """The state of batch_trigger_positions: per polyline, the leg to try next and the last
     trigger (its position and distance along the path), all polylines' points end to end."""
 
-    def __init__(self, polylines: list[np.ndarray], every: float) -> None:
-        sizes = np.array([len(p) for p in polylines], dtype=np.int64)
+    def __init__(self, x: np.ndarray, y: np.ndarray, sizes: np.ndarray, every: float) -> None:
+        sizes = np.asarray(sizes, dtype=np.int64)
         self.every, self.reach = every, every * (1.0 - _SKIP_ROUNDING)
-        self.start = np.r_[0, np.cumsum(sizes)[:-1]].astype(np.int64)
+        self.start = np.cumsum(sizes) - sizes
         self.last = self.start + sizes - 1  # each polyline's last point: its legs end there
-        pts = np.concatenate(polylines)
-        self.x, self.y = pts[:, 0].copy(), pts[:, 1].copy()
-        legs = np.hypot(np.diff(self.x), np.diff(self.y))
-        self.cum = np.concatenate(
-            [np.r_[0.0, np.cumsum(legs[a:b])] for a, b in zip(self.start, self.last)]
-        )
+        self.x, self.y = x, y
+        legs = np.hypot(np.diff(x), np.diff(y))
+        self.cum = np.zeros(len(x))  # path length from each polyline's start
+        for a, b in zip(self.start.tolist(), self.last.tolist()):
+            np.cumsum(legs[a:b], out=self.cum[a + 1 : b + 1])
         self.j = self.start.copy()  # per polyline: the leg tried next (its first point)
         self.lx, self.ly = self.x[self.start], self.y[self.start]
         self.live = np.arange(len(sizes))
@@ -190,26 +197,32 @@ class _Walk:
         self.j[runs] = j
 
     def step(self) -> bool:
-        """Try the next leg of every polyline still walking; False once all are done."""
+        """Try the next _TRY_LEGS legs of every polyline still walking, and fire on the first
+        that leaves the circle round its last trigger; False once all are done."""
         live = self.live = self.live[self.j[self.live] < self.last[self.live]]
         if not len(live):
             return False
-        g = self.j[live]
-        self.j[live] = g + 1
+        g = self.j[live, None] + np.arange(_TRY_LEGS)  # the legs tried (first points)
+        tried = g < self.last[live, None]
+        g = np.minimum(g, len(self.x) - 2)  # a leg past a polyline's end is tried in vain
         ax, ay, bx, by = self.x[g], self.y[g], self.x[g + 1], self.y[g + 1]
         dx, dy = bx - ax, by - ay
         dd = dx * dx + dy * dy
         # Exit point of the circle of radius `every` around the last trigger: larger root in t.
-        wx, wy = ax - self.lx[live], ay - self.ly[live]
+        wx, wy = ax - self.lx[live, None], ay - self.ly[live, None]
         half_b, c = dx * wx + dy * wy, wx * wx + wy * wy - self.every * self.every
         disc = half_b * half_b - dd * c
         with np.errstate(divide="ignore", invalid="ignore"):
             t = (-half_b + np.sqrt(np.where(disc < 0.0, 0.0, disc))) / dd
-        hit = np.flatnonzero((dd > 0) & (t <= 1.0))
+        fires = tried & (dd > 0) & (t <= 1.0)
+        first = np.argmax(fires, axis=1)
+        hit = np.flatnonzero(fires[np.arange(len(live)), first])
+        self.j[live] = g[:, 0] + _TRY_LEGS  # past the legs tried, where none fired
         if len(hit):
-            self._fire(
-                live[hit], ax[hit] + t[hit] * dx[hit], ay[hit] + t[hit] * dy[hit], bx[hit], by[hit]
-            )
+            k = first[hit]
+            self.j[live[hit]] = g[hit, k] + 1
+            t, dx, dy = t[hit, k], dx[hit, k], dy[hit, k]
+            self._fire(live[hit], ax[hit, k] + t * dx, ay[hit, k] + t * dy, bx[hit, k], by[hit, k])
         return True
 
     def _fire(
@@ -223,8 +236,10 @@ class _Walk:
         self.events.append((runs, lx, ly, k.astype(np.int64), q, ux, uy))
         end = k * q  # the last trigger on the leg
         self.lx[runs], self.ly[runs] = lx + end * ux, ly + end * uy
-        at = self.cum[self.j[runs]] - _hypot(bx - self.lx[runs], by - self.ly[runs])
-        self._skip(runs, at)
+        left = rest.copy()  # from the last trigger to the leg's end: `rest` if it is the first
+        more = np.flatnonzero(k > 0)
+        left[more] = _hypot(bx[more] - self.lx[runs[more]], by[more] - self.ly[runs[more]])
+        self._skip(runs, self.cum[self.j[runs]] - left)
 
     def fired(self) -> list[np.ndarray]:
         """Each polyline's triggers in order: its start, then every leg's in the order fired."""
@@ -262,6 +277,9 @@ def _hypot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 _SKIP_ROUNDING = 1e-9
 # Points ahead of a trigger tested at once for being within reach of the next (most are).
 _SKIP_WINDOW = 16
+# Legs tried at once for the next trigger: where the path turns, the straight line from the last
+# trigger lags the path, and the legs the path-length skip leaves often fire only a few legs on.
+_TRY_LEGS = 4
 # Lane offsets are sums of floats: a gap of exactly the spacing may come out a few ulps longer.
 _BRIDGE_ROUNDING = 1e-9
 
@@ -299,9 +317,10 @@ def flown_corners(points: np.ndarray, radius: float, samples: int = 8) -> np.nda
     reached to where its arc ends; the end points of the polyline are reached on the spot.
     """
     p = np.asarray(points, dtype=float)
-    out = np.repeat(p[:, None, :], samples + 1, axis=1)
     if len(p) < 3:
-        return out
+        return np.repeat(p[:, None, :], samples + 1, axis=1)
+    out = np.empty((len(p), samples + 1, 2))  # the inner rows are all written below
+    out[[0, -1]] = p[[0, -1], None, :]
     d = np.diff(p, axis=0)
     length = np.hypot(*d.T)
     u = d / np.maximum(length, 1e-12)[:, None]
@@ -315,16 +334,27 @@ def flown_corners(points: np.ndarray, radius: float, samples: int = 8) -> np.nda
     turn = r / np.maximum(np.tan(half), 1e-12)[:, None]
     centre = start + side * turn * np.column_stack([-a[:, 1], a[:, 0]])
     sweep = side[:, 0] * 2.0 * half  # the turn's deflection, signed like the turn
-    phi = np.linspace(0.0, 1.0, samples + 1)[None, :] * sweep[:, None]
     rel = start - centre
-    c, s_ = np.cos(phi), np.sin(phi)
-    out[1:-1, :, 0] = centre[:, :1] + (c * rel[:, :1] - s_ * rel[:, 1:])
-    out[1:-1, :, 1] = centre[:, 1:] + (s_ * rel[:, :1] + c * rel[:, 1:])
+    c, s_ = _turns(sweep, samples)
+    # centre + rotated `rel`, each product once in place (millions of points: memory passes).
+    cx, sy = c * rel[:, :1], s_ * rel[:, 1:]
+    np.add(centre[:, :1], np.subtract(cx, sy, out=cx), out=out[1:-1, :, 0])
+    sx, cy = np.multiply(s_, rel[:, :1], out=sy), np.multiply(c, rel[:, 1:], out=cx)
+    np.add(centre[:, 1:], np.add(sx, cy, out=sx), out=out[1:-1, :, 1])
     # Nearly straight on (or a turn on the spot): the straight line through the point.
     flat = np.flatnonzero((half < math.radians(0.5)) | (turn[:, 0] < 1e-9))
     along = np.linspace(0.0, 1.0, samples + 1)[None, :, None]
     out[flat + 1] = start[flat, None, :] + along * (end - start)[flat, None, :]
     return out
+
+
+def _turns(sweep: np.ndarray, samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """cos and sin of `samples` + 1 even steps through each turn, computed once per distinct
+    turn (bit for bit): a plan's corners turn by a few thousand angles, and the sines and
+    cosines of millions of points were most of flown_corners' time."""
+    _, row, back = np.unique(sweep.view(np.int64), return_index=True, return_inverse=True)
+    phi = np.linspace(0.0, 1.0, samples + 1)[None, :] * sweep[row, None]
+    return np.cos(phi)[back], np.sin(phi)[back]
 
 
 def run_trigger_positions(
@@ -348,11 +378,14 @@ def batch_run_trigger_positions(
     owner = np.repeat(np.arange(len(paths)), [len(runs) for _, runs in paths])
     runs = np.concatenate([runs for _, runs in paths]).reshape(-1, 2)
     runs = runs + (np.cumsum(sizes) - sizes)[owner, None]  # rows of `corners`
-    lines = [
-        np.concatenate([corners[a : b + 1].reshape(-1, 2), corners[b + 1, :1]]) for a, b in runs
-    ]
+    # Run a..b flies rows a..b of `corners` and reaches row b + 1: as points, gathered at once.
+    samples = corners.shape[1]
+    count = (runs[:, 1] - runs[:, 0] + 1) * samples + 1
+    offset = runs[:, 0] * samples - (np.cumsum(count) - count)  # point k of all: flat[offset + k]
+    at = np.repeat(offset, count) + np.arange(count.sum())
+    flat = corners.reshape(-1, 2)
     per_path: list[list[np.ndarray]] = [[np.zeros((0, 2))] for _ in paths]
-    for k, xy in zip(owner.tolist(), batch_trigger_positions(lines, every)):
+    for k, xy in zip(owner.tolist(), _walk(flat[at, 0], flat[at, 1], count, every)):
         per_path[k].append(xy)
     return [np.concatenate(parts) for parts in per_path]
 
