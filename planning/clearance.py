@@ -217,7 +217,7 @@ def corner_regions(
     return regions
 
 
-def _boundary_cells(
+def boundary_cells(
     free: shapely.Geometry, origin: np.ndarray, cell: float, shape: tuple[int, int], reach: float
 ) -> np.ndarray:
     """(nx, ny) bool grid: the cells that some point within `reach` of free's boundary may lie in
@@ -254,7 +254,7 @@ def _far_inside(
     cell = max(4.0 * reach, float(np.max(hi - lo)) / _GRID_CELLS)
     origin = lo - reach - cell
     shape = tuple(np.floor((hi + reach + cell - origin) / cell).astype(np.int64) + 1)
-    clear = ~_boundary_cells(free, origin, cell, shape, reach)
+    clear = ~boundary_cells(free, origin, cell, shape, reach)
     at = np.floor((pts - origin) / cell).astype(np.int64)
     far = clear[at[:, 0], at[:, 1]]
     piece = ndimage.label(clear)[0][at[:, 0], at[:, 1]]

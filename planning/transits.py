@@ -18,7 +18,7 @@ import shapely
 from shapely.geometry import Point, Polygon
 
 from geo.errors import InputError
-from planning.clearance import _boundary_cells
+from planning.clearance import boundary_cells
 from planning.freepaths import free_paths, length
 from planning.graph import ConnectivityGraph
 from planning.workspace import Workspace
@@ -210,7 +210,7 @@ class Transits:
         pad = np.maximum(np.ceil((grid.origin - lo) / cell), 0).astype(np.int64) + 2
         end = np.maximum(np.ceil((hi - grid.origin) / cell).astype(np.int64), size) + 2
         origin = np.asarray(grid.origin) - pad * cell
-        near = _boundary_cells(self.free, origin, cell, tuple(pad + end), 2 * CELL_SLACK_M)
+        near = boundary_cells(self.free, origin, cell, tuple(pad + end), 2 * CELL_SLACK_M)
         return near, pad
 
     def _in_free_cell(self, v: np.ndarray, points: np.ndarray) -> np.ndarray:
