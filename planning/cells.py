@@ -97,6 +97,9 @@ def _interior_hits(cells: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
     n = len(obstacles)
     interior = np.setdiff1d(pairs[0] * n + pairs[1], touch[0] * n + touch[1])
     c, o = np.divmod(interior, n)
+    inside = shapely.covers(obstacles[o], cells[c])  # a hit without the costly intersection
+    hit[c[inside]] = True
+    c, o = c[~inside], o[~inside]
     overlap = shapely.area(shapely.intersection(cells[c], obstacles[o]))
     hit[c[overlap > AREA_EPS]] = True
     return hit
@@ -120,7 +123,10 @@ def _free_areas(cells: np.ndarray, ws: Workspace) -> np.ndarray:
     if len(parts) == 0:
         return free
     c, o = shapely.STRtree(parts).query(clipped, predicate="intersects")
-    covered = shapely.area(shapely.intersection(clipped[c], parts[o]))
+    # a part that covers the cell takes all of it (free area 0 up to round-off either way)
+    covered = shapely.area(clipped[c])
+    cut = np.flatnonzero(~shapely.covers(parts[o], clipped[c]))
+    covered[cut] = shapely.area(shapely.intersection(clipped[c[cut]], parts[o[cut]]))
     return free - np.bincount(c, weights=covered, minlength=len(cells))
 
 

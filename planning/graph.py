@@ -23,6 +23,8 @@ from planning.cells import EMPTY, Grid
 if TYPE_CHECKING:
     from scipy import sparse
 
+    from planning.routes.shortest import ShortestPaths
+
 # (drow, dcol) of the 4 edge neighbours, then the 4 diagonal ones (Fig. 1a, 1b)
 _OFFSETS = ((-1, 0), (0, -1), (0, 1), (1, 0), (-1, -1), (-1, 1), (1, -1), (1, 1))
 
@@ -69,6 +71,13 @@ class ConnectivityGraph:
         from scipy import sparse  # here, not at import: scipy costs start-up (bench/startup.py)
 
         return sparse.csr_matrix((self.weights, self.indices, self.indptr), shape=(self.n, self.n))
+
+    @cached_property
+    def shortest_paths(self) -> ShortestPaths:
+        """The graph's shortest-path searches, one per pair of vertices however often asked."""
+        from planning.routes.shortest import ShortestPaths  # routes build on this module
+
+        return ShortestPaths(self)
 
     def centres(self) -> np.ndarray:
         return self.grid.centres(self.cells)

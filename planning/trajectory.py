@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -77,61 +76,81 @@ def complete_trajectory(
     mixed or full). The corner point is left out when the leg passes through it anyway (centre to
     centre). `entry` (default: the first cell's centre) is where the beacon comes from, so the
     first cell's pattern starts near it. The walk needs only each local trajectory's ends
-    (Pattern.in_cell); all of them are placed at once at the end.
+    (Pattern.in_cells); all of them are placed at once at the end.
     """
     walk = np.asarray(walk, dtype=np.int64)
     grid = graph.grid
     cells = graph.cells[walk]
-    centres = grid.centres(cells).tolist()
-    boxes = grid.bounds(cells)
-    bounds = boxes.tolist()
-    rows, cols = (a.tolist() for a in grid.rows_cols(cells))
+    centres, boxes = grid.centres(cells), grid.bounds(cells)
+    rows, cols = grid.rows_cols(cells)
+    start = centres[0] if entry is None else np.array([float(entry[0]), float(entry[1])])
+    first = np.zeros(len(walk), dtype=bool)
+    first[np.unique(walk, return_index=True)[1]] = True
+    diagonal = np.r_[False, (np.diff(rows) != 0) & (np.diff(cols) != 0)]
+    corners = np.r_[centres[:1], (centres[:-1] + centres[1:]) / 2]  # only diagonal moves'
+    flown = np.flatnonzero(first)
+    pts, starts, ends = _local(
+        pattern, walk, first, diagonal, corners, centres, boxes, start, r, grid.origin
+    )
+    begin, end = centres.copy(), centres.copy()  # where each step's piece begins and ends
+    begin[flown], end[flown] = starts, ends
+    here = np.r_[start[None], end[:-1]]
     eps = 1e-9 * grid.cell_size
-    covered = [False] * graph.n
-    patterns: list[np.ndarray] = []  # each local trajectory's points, as in_cell gives them
-    flown: list[int] = []  # the walk step of each
-    singles: list[Sequence[float]] = []  # the points of the other pieces (one point each)
-    pieces: list[tuple[int, int, bool]] = []  # in flying order: size, cell id, local trajectory
-    here = tuple(centres[0]) if entry is None else (float(entry[0]), float(entry[1]))
-    for i, (v, cell) in enumerate(zip(walk.tolist(), cells.tolist())):
-        corner = None
-        if i and rows[i] != rows[i - 1] and cols[i] != cols[i - 1]:
-            a, b = centres[i - 1], centres[i]
-            corner = ((a[0] + b[0]) / 2, (a[1] + b[1]) / 2)
-        first_visit = not covered[v]
-        if first_visit:
-            covered[v] = True
-            nxt = tuple(centres[i + 1]) if i + 1 < len(walk) else None
-            pts, first, last = pattern.in_cell(
-                tuple(bounds[i]), corner or here, nxt, r, origin=grid.origin
-            )
-            patterns.append(pts)
-            flown.append(i)
-        else:
-            first = last = tuple(centres[i])
-        if corner is not None and not _on_segment(here, corner, first, eps):
-            singles.append(corner)
-            pieces.append((1, cell, False))
-        if not first_visit:  # a backtrack: the centre, after the corner
-            singles.append(centres[i])
-        pieces.append((len(pts) if first_visit else 1, cell, first_visit))
-        here = last
-    sizes, owners, local = (np.array(c) for c in zip(*pieces))
-    points = _points(pattern, patterns, boxes[flown], singles, np.repeat(local, sizes))
-    return _assemble(points, sizes, owners, local)
+    turns = np.flatnonzero(diagonal)
+    keep = np.zeros(len(walk), dtype=bool)  # the corner point is flown before the step's piece
+    keep[turns] = [
+        not _on_segment(tuple(p), tuple(c), tuple(q), eps)
+        for p, c, q in zip(here[turns].tolist(), corners[turns].tolist(), begin[turns].tolist())
+    ]
+    step = np.repeat(np.arange(len(walk)), 1 + keep)
+    is_corner = np.zeros(len(step), dtype=bool)
+    is_corner[np.cumsum(1 + keep)[keep] - 2] = True
+    local = first[step] & ~is_corner
+    sizes = np.ones(len(step), dtype=np.int64)
+    sizes[local] = [len(p) for p in pts]
+    singles = np.where(is_corner[:, None], corners[step], centres[step])[~local]
+    points = _points(pattern, pts, boxes[flown], singles, np.repeat(local, sizes))
+    return _assemble(points, sizes, cells[step], local)
+
+
+def _local(
+    pattern: Pattern,
+    walk: np.ndarray,
+    first: np.ndarray,
+    diagonal: np.ndarray,
+    corners: np.ndarray,
+    centres: np.ndarray,
+    boxes: np.ndarray,
+    start: np.ndarray,
+    r: float,
+    origin: tuple[float, float],
+) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
+    """The local trajectory of each first visit (Pattern.in_cells) and its placed first and last
+    point. It enters from the shared corner after a diagonal move, else from where the beacon is:
+    the start, the centre of a cell it backtracked through, or the end of the local trajectory
+    just flown (chained: known only once that one is chosen)."""
+    flown = np.flatnonzero(first)
+    before = np.maximum(flown - 1, 0)
+    chained = (flown > 0) & first[before] & ~diagonal[flown]
+    entries = np.where(diagonal[flown, None], corners[flown], centres[before])
+    entries[flown == 0] = start
+    exits = np.full((len(flown), 2), np.nan)
+    ahead = flown + 1 < len(walk)
+    exits[ahead] = centres[flown[ahead] + 1]
+    return pattern.in_cells(boxes[flown], entries, chained, exits, r, origin)
 
 
 def _points(
     pattern: Pattern,
     patterns: list[np.ndarray],
     boxes: np.ndarray,
-    singles: list[Sequence[float]],
+    singles: np.ndarray,
     in_pattern: np.ndarray,
 ) -> np.ndarray:
     """Every point in flying order (`in_pattern`: those of a local trajectory): the local
     trajectories placed in their cells (`boxes`, one each) at once, the other points as they are."""
     points = np.empty((len(in_pattern), 2))
-    points[~in_pattern] = np.array(singles, dtype=float).reshape(-1, 2)
+    points[~in_pattern] = singles
     lens = [len(p) for p in patterns]
     low, high = (np.repeat(boxes[:, k : k + 2], lens, axis=0) for k in (0, 2))
     points[in_pattern] = pattern.place(np.concatenate(patterns), low, high)

@@ -53,23 +53,30 @@ class Pattern:
             return self.pattern(bounds, entry, exit_hint, r, origin=origin)
         return self.pattern(bounds, entry, exit_hint, r)
 
-    def in_cell(
+    def in_cells(
         self,
-        bounds: Bounds,
-        entry: Point,
-        exit_hint: Point | None,
+        bounds: np.ndarray,
+        entries: np.ndarray,
+        chained: np.ndarray,
+        exits: np.ndarray,
         r: float,
         origin: Point | None = None,
-    ) -> tuple[np.ndarray, Point, Point]:
-        """The cell's points as place() takes them (a Framed pattern's in the cell's frame,
-        any other's placed) and the first and last of them placed."""
+    ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
+        """Cells flown one after another (bounds (m, 4)): each one's points as place() takes them
+        (a Framed pattern's in the cell's frame, any other's placed) and the first and last of
+        them placed, (m, 2) each. Cell k enters from entries[k], or where cell k - 1 ends where
+        chained[k]; exits[k] is its exit hint (NaN: none)."""
         if isinstance(self.pattern, Framed):
-            return self.pattern.in_cell(bounds, entry, exit_hint, r, origin)
-        pts = np.asarray(self(bounds, entry, exit_hint, r, origin), dtype=float)
-        return pts, tuple(pts[0]), tuple(pts[-1])
+            return self.pattern.in_cells(bounds, entries, chained, exits, r, origin)
+        out: list[np.ndarray] = []
+        for box, entry, link, hint in zip(bounds.tolist(), entries.tolist(), chained, exits):
+            here = tuple(out[-1][-1].tolist()) if link else tuple(entry)
+            ahead = None if np.isnan(hint).any() else tuple(hint.tolist())
+            out.append(np.asarray(self(tuple(box), here, ahead, r, origin), dtype=float))
+        return out, np.array([p[0] for p in out]), np.array([p[-1] for p in out])
 
     def place(self, points: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
-        """in_cell's points of many cells where they lie (`low`, `high`: each point's cell's
+        """in_cells' points of many cells where they lie (`low`, `high`: each point's cell's
         south-west and north-east corner)."""
         return place(points, low, high) if isinstance(self.pattern, Framed) else points
 

@@ -16,8 +16,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
+from typing import Any
 
-from planning.patterns.frame import snap
+import numpy as np
+
+from planning.patterns.frame import snapped_pairs
 
 Point = tuple[float, float]
 Bounds = tuple[float, float, float, float]
@@ -68,9 +71,10 @@ class Sweep:
         return [p for lane in self.lanes() for p in lane]
 
 
-def lattice_phase(bounds: Bounds, r: float, origin: Point) -> tuple[float, float]:
-    """Where the lattice lies relative to a cell: its anchor in the cell's frame, modulo r."""
-    return (snap((origin[0] - bounds[0]) % r), snap((origin[1] - bounds[1]) % r))
+def lattice_phase(bounds: np.ndarray, r: float, origin: Any) -> list[tuple[float, float]]:
+    """Where the lattice lies relative to each cell (bounds (m, 4); origin a point or one per
+    cell): its anchor in the cell's frame, modulo r."""
+    return snapped_pairs(np.remainder(np.asarray(origin) - bounds[:, :2], r))
 
 
 def sweeps(

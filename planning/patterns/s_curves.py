@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache, partial
+from typing import Any
 
 import numpy as np
 
@@ -50,13 +51,16 @@ def wave(length: float, r: float, odd: bool) -> np.ndarray:
     return out
 
 
-def wave_phase(bounds: Bounds, r: float, origin: Point) -> tuple[float, float, int, int]:
-    """The lattice's anchor in the cell's frame (lanes.lattice_phase) and, along x and along y,
-    the parity of the absolute index of the cell's first half circle."""
-    x0, y0, x1, y1 = bounds
-    wx, wy = ((b - a) / half_waves(b - a, r) for a, b in ((x0, x1), (y0, y1)))
-    odd_x, odd_y = round((x0 - origin[0]) / wx) % 2, round((y0 - origin[1]) / wy) % 2
-    return (*lattice_phase(bounds, r, origin), int(odd_x), int(odd_y))
+def wave_phase(bounds: np.ndarray, r: float, origin: Any) -> list[tuple[float, float, int, int]]:
+    """The lattice's anchor in each cell's frame (lanes.lattice_phase) and, along x and along y,
+    the parity of the absolute index of the cell's first half circle (bounds (m, 4); origin a
+    point or one per cell)."""
+    sides = bounds[:, 2:] - bounds[:, :2]
+    lengths, at = np.unique(sides, return_inverse=True)  # a grid's cells share a few lengths
+    waves = np.array([half_waves(v, r) for v in lengths.tolist()], dtype=float)
+    wide = sides / waves[at.reshape(sides.shape)]
+    odd = np.remainder(np.rint((bounds[:, :2] - np.asarray(origin)) / wide), 2).astype(int)
+    return [(*a, *b) for a, b in zip(lattice_phase(bounds, r, origin), odd.tolist())]
 
 
 def lane_points(s: Sweep, i: int, length: float, width: float, r: float, odd: int) -> np.ndarray:

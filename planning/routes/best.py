@@ -26,7 +26,7 @@ import numpy as np
 
 from planning.graph import ConnectivityGraph
 from planning.routes import dfs, greedy
-from planning.routes.shortest import adjacent, grid_distance, join
+from planning.routes.shortest import adjacent, join, steps_distance
 from planning.routes.walk import check_start, disconnected, walk_length
 
 CLOSURE_MAX = 2500  # the closure: n^2 float64 + int32 predecessors + uint16 TSP matrix ~ 90 MB
@@ -249,24 +249,37 @@ def untangle(
     if jumps.size < 2:
         return order
     firsts, lasts = np.r_[0, jumps + 1], np.r_[jumps, len(order) - 1]
-    cells = graph.cells
-    head, tail = cells[order[firsts]].copy(), cells[order[lasts]].copy()  # in sequence order
+    rows_cols = graph.grid.rows_cols
+    head, tail = (np.stack(rows_cols(graph.cells[order[p]])) for p in (firsts, lasts))
+
+    def apart(p: np.ndarray, q: np.ndarray) -> np.ndarray:  # grid_distance of (row, col) pairs
+        return steps_distance(graph, *np.abs(p - q))
+
+    # link[m]: from piece m to the next (0 after the last); reversing pieces reverses the links
+    # inside, so only the two at the ends of a reversed range are computed anew
+    link = np.r_[apart(tail[:, :-1], head[:, 1:]), 0.0]
     seq, flip = np.arange(len(firsts)), np.zeros(len(firsts), dtype=bool)
     k = len(seq)
     for _ in range(passes):
         improved = False
         for i in range(k - 1):
-            c, d = tail[i + 1 :], np.r_[head[i + 2 :], -1]
-            a, b = tail[i], head[i + 1]
-            old = grid_distance(graph, a, b) + np.where(d >= 0, grid_distance(graph, c, d), 0.0)
-            new = grid_distance(graph, a, c) + np.where(d >= 0, grid_distance(graph, b, d), 0.0)
+            old = link[i] + link[i + 1 :]
+            new = apart(tail[:, i, None], tail[:, i + 1 :])
+            new[:-1] += apart(head[:, i + 1, None], head[:, i + 2 :])
             gain = old - new
             j = int(np.argmax(gain))
             if gain[j] <= 1e-9:
                 continue
             lo, hi = i + 1, i + 2 + j  # reverse pieces lo .. hi - 1
             seq[lo:hi], flip[lo:hi] = seq[lo:hi][::-1], ~flip[lo:hi][::-1]
-            head[lo:hi], tail[lo:hi] = tail[lo:hi][::-1].copy(), head[lo:hi][::-1].copy()
+            head[:, lo:hi], tail[:, lo:hi] = (
+                tail[:, lo:hi][:, ::-1].copy(),
+                head[:, lo:hi][:, ::-1].copy(),
+            )
+            link[lo : hi - 1] = link[lo : hi - 1][::-1].copy()
+            link[lo - 1] = apart(tail[:, lo - 1], head[:, lo])
+            if hi < k:
+                link[hi - 1] = apart(tail[:, hi - 1], head[:, hi])
             improved = True
         if not improved:
             break

@@ -12,27 +12,39 @@ from __future__ import annotations
 import numpy as np
 
 from planning.graph import ConnectivityGraph
-from planning.routes.walk import check_start, depth_first_walk
+from planning.routes.walk import check_start, disconnected
 
 
 def plan(graph: ConnectivityGraph, start: int | None = None) -> np.ndarray:
-    """Flown walk of Algorithm 2 from `start` (default: the lowest-id vertex of minimum degree)."""
-    start = check_start(graph, start, int(np.argmin(graph.degree)) if graph.n else 0)
+    """Flown walk of Algorithm 2 from `start` (default: the lowest-id vertex of minimum degree).
+
+    One plain Python loop over lists (the walk is inherently sequential; list indexing beats
+    numpy scalar access by an order of magnitude). degree[v] is v's count of unvisited
+    neighbours for every v, so a vertex with none is left without scanning its neighbours."""
+    n = graph.n
+    start = check_start(graph, start, int(np.argmin(graph.degree)) if n else 0)
     nbrs = graph.neighbour_lists
     degree = graph.degree.tolist()
-
-    def mark(v: int) -> None:
-        for u in nbrs[v]:
-            degree[u] -= 1
-
-    def fewest_unvisited(curr: int, visited: list[bool]) -> int:
-        best, best_degree = -1, len(degree)
-        for u in nbrs[curr]:  # sorted by cell id: strict < keeps the lowest id on ties
-            if not visited[u] and degree[u] < best_degree:
-                best, best_degree = u, degree[u]
-        if best >= 0:
-            mark(best)
-        return best
-
-    mark(start)
-    return depth_first_walk(graph, start, fewest_unvisited)
+    visited = [False] * n
+    parent = [-1] * n
+    walk, curr, seen = [start], start, 1
+    visited[start] = True
+    for u in nbrs[start]:
+        degree[u] -= 1
+    while seen < n:
+        if degree[curr]:
+            k, fewest = -1, n
+            for u in nbrs[curr]:  # sorted by cell id: strict < keeps the lowest id on ties
+                if degree[u] < fewest and not visited[u]:
+                    k, fewest = u, degree[u]
+            parent[k], visited[k] = curr, True
+            for u in nbrs[k]:
+                degree[u] -= 1
+            seen += 1
+            curr = k
+        else:
+            curr = parent[curr]
+            if curr < 0:
+                raise disconnected(n, seen)
+        walk.append(curr)
+    return np.array(walk, dtype=np.int64)

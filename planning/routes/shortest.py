@@ -5,18 +5,26 @@ paths in the connectivity graph instead of the paper's chain of parents (`--back
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from planning.graph import ConnectivityGraph
 from planning.routes.walk import disconnected, walk_length
 
+if TYPE_CHECKING:
+    from scipy import sparse
+
 
 def grid_distance(graph: ConnectivityGraph, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """A lower bound in metres on any path in G between cells a and b (cell ids): the octile
     distance with 8-adjacency, the Manhattan distance with 4-adjacency."""
     (ra, ca), (rb, cb) = graph.grid.rows_cols(a), graph.grid.rows_cols(b)
-    dr, dc = np.abs(ra - rb), np.abs(ca - cb)
+    return steps_distance(graph, np.abs(ra - rb), np.abs(ca - cb))
+
+
+def steps_distance(graph: ConnectivityGraph, dr: np.ndarray, dc: np.ndarray) -> np.ndarray:
+    """grid_distance between cells dr rows and dc columns apart."""
     if graph.adjacency == 4:
         return graph.grid.cell_size * (dr + dc)
     return graph.grid.cell_size * (np.maximum(dr, dc) + (np.sqrt(2.0) - 1) * np.minimum(dr, dc))
@@ -34,9 +42,19 @@ class ShortestPaths:
         self.vertex = np.full(grid.size, -1, dtype=np.int64)
         self.vertex[graph.cells] = np.arange(graph.n)
         self.rows, self.cols = grid.rows_cols(graph.cells)
+        self._known: dict[tuple[int, int], np.ndarray] = {}
+        self._slot = np.full(graph.n, -1, dtype=np.int32)  # a window's own vertex numbers
 
     def path(self, a: int, b: int) -> np.ndarray:
-        """Vertices of a shortest path a -> b, both included."""
+        """Vertices of a shortest path a -> b, both included (read-only: each pair is searched
+        once, the joins of best and --backtrack shortest ask for many of the same pairs)."""
+        known = self._known.get((a, b))
+        if known is None:
+            known = self._known[a, b] = self._search(a, b)
+            known.flags.writeable = False
+        return known
+
+    def _search(self, a: int, b: int) -> np.ndarray:
         from scipy.sparse import csgraph  # here, not at import: start-up (bench/startup.py)
 
         g, grid = self.graph, self.graph.grid
@@ -49,7 +67,7 @@ class ShortestPaths:
             cells = (np.arange(r0, r1 + 1)[:, None] * grid.ncols + np.arange(c0, c1 + 1)).ravel()
             ids = self.vertex[cells]
             ids = ids[ids >= 0]
-            sub = g.matrix[ids][:, ids]
+            sub = self._window(ids)
             ia, ib = np.searchsorted(ids, (a, b))
             dist, pred = csgraph.dijkstra(sub, indices=ia, return_predecessors=True)
             whole = (r0, r1, c0, c1) == (0, grid.nrows - 1, 0, grid.ncols - 1)
@@ -62,6 +80,23 @@ class ShortestPaths:
         while out[-1] != ia:
             out.append(pred[out[-1]])
         return ids[np.array(out[::-1])]
+
+    def _window(self, ids: np.ndarray) -> sparse.csr_matrix:
+        """G restricted to the vertices `ids` (increasing), as G.matrix[ids][:, ids] but straight
+        from the CSR arrays: scipy's fancy indexing was most of a search's cost."""
+        from scipy import sparse
+
+        g, slot = self.graph, self._slot
+        starts, counts = g.indptr[ids], g.degree[ids]
+        ends = np.cumsum(counts)
+        flat = np.arange(int(ends[-1])) + np.repeat(starts - (ends - counts), counts)
+        slot[ids] = np.arange(len(ids), dtype=np.int32)
+        local = slot[g.indices[flat]]
+        slot[ids] = -1
+        keep = local >= 0
+        indptr = np.r_[0, np.cumsum(keep, dtype=np.int32)][np.r_[0, ends]]
+        shape = (len(ids), len(ids))
+        return sparse.csr_matrix((g.weights[flat[keep]], local[keep], indptr), shape=shape)
 
     def _outside(self, a: int, b: int, box: tuple[int, int, int, int]) -> float:
         """The shortest any a -> b path through a cell just outside the window can be."""
@@ -95,13 +130,13 @@ def join(
     path: Callable[[int, int], np.ndarray] | None = None,
 ) -> np.ndarray:
     """The flown walk through `order`: each move between non-adjacent consecutive vertices becomes
-    path(a, b), a shortest path in G (default: ShortestPaths(graph).path). Every vertex of G is an
+    path(a, b), a shortest path in G (default: graph.shortest_paths.path). Every vertex of G is an
     empty cell, so a path may pass over any of them; the walk ends where every vertex is seen."""
     order = np.asarray(order, dtype=np.int64)
     jumps = np.flatnonzero(~adjacent(graph, order[:-1], order[1:]))
     if jumps.size == 0:
         return order
-    path = path or ShortestPaths(graph).path
+    path = path or graph.shortest_paths.path
     pieces, last = [], 0
     for j in jumps.tolist():
         pieces.append(order[last:j])

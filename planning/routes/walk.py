@@ -1,9 +1,6 @@
-"""The depth-first skeleton Algorithms 1 and 2 share: move on while there is an unvisited
-neighbour, backtrack to the parent when stuck, stop as soon as every vertex is visited."""
+"""What the planners share: the start vertex, the error of a disconnected graph, a walk's length."""
 
 from __future__ import annotations
-
-from collections.abc import Callable
 
 import numpy as np
 
@@ -25,38 +22,6 @@ def disconnected(n: int, reached: int) -> ValueError:
     return ValueError(
         f"the connectivity graph is not connected: only {reached} of {n} vertices reachable"
     )
-
-
-def depth_first_walk(
-    graph: ConnectivityGraph,
-    start: int,
-    choose: Callable[[int, list[bool]], int],
-) -> np.ndarray:
-    """Flown walk of a depth-first traversal from `start`.
-
-    choose(curr, visited) returns the unvisited neighbour of curr to visit next, or -1 when there
-    is none (then the walk backtracks to curr's parent). Plain Python lists: the traversal is
-    inherently sequential and list indexing beats numpy scalar access by an order of magnitude.
-    """
-    n = graph.n
-    visited = [False] * n
-    parent = [-1] * n
-    visited[start] = True
-    walk = [start]
-    curr, seen = start, 1
-    while seen < n:
-        k = choose(curr, visited)
-        if k >= 0:
-            parent[k] = curr
-            visited[k] = True
-            seen += 1
-            curr = k
-        else:
-            curr = parent[curr]
-            if curr < 0:
-                raise disconnected(n, seen)
-        walk.append(curr)
-    return np.array(walk, dtype=np.int64)
 
 
 def walk_length(graph: ConnectivityGraph, walk: np.ndarray) -> float:
