@@ -25,6 +25,11 @@ _EPS = 1e-6  # metres a query segment is shortened by, so that an end on the bou
 # round-off) is searched from its nearest point of the space.
 _SNAP_M = 0.1
 _PAIRS_PER_BLOCK = 2_000_000  # node pairs tested at once (memory, not speed)
+# Above this many nodes the whole visibility graph costs minutes (its pairs grow as nodes^2: 5,639
+# nodes on a 10 km x 10 km scene), so each path is searched among the nodes of an ellipse round
+# its ends instead (FreePaths._windowed); at or below it, one graph and one tree serve all.
+WINDOW_NODES = 2000
+_WINDOW_SLACK = 0.05  # the first ellipse: paths up to 5 % longer than the straight line
 
 
 def _cross(d: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -78,8 +83,12 @@ class FreePaths:
     def edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The visibility graph (rows, columns, lengths; both directions), built on the first
         path not in straight sight: a plan whose ways are all straight never needs it."""
-        prev, nxt = self._prev, self._next
-        n = len(self.nodes)
+        return self._edges_among(np.arange(len(self.nodes)))
+
+    def _edges_among(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The visibility graph of the nodes `ids` (indices into `ids`, both directions)."""
+        nodes, prev, nxt = self.nodes[ids], self._prev[ids], self._next[ids]
+        n = len(ids)
         rows, cols = [], []
         block = max(1, _PAIRS_PER_BLOCK // max(n, 1))
         for start in range(0, n, block):
@@ -87,16 +96,16 @@ class FreePaths:
             i = i + start
             tangent = np.ones(len(i), bool)
             for k, other in ((i, j), (j, i)):
-                dk = self.nodes[other] - self.nodes[k]
-                before = _side(dk, prev[k] - self.nodes[k])
-                tangent &= before * _side(dk, nxt[k] - self.nodes[k]) >= 0
+                dk = nodes[other] - nodes[k]
+                before = _side(dk, prev[k] - nodes[k])
+                tangent &= before * _side(dk, nxt[k] - nodes[k]) >= 0
             i, j = i[tangent], j[tangent]
-            seen = self.clear(self.nodes[i], self.nodes[j])
+            seen = self.clear(nodes[i], nodes[j])
             rows.append(i[seen])
             cols.append(j[seen])
         r = np.concatenate(rows) if rows else np.zeros(0, np.int64)
         c = np.concatenate(cols) if cols else np.zeros(0, np.int64)
-        w = np.hypot(*(self.nodes[c] - self.nodes[r]).T)
+        w = np.hypot(*(nodes[c] - nodes[r]).T)
         return np.r_[r, c], np.r_[c, r], np.r_[w, w]
 
     def clear(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -121,10 +130,16 @@ class FreePaths:
         given = np.asarray(targets, float).reshape(-1, 2)
         a, targets = self._snap(given_a[None, :])[0], self._snap(given)
         direct = self.clear(a, targets)
-        tree = self._tree(a) if not direct.all() else None
+        windowed = len(self.nodes) > WINDOW_NODES
+        tree = self._tree(a) if not direct.all() and not windowed else None
         out: list[np.ndarray | None] = []
         for t, straight in zip(targets, direct):
-            out.append(np.array([given_a, t]) if straight else self._via_nodes(given_a, t, tree))
+            if straight:
+                out.append(np.array([given_a, t]))
+            elif windowed:
+                out.append(self._windowed(given_a, a, t))
+            else:
+                out.append(self._via_nodes(given_a, t, tree))
         for w, t in zip(out, given):
             if w is not None:
                 w[-1] = t
@@ -132,13 +147,19 @@ class FreePaths:
 
     def _tree(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Dijkstra from a over the visibility graph (a is node n): distances, predecessors."""
+        return self._tree_over(a, self.nodes, self.edges)
+
+    def _tree_over(
+        self, a: np.ndarray, nodes: np.ndarray, edges: tuple[np.ndarray, np.ndarray, np.ndarray]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Dijkstra from a over the visibility graph `edges` of `nodes` (a is node n)."""
         from scipy import sparse  # here, not at import: scipy costs start-up (bench/startup.py)
         from scipy.sparse import csgraph
 
-        n = len(self.nodes)
-        sees = np.flatnonzero(self.clear(a, self.nodes)) if n else np.zeros(0, np.int64)
-        r, c, w = self.edges
-        lengths = np.hypot(*(self.nodes[sees] - a).T)
+        n = len(nodes)
+        sees = np.flatnonzero(self.clear(a, nodes)) if n else np.zeros(0, np.int64)
+        r, c, w = edges
+        lengths = np.hypot(*(nodes[sees] - a).T)
         graph = sparse.csr_matrix(
             (
                 np.r_[w, lengths, lengths],
@@ -149,19 +170,42 @@ class FreePaths:
         return csgraph.dijkstra(graph, indices=n, return_predecessors=True)
 
     def _via_nodes(
-        self, given_a: np.ndarray, t: np.ndarray, tree: tuple[np.ndarray, np.ndarray]
+        self,
+        given_a: np.ndarray,
+        t: np.ndarray,
+        tree: tuple[np.ndarray, np.ndarray],
+        nodes: np.ndarray | None = None,
     ) -> np.ndarray | None:
-        """The shortest path given_a .. t through the nodes of `tree`, None if none."""
+        """The shortest path given_a .. t through `nodes` (default: all) of `tree`, None if none."""
         dist, pred = tree
-        n = len(self.nodes)
-        seen = np.flatnonzero(self.clear(t, self.nodes)) if n else np.zeros(0, np.int64)
-        cost = dist[seen] + np.hypot(*(self.nodes[seen] - t).T)
+        nodes = self.nodes if nodes is None else nodes
+        n = len(nodes)
+        seen = np.flatnonzero(self.clear(t, nodes)) if n else np.zeros(0, np.int64)
+        cost = dist[seen] + np.hypot(*(nodes[seen] - t).T)
         if not len(seen) or not np.isfinite(cost.min()):
             return None
         chain = [int(seen[np.argmin(cost)])]
         while chain[-1] != n:
             chain.append(int(pred[chain[-1]]))
-        return np.vstack([given_a, self.nodes[chain[-2::-1]], t])
+        return np.vstack([given_a, nodes[chain[-2::-1]], t])
+
+    def _windowed(self, given_a: np.ndarray, a: np.ndarray, t: np.ndarray) -> np.ndarray | None:
+        """The shortest path a .. t searched among the nodes of the ellipse {p: |a-p| + |p-t| <=
+        L}, certified: a path that bends at a node outside is longer than L (segments between
+        nodes inside stay inside: the ellipse is convex), so a path found no longer than L is
+        the shortest of all; else L grows until it holds or the ellipse holds every node."""
+        far = np.hypot(*(self.nodes - a).T) + np.hypot(*(self.nodes - t).T)
+        bound = float(np.hypot(*(t - a))) * (1.0 + _WINDOW_SLACK)
+        while True:
+            ids = np.flatnonzero(far <= bound)
+            nodes = self.nodes[ids]
+            way = self._via_nodes(
+                given_a, t, self._tree_over(a, nodes, self._edges_among(ids)), nodes
+            )
+            flown = length(np.vstack([a, way[1:]])) if way is not None else 0.0  # from a itself
+            if len(ids) == len(self.nodes) or (way is not None and flown <= bound):
+                return way
+            bound = max(2.0 * bound, flown)
 
     def _snap(self, pts: np.ndarray) -> np.ndarray:
         """Points just outside the space moved onto it (within _SNAP_M); the rest as they are."""
