@@ -10,7 +10,8 @@ Cases, each in its own process so that its peak RSS is its own:
          decompose, graph and the best planner only.
 Plan rows (`--plan CASE` runs one here): the large and huge scenes written as GeoJSON and
 planned end to end by mission.plan.plan_mission (cells coverage, best planner, shortest
-backtracks, every other option plan's default), every sortie file written to a temporary
+backtracks, size.max_points raised to PLAN_MAX_POINTS, as the default refuses the huge scene,
+every other option plan's default), every sortie file written to a temporary
 directory: seconds (reading the file to the last sortie written), peak RSS, sorties, items, and
 best / (n - 1) l of the flown global walk. Goals: huge < 60 s and < 2 GB, large < 15 s.
 Each case runs every registered planner (planning.routes.PLANNERS, at its default parameters) and
@@ -69,6 +70,7 @@ GOALS = {
 MEMORY_GOAL_MB = {"large": 1536.0, "huge": 2048.0}
 PLAN_GOAL_S = {"large": 15.0, "huge": 60.0}  # plan_mission + write, the whole library path
 PLAN_MEMORY_GOAL_MB = 2048.0
+PLAN_MAX_POINTS = 1e7  # size.max_points of the plan rows (plan's default refuses the huge one)
 BEST_GOAL = 0.05  # huge: best's true length at most 5 % above (n - 1) l
 SIZES_KM = {"large": 4.0, "huge": 10.0}
 
@@ -121,16 +123,20 @@ def run_plan(case: str) -> dict:
 
     from geo.errors import InputError
     from mission.plan import MissionOptions, plan_mission
+    from planning.estimate import SizeLimits
     from planning.pipeline import PlanOptions
 
     cell = 10.0
     planning = PlanOptions(cell_size=cell, planner="best", backtrack="shortest", coverage="cells")
+    # plan's default size.max_points (2e6) refuses the huge scene (3.9e6 broadcasts) before any
+    # work; the row lifts it to measure the whole path, and says so (`max_points`).
+    size = SizeLimits(max_points=PLAN_MAX_POINTS)
     with tempfile.TemporaryDirectory() as d:
         scene = write_scene(large_workspace(0, SIZES_KM[case]), Path(d) / f"{case}.geojson")
         (Path(d) / "out").mkdir()
         t = time.perf_counter()
         try:
-            result = plan_mission(scene, MissionOptions(planning=planning))
+            result = plan_mission(scene, MissionOptions(planning=planning, size=size))
         except InputError as exc:  # plan's size limits: the row says so
             return {"case": case, "refused": str(exc), "seconds": time.perf_counter() - t}
         report = result.write(Path(d) / "out" / case)
@@ -139,6 +145,7 @@ def run_plan(case: str) -> dict:
     graph = result.result.graph
     return {
         "case": case,
+        "max_points": PLAN_MAX_POINTS,
         "seconds": seconds,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
         "sorties": len(result.sorties),
@@ -167,7 +174,8 @@ def plan_rows() -> None:
             f"{r['seconds'] / PLAN_GOAL_S[case]:.2f}), peak RSS {r['peak_rss_mb']:.0f} MB (ratio "
             f"{r['peak_rss_mb'] / PLAN_MEMORY_GOAL_MB:.2f} of {PLAN_MEMORY_GOAL_MB:g}), "
             f"{r['sorties']} sorties ({r['written']} files), {r['items']} items, "
-            f"{r['vertices']} empty cells, best {r['best_over_lower']:.4f} x (n-1) l"
+            f"{r['vertices']} empty cells, best {r['best_over_lower']:.4f} x (n-1) l "
+            f"(size.max_points {r['max_points']:g})"
         )
         print(f"    stages (s): {stages}")
 

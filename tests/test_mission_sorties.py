@@ -208,3 +208,33 @@ def test_split_works_however_many_cells_lie_on_the_way_home() -> None:
         assert len(s.mission.items) + 1 <= limits.max_items  # ArduPilot stores home as item 0
     reached = np.vstack([s.path for s in split])
     assert reached[:, 0].max() > 290  # the far end is flown
+
+
+@pytest.mark.parametrize("mode", ["distance", "points"])
+def test_sorties_drafted_in_batches_are_the_same(scene, monkeypatch, mode) -> None:
+    """Drafting a few sorties at a time (memory) changes nothing: items, paths, beacons, and the
+    virtual beacons' numbers carried from one batch to the next."""
+    import mission.build.sorties as built
+
+    ws, result = scene
+    # "script" carries each virtual beacon's number (p2): it must run on across batches
+    beacon = BeaconSettings(mode=mode, every=10.0, command="script")
+    ctx = SortieContext(
+        result.trajectory,
+        ws,
+        result.graph,
+        FRAME,
+        HOME,
+        FlightSettings(),
+        beacon,
+        Limits(max_items=60),
+        "ardupilot",
+        False,
+    )
+    whole = build_sorties(ctx)
+    monkeypatch.setattr(built, "_DRAFT_BATCH", 2)
+    batched = build_sorties(ctx)
+    assert len(whole) > 4  # several batches of 2
+    for a, b in zip(whole, batched, strict=True):
+        assert a.mission == b.mission
+        assert np.array_equal(a.path, b.path) and np.array_equal(a.beacons, b.beacons)

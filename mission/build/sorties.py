@@ -337,6 +337,11 @@ class _Draft:
     beacons: np.ndarray  # points mode: the virtual beacons fired
 
 
+# Sorties drafted at once: the trigger walk's lockstep pays off from a few dozen polylines, and
+# 256 sorties are a quarter of the 4 km plan (949), a twenty-third of the 10^6-cell one (5,998).
+_DRAFT_BATCH = 256
+
+
 @dataclass(frozen=True)
 class _Builder:
     """What every sortie of one plan shares, and how slices of the route become sorties."""
@@ -368,11 +373,20 @@ class _Builder:
         return self.sorties([sl], fired_before)[0]
 
     def sorties(self, slices: list[Slice], fired_before: int) -> list[Sortie]:
-        """The sorties of consecutive slices, the first after `fired_before` virtual beacons."""
-        drafts = []
-        for sl in slices:
-            drafts.append(self._draft(sl, fired_before))
-            fired_before += len(drafts[-1].beacons)
+        """The sorties of consecutive slices, the first after `fired_before` virtual beacons:
+        _DRAFT_BATCH at a time, as the drafts and their trigger walk hold several arrays per
+        route point (3.3 GB at 10^6 cells when all 5,998 sorties were drafted at once)."""
+        out: list[Sortie] = []
+        for k in range(0, len(slices), _DRAFT_BATCH):
+            drafts = []
+            for sl in slices[k : k + _DRAFT_BATCH]:
+                drafts.append(self._draft(sl, fired_before))
+                fired_before += len(drafts[-1].beacons)
+            out += self._finish_all(drafts)
+        return out
+
+    def _finish_all(self, drafts: list[_Draft]) -> list[Sortie]:
+        """The sorties of drafts, their distance-mode broadcasts placed in one lockstep walk."""
         beacons = [d.beacons for d in drafts]
         if self.ctx.beacon.mode == "distance":
             # As flown from takeoff over home; the end item (RTL, land, loiter) is not flown through.
