@@ -46,15 +46,21 @@ def boundary_leg_ends(geometry: shapely.Geometry) -> np.ndarray:
     return leg_ends(*shapely.get_coordinates(parts, return_index=True))[0]
 
 
+def _path_legs(paths: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Of polylines: the (n, 2, 2) ends of their legs in order, the polyline of each leg, and the
+    (k, 2) points of the one-point polylines."""
+    pts = [np.asarray(p, dtype=float).reshape(-1, 2) for p in paths]
+    sizes = np.array([len(p) for p in pts], dtype=np.int64)
+    joined = np.concatenate([np.empty((0, 2)), *pts])
+    ends, line = leg_ends(joined, np.repeat(np.arange(len(pts)), sizes))
+    return ends, line, joined[(np.cumsum(sizes) - sizes)[sizes == 1]]
+
+
 def legs_of(paths: Sequence[np.ndarray]) -> np.ndarray:
     """The straight legs of polylines as shapely segments, in one shapely call (a call per path
     costs more than its legs at a thousand sorties): zero-length legs as they are, a one-point
     path as its point, the legs of each path in order and the one-point paths last."""
-    pts = [np.asarray(p, dtype=float).reshape(-1, 2) for p in paths]
-    sizes = np.array([len(p) for p in pts], dtype=np.int64)
-    joined = np.concatenate([np.empty((0, 2)), *pts])
-    ends, _ = leg_ends(joined, np.repeat(np.arange(len(pts)), sizes))
-    alone = joined[(np.cumsum(sizes) - sizes)[sizes == 1]]
+    ends, _, alone = _path_legs(paths)
     return np.concatenate([shapely.linestrings(ends), shapely.points(alone)])
 
 
@@ -140,10 +146,7 @@ def _near_clearances(pts: list[np.ndarray], ws: Workspace) -> tuple[float, float
     or None where those cannot decide: a leg farther from the boundary's boxes cannot cross it,
     so it lies inside if its start does, and a least distance up to _REPORT_NEAR_M is one of
     theirs. Why: at a thousand sorties, a segment geometry per leg is most of the report."""
-    sizes = np.array([len(p) for p in pts], dtype=np.int64)
-    joined = np.concatenate(pts)
-    ends, line = leg_ends(joined, np.repeat(np.arange(len(pts)), sizes))
-    alone = joined[(np.cumsum(sizes) - sizes)[sizes == 1]]
+    ends, line, alone = _path_legs(pts)
     lo, hi = _boxes(ends)
     near = _boxes_near(lo, hi, *_boxes(boundary_leg_ends(ws.area)), _REPORT_NEAR_M)
     # A run of far legs of one path is joined and crosses no boundary: its first start decides.

@@ -31,8 +31,14 @@ def scene():
     return ws, result
 
 
-def sorties(scene, limits: Limits, flight: FlightSettings | None = None, fence: bool = True):
-    """build_sorties on the synthetic scene, beacon every 10 m, ArduPilot."""
+def sorties(
+    scene,
+    limits: Limits,
+    flight: FlightSettings | None = None,
+    fence: bool = True,
+    beacon: BeaconSettings | None = None,
+):
+    """build_sorties on the synthetic scene, beacon every 10 m unless given, ArduPilot."""
     ws, result = scene
     return build_sorties(
         SortieContext(
@@ -42,7 +48,7 @@ def sorties(scene, limits: Limits, flight: FlightSettings | None = None, fence: 
             FRAME,
             HOME,
             flight or FlightSettings(),
-            BeaconSettings(every=10.0),
+            beacon or BeaconSettings(every=10.0),
             limits,
             "ardupilot",
             fence,
@@ -216,24 +222,11 @@ def test_sorties_drafted_in_batches_are_the_same(scene, monkeypatch, mode) -> No
     virtual beacons' numbers carried from one batch to the next."""
     import mission.build.sorties as built
 
-    ws, result = scene
     # "script" carries each virtual beacon's number (p2): it must run on across batches
     beacon = BeaconSettings(mode=mode, every=10.0, command="script")
-    ctx = SortieContext(
-        result.trajectory,
-        ws,
-        result.graph,
-        FRAME,
-        HOME,
-        FlightSettings(),
-        beacon,
-        Limits(max_items=60),
-        "ardupilot",
-        False,
-    )
-    whole = build_sorties(ctx)
+    whole = sorties(scene, Limits(max_items=60), fence=False, beacon=beacon)
     monkeypatch.setattr(built, "_DRAFT_BATCH", 2)
-    batched = build_sorties(ctx)
+    batched = sorties(scene, Limits(max_items=60), fence=False, beacon=beacon)
     assert len(whole) > 4  # several batches of 2
     for a, b in zip(whole, batched, strict=True):
         assert a.mission == b.mission
