@@ -434,10 +434,8 @@ class Paths:
     @classmethod
     def of(cls, paths: list[np.ndarray], reach: float) -> Paths:
         xy = np.concatenate(paths)
-        legs = np.array([len(p) - 1 for p in paths])
-        which, start = _runs(legs, _PIECE_LEGS)
-        first = np.cumsum(legs + 1) - legs - 1
-        end = np.minimum(start + _PIECE_LEGS, first[which] + legs[which])
+        which, start, last = _runs(np.array([len(p) - 1 for p in paths]), _PIECE_LEGS)
+        end = np.minimum(start + _PIECE_LEGS, last[which])
         coords, run = _run_vertices(xy, start, end)
         lines = shapely.linestrings(coords, indices=run)
         return cls(Owned.of(lines, which, reach), shapely.bounds(lines))
@@ -482,14 +480,15 @@ def _centres(polys: np.ndarray) -> np.ndarray:
     return np.stack([x0 + x1, y0 + y1], axis=1) / 2
 
 
-def _runs(legs: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
+def _runs(legs: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Runs of `size` consecutive legs of polylines with `legs` legs each, their vertices in one
-    array (one polyline after another): the polyline of each run and its first vertex."""
+    array (one polyline after another): the polyline of each run, its first vertex, and each
+    polyline's last vertex."""
     first = np.cumsum(legs + 1) - legs - 1
     runs = -(-legs // size)
     which = np.repeat(np.arange(len(legs)), runs)
     start = first[which] + size * (np.arange(runs.sum()) - np.repeat(np.cumsum(runs) - runs, runs))
-    return which, start
+    return which, start, first + legs
 
 
 def _run_vertices(
@@ -583,12 +582,10 @@ def _outlines_of(paths: list[np.ndarray], distance: float, room: BaseGeometry) -
     beyond that, lies in `room`. Every path's runs at once: one call a size, not one a path."""
     shapely.prepare(room)
     xy = np.concatenate(paths)
-    legs_of = np.array([len(p) - 1 for p in paths])
-    first = np.cumsum(legs_of + 1) - legs_of - 1
-    which, start = _runs(legs_of, _RUN_LEGS)
+    which, start, last = _runs(np.array([len(p) - 1 for p in paths]), _RUN_LEGS)
     size, pieces, owner = _RUN_LEGS, [], []
     while len(start):
-        end = np.minimum(start + size, first[which] + legs_of[which])
+        end = np.minimum(start + size, last[which])
         coords, run = _run_vertices(xy, start, end)
         hull = shapely.convex_hull(shapely.linestrings(coords, indices=run))
         grown = shapely.buffer(
