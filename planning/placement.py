@@ -25,6 +25,7 @@ from geo.errors import InputError
 from planning.freepaths import FreePaths, free_paths
 from planning.graph import ConnectivityGraph
 from planning.localize import LocalizeSettings, area_sample, estimate
+from planning.tsp import tour as search
 from planning.workspace import Workspace
 
 # Candidate lattice spacing as a fraction of the horizontal radius rho: finer lets the greedy
@@ -221,8 +222,6 @@ def tour(
     """The closed tour home -> every point -> home, shortest by fast-tsp on the obstacle-free
     distances: the points in flying order, the polyline from the first to the last, and which
     of its vertices are points. Points C_free does not connect to home are refused."""
-    import fast_tsp
-
     paths = free_paths(ws.free)
     here = np.asarray(home, dtype=float)
     if not shapely.covers(ws.free, shapely.points(here)):  # the transits fly the way in
@@ -234,7 +233,7 @@ def tour(
         raise InputError(f"{ws.source}: {far} chosen beacon points cannot be reached from home")
     scale = _TSP_UNITS / max(float(dist.max()), 1.0)
     matrix = np.rint(dist * scale).astype(np.uint16)
-    order = fast_tsp.find_tour(matrix, seconds) if len(cities) > 3 else list(range(len(cities)))
+    order = search(matrix, seconds, converge=False) if len(cities) > 3 else list(range(len(cities)))
     k = order.index(0)
     order = np.array(order[k + 1 :] + order[:k], dtype=np.int64)  # after home, before home
     n = len(paths.nodes)

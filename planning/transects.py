@@ -39,6 +39,7 @@ from planning.graph import ConnectivityGraph
 from planning.patterns.lanes import offsets
 from planning.trajectory import Trajectory
 from planning.transits import default_home, entry, segments_between
+from planning.tsp import tour as search
 from planning.workspace import Workspace
 
 # Lanes end this far inside C_free. Why: a multicopter passes a waypoint on an arc that starts one
@@ -136,8 +137,6 @@ class _Distances:
 def _tour(dist: np.ndarray, pairs: int, seconds: float) -> np.ndarray:
     """A closed tour over the cities (2 per segment, then home) that flies each segment whole:
     the two ends of a segment cost 0, every other pair a constant more than its distance."""
-    import fast_tsp  # here, not at import: start-up (bench/startup.py)
-
     n = len(dist)
     scale = (_UNITS / 3) / max(float(dist.max()), 1.0)
     cities = np.rint(dist * scale) + _UNITS // 3
@@ -145,9 +144,7 @@ def _tour(dist: np.ndarray, pairs: int, seconds: float) -> np.ndarray:
     cities[2 * ends, 2 * ends + 1] = cities[2 * ends + 1, 2 * ends] = 0
     np.fill_diagonal(cities, 0)
     cities = np.minimum(cities, _UNITS).astype(np.int64)
-    tour = np.asarray(
-        fast_tsp.find_tour(cities, seconds, stop_when_converged=True) if n > 3 else np.arange(n)
-    )
+    tour = np.asarray(search(cities, seconds) if n > 3 else np.arange(n))
     at = int(np.flatnonzero(tour == n - 1)[0])
     order = np.roll(tour, -at)[1:]  # home first, then dropped
     if np.any(order[0::2] // 2 != order[1::2] // 2):

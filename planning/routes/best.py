@@ -65,6 +65,8 @@ def closure_walk(
     import fast_tsp  # here, not at import: start-up (bench/startup.py)
     from scipy.sparse import csgraph
 
+    from planning.tsp import tour as search
+
     n, l = graph.n, graph.grid.cell_size
     seconds = max(0.05, seconds * min(1.0, n / CLOSURE_MAX))
     dist, pred = csgraph.shortest_path(
@@ -88,15 +90,14 @@ def closure_walk(
         if n + 1 <= EXACT_MAX + 1:
             tour = fast_tsp.solve_tsp_exact(cities.astype(np.int64).tolist())
         else:
-            tour = fast_tsp.find_tour(cities, seconds, stop_when_converged=True)
+            tour = search(cities, seconds)
         k = tour.index(n)
         order = np.array(tour[k + 1 :] + tour[:k], dtype=np.int64)
         return join(graph, _from(order, start, dist) if start is not None else order, path)
 
     walk = solve()
     if len(walk) > n and n + 1 > EXACT_MAX + 1:
-        # A backtrack may be the time budget's, not the graph's: fast-tsp's search is bounded by
-        # wall-clock time, so on a busy machine it stops early. One more search, the shorter kept.
+        # A backtrack may be the budget's, not the graph's: one more search, the shorter kept.
         walk = min(walk, solve(), key=lambda w: walk_length(graph, w))
     return walk
 
