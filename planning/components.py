@@ -54,19 +54,23 @@ def subgraph(graph: ConnectivityGraph, vertices: np.ndarray) -> ConnectivityGrap
 
 
 def select(
-    graph: ConnectivityGraph, paths: FreePaths, entry: np.ndarray, min_pocket: float
+    graph: ConnectivityGraph, paths: FreePaths, entry: int, min_pocket: float
 ) -> tuple[list[np.ndarray], list[Pocket]]:
     """The vertices of each component worth planning, and the pockets.
 
-    A component is reachable if C_free has a path from `entry` (a point of an empty cell of G,
-    where the beacon enters the area) to the centre of its lowest-id cell.
+    A component is reachable if C_free has a path from the centre of vertex `entry` (where the
+    beacon enters the area) to the centre of its lowest-id cell; entry's own component is, by
+    its cells (each inside C_free), without a search.
     """
     count, labels = graph.components()
     order = np.argsort(labels, kind="stable")
     members = np.split(order, np.cumsum(np.bincount(labels, minlength=count))[:-1])
     centres = graph.centres()
-    reps = np.array([centres[m[0]] for m in members]).reshape(-1, 2)
-    reached = [p is not None for p in paths.paths(entry, reps)]
+    reached = np.arange(count) == labels[entry]
+    others = np.flatnonzero(~reached)
+    if len(others):
+        reps = centres[[members[k][0] for k in others]]
+        reached[others] = [p is not None for p in paths.paths(centres[entry], reps)]
     cell_area = graph.grid.cell_size**2
     keep, pockets = [], []
     for m, ok in zip(members, reached):

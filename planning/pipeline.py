@@ -226,7 +226,7 @@ def _plan_components(
     else:
         paths = free_paths(ws.free)
         v = entry(ws, graph, home)[0]
-        keep, pockets = select(graph, paths, graph.centres()[v], options.min_pocket)
+        keep, pockets = select(graph, paths, v, options.min_pocket)
     if not keep:
         raise InputError(
             f"{source}: at {options.cell_size:g} m cells no component of empty cells of at least "

@@ -240,8 +240,9 @@ def plan_transects(
     section and the pockets."""
     t0 = time.perf_counter()
     home = np.asarray(ws.home or default_home(ws), dtype=float)
-    start = graph.centres()[entry(ws, graph, home)[0]]
-    keep, pockets = select(graph, free_paths(ws.free), start, 0.0)
+    v = entry(ws, graph, home)[0]
+    start = graph.centres()[v]
+    keep, pockets = select(graph, free_paths(ws.free), v, 0.0)
     planned = subgraph(graph, np.sort(np.concatenate(keep)))
     space = _part_of(ws, start)
     try:

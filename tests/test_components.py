@@ -202,3 +202,35 @@ def test_default_home_is_stable_and_inside_the_area(tmp_path: Path, capsys) -> N
     assert ws.free.covers(shapely.Point(x, y))
     assert ws.area.boundary.distance(shapely.Point(x, y)) == pytest.approx(HOME_INSET_M, abs=1e-6)
     assert float(np.hypot(x - edge[0], y - edge[1])) == pytest.approx(HOME_INSET_M, abs=1e-6)
+
+
+def test_select_searches_only_for_the_components_entry_is_not_in(monkeypatch) -> None:
+    """Entry's own component is reached through its cells; the room across the corridor and the
+    walled-in courtyard are each searched for (and the courtyard found closed)."""
+    from planning.cells import decompose
+    from planning.components import select
+    from planning.graph import build_graph
+
+    walls = np.array(
+        [
+            box(130, 30, 170, 40),
+            box(130, 60, 170, 70),
+            box(130, 40, 140, 60),
+            box(160, 40, 170, 60),
+        ],
+        dtype=object,
+    )
+    area = shapely.union_all([ROOMS, box(100, 0, 200, 100)])
+    ws = Workspace(area, walls, source="rooms")
+    graph = build_graph(decompose(ws, 10.0))
+    paths = FreePaths(ws.free)
+    asked: list[np.ndarray] = []
+    real = paths.paths
+    monkeypatch.setattr(paths, "paths", lambda a, t: asked.append(t) or real(a, t))
+    entry = int(graph.vertex_of(graph.grid.cell_of(np.array([[5.0, 5.0]])))[0])
+    keep, pockets = select(graph, paths, entry, 0.0)
+    count, labels = graph.components()
+    assert count == 3 and len(asked) == 1 and len(asked[0]) == 2  # not entry's own component
+    assert len(keep) == 2 and labels[entry] in {int(labels[k[0]]) for k in keep}
+    assert [p.reason for p in pockets] == ["unreachable"]
+    assert box(140, 40, 160, 60).contains(shapely.Point(pockets[0].centroid))
