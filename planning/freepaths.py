@@ -85,8 +85,12 @@ class FreePaths:
         path not in straight sight: a plan whose ways are all straight never needs it."""
         return self._edges_among(np.arange(len(self.nodes)))
 
-    def _edges_among(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The visibility graph of the nodes `ids` (indices into `ids`, both directions)."""
+    def _edges_among(
+        self, ids: np.ndarray, via: tuple[np.ndarray, np.ndarray] | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The visibility graph of the nodes `ids` (indices into `ids`, both directions). With
+        `via` = (|a - node|, |node - t|) per node and a length bound L, only the edges p-q that
+        a path a .. t of length at most L can use: |a-p| + |p-q| + |q-t| <= L one way round."""
         nodes, prev, nxt = self.nodes[ids], self._prev[ids], self._next[ids]
         n = len(ids)
         rows, cols = [], []
@@ -94,6 +98,11 @@ class FreePaths:
         for start in range(0, n, block):
             i, j = np.nonzero(np.triu(np.ones((min(block, n - start), n), bool), start + 1))
             i = i + start
+            if via is not None:
+                (to_a, to_t), bound = via
+                detour = np.minimum(to_a[i] + to_t[j], to_a[j] + to_t[i])
+                near = detour + np.hypot(*(nodes[i] - nodes[j]).T) <= bound
+                i, j = i[near], j[near]
             tangent = np.ones(len(i), bool)
             for k, other in ((i, j), (j, i)):
                 dk = nodes[other] - nodes[k]
@@ -191,21 +200,27 @@ class FreePaths:
 
     def _windowed(self, given_a: np.ndarray, a: np.ndarray, t: np.ndarray) -> np.ndarray | None:
         """The shortest path a .. t searched among the nodes of the ellipse {p: |a-p| + |p-t| <=
-        L}, certified: a path that bends at a node outside is longer than L (segments between
-        nodes inside stay inside: the ellipse is convex), so a path found no longer than L is
-        the shortest of all; else L grows until it holds or the ellipse holds every node."""
-        far = np.hypot(*(self.nodes - a).T) + np.hypot(*(self.nodes - t).T)
+        L} and the edges p-q with |a-p| + |p-q| + |q-t| <= L, certified: a path that bends at a
+        node or flies an edge left out is longer than L, so a path found no longer than L is the
+        shortest of all. Else L becomes the found path's length (whose edges are then all in:
+        the next search certifies), or doubles while none is found, until nothing is left out."""
+        to_a, to_t = np.hypot(*(self.nodes - a).T), np.hypot(*(self.nodes - t).T)
+        far = to_a + to_t
+        # no pair is left out above this: every node and every edge between them is open
+        everything = float(to_a.max() + to_t.max() + np.hypot(*np.ptp(self.nodes, axis=0)))
         bound = float(np.hypot(*(t - a))) * (1.0 + _WINDOW_SLACK)
         while True:
             ids = np.flatnonzero(far <= bound)
             nodes = self.nodes[ids]
-            way = self._via_nodes(
-                given_a, t, self._tree_over(a, nodes, self._edges_among(ids)), nodes
-            )
+            edges = self._edges_among(ids, ((to_a[ids], to_t[ids]), bound))
+            way = self._via_nodes(given_a, t, self._tree_over(a, nodes, edges), nodes)
             flown = length(np.vstack([a, way[1:]])) if way is not None else 0.0  # from a itself
-            if len(ids) == len(self.nodes) or (way is not None and flown <= bound):
+            if way is not None and flown <= bound:
                 return way
-            bound = max(2.0 * bound, flown)
+            if way is None and bound >= everything:
+                return None
+            # a path found: its own length admits all its edges, so the next window certifies
+            bound = flown if way is not None else 2.0 * bound
 
     def _snap(self, pts: np.ndarray) -> np.ndarray:
         """Points just outside the space moved onto it (within _SNAP_M); the rest as they are."""
