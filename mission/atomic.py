@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -15,6 +15,10 @@ from geo.errors import InputError
 # Threads that fsync a set's files: concurrent syncs share the file system's journal commits,
 # where one sync after another waits for a commit each (a thousand sorties, a thousand commits).
 SYNC_THREADS = 8
+
+# A file's contents, or what makes them when the file is written: a set of big files (the
+# sorties of a 10^6-cell plan: 400 MB of text) is then never in memory all at once.
+Data = str | bytes | Callable[[], str | bytes]
 
 
 def _directory(path: Path) -> Path:
@@ -28,8 +32,10 @@ def _cannot(path: Path, exc: OSError) -> InputError:
     return InputError(f"{path}: cannot write: {exc.strerror or exc}")
 
 
-def _write(path: Path, data: str | bytes) -> None:
+def _write(path: Path, data: Data) -> None:
     """The file's bytes, not yet synced (_sync_all syncs the set)."""
+    if callable(data):
+        data = data()
     with open(path, "wb") as fh:
         fh.write(data.encode("utf-8") if isinstance(data, str) else data)
     os.chmod(path, 0o644)
@@ -63,10 +69,11 @@ def atomic_write(path: str | Path, data: str | bytes) -> None:
     replace_set([(Path(path), data)])
 
 
-def replace_set(files: Sequence[tuple[Path, str | bytes]], remove: Sequence[Path] = ()) -> None:
+def replace_set(files: Sequence[tuple[Path, Data]], remove: Sequence[Path] = ()) -> None:
     """Put every file of `files` in place and delete `remove`, as one change: all or nothing.
 
-    The new files are written whole into a hidden directory beside the first one (the same
+    Each file's data is made (if callable) just before it is written. The new files are
+    written whole into a hidden directory beside the first one (the same
     file system, so a full disk or an error fails there, before anything visible changes);
     the files they replace and those in `remove` are moved aside, the new ones renamed in, and
     only then the old ones deleted. On any failure the old set is put back. Everything must lie

@@ -16,6 +16,7 @@ import math
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -229,7 +230,8 @@ class MissionPlan:
                 ]
                 files.append((paths[0], dumps_picture(self.frame, picture(self), props)))
             else:
-                files += [(p, dumps[fmt](s.mission)) for p, s in zip(paths, self.sorties)]
+                # each text made as its file is written: never every sortie's text at once
+                files += [(p, partial(dumps[fmt], s.mission)) for p, s in zip(paths, self.sorties)]
         removed = stale_files(base, outputs)
         write_all(files, removed)
         per_sortie = [

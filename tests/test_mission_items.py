@@ -239,26 +239,26 @@ def test_simplify_keeps_what_a_point_by_point_greedy_merge_keeps() -> None:
         assert np.array_equal(_greedy_keep(pts, pinned, tolerance), keep)
 
 
-def test_items_built_many_at_once_are_the_items_the_constructor_makes() -> None:
+def test_an_item_table_gives_the_items_the_constructor_makes() -> None:
     import copy
-    import dataclasses
-    import gc
     import pickle
 
-    from mission.model import MissionItem
+    from mission.model import ItemTable, MissionItem
 
     params = [(1.0, 0.0, 0.0, math.nan, 51.5, -0.1, 30.0), (-0.0, 0.0, 0.0, 0.0, 1e-9, 2.0, 5.0)]
-    many = MissionItem.many(16, FRAME_GLOBAL_RELATIVE_ALT, iter(params))
-    assert gc.isenabled()
-    for item, p in zip(many, params, strict=True):
-        made = MissionItem(16, FRAME_GLOBAL_RELATIVE_ALT, p)
-        assert repr(item) == repr(made) and item.autocontinue is True
-        assert hash(item) == hash(made) and item.lat == p[4] and item.alt == p[6]
-        back = pickle.loads(pickle.dumps(item))
-        assert repr(back) == repr(item) and copy.copy(item) is not item
-        assert dataclasses.replace(item, frame=2).frame == 2
-        assert dataclasses.asdict(item)["params"][5] == p[5]
-    assert many[1] == MissionItem(16, FRAME_GLOBAL_RELATIVE_ALT, params[1])
-    with pytest.raises(dataclasses.FrozenInstanceError):
-        many[0].frame = 2  # type: ignore[misc]
-    assert not hasattr(many[0], "__dict__")
+    made = (
+        MissionItem(16, FRAME_GLOBAL_RELATIVE_ALT, params[0]),
+        MissionItem(178, 2, params[1], autocontinue=False),
+    )
+    table = ItemTable.of(made)
+    assert len(table) == 2 and [repr(it) for it in table] == [repr(it) for it in made]
+    assert table[1] == made[1] and table[-1] == made[1] and table[0].lat == 51.5
+    assert table == made and made == table  # as a tuple of the same items, NaN yaw included
+    assert table != made[::-1] and table != made[:1] and table[:1] == made[:1]
+    assert pickle.loads(pickle.dumps(table)) == table and copy.copy(table) == table
+    assert hash(table) == hash(ItemTable.of(made))
+    with pytest.raises(AttributeError):
+        table.command = table.frame  # type: ignore[misc]
+    with pytest.raises(ValueError):
+        table.params[0, 4] = 0.0  # the columns are read-only
+    assert isinstance(table[0].params[4], float) and isinstance(table[0].command, int)

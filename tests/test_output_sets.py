@@ -116,3 +116,32 @@ def test_a_failed_sync_leaves_nothing(tmp_path, monkeypatch) -> None:
     with pytest.raises(InputError, match="out_0.plan: cannot write: Input/output error"):
         mission.atomic.replace_set(files)
     assert _snapshot(tmp_path) == {}
+
+
+def test_texts_are_made_one_at_a_time_and_a_failing_one_leaves_the_old_set(tmp_path) -> None:
+    """A file's data may be a callable: each is made just before its file is written (a set of
+    big sorties is never all in memory); one that raises leaves the old files as they were."""
+    made: list[int] = []
+    on_disk: list[int] = []
+
+    def text(k: int):
+        def make() -> str:
+            on_disk.append(sum(1 for p in tmp_path.rglob("*") if p.is_file()))
+            made.append(k)
+            return f"sortie {k}\n"
+
+        return make
+
+    paths = [tmp_path / f"out_{k}.plan" for k in range(4)]
+    mission.atomic.replace_set([(p, text(k)) for k, p in enumerate(paths)])
+    assert made == [0, 1, 2, 3] and on_disk == [0, 1, 2, 3]  # made as the one before is on disk
+    assert [p.read_text() for p in paths] == [f"sortie {k}\n" for k in range(4)]
+
+    def broken() -> str:
+        raise InputError("out_2.plan: a value is infinite; cannot write a .plan")
+
+    new = [(p, f"new {k}\n") for k, p in enumerate(paths)]
+    new[2] = (paths[2], broken)
+    with pytest.raises(InputError, match="infinite"):
+        mission.atomic.replace_set(new)
+    assert _snapshot(tmp_path) == {p.name: f"sortie {k}\n".encode() for k, p in enumerate(paths)}

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from itertools import repeat
 
 import numpy as np
 import shapely
@@ -23,7 +22,7 @@ from geo.frame import LocalFrame
 from mission.build.beacon import BeaconSettings
 from mission.commands import FRAME_GLOBAL_RELATIVE_ALT, FRAME_MISSION
 from mission.firmware import FIRMWARES, Firmware
-from mission.model import MissionItem
+from mission.model import ItemTable, MissionItem
 from planning.trajectory import Trajectory, true_runs
 
 END_ACTIONS = ("rtl", "land", "loiter", "none")
@@ -246,16 +245,8 @@ def _nav(
     command: int, lat: float, lon: float, alt: float, fw: Firmware, p1: float = 0.0
 ) -> MissionItem:
     """A NAV item at a position, altitude above home, yaw left to the autopilot where it can be."""
-    return _navs(command, [float(lat)], [float(lon)], alt, fw, [float(p1)])[0]
-
-
-def _navs(
-    command: int, lat: list[float], lon: list[float], alt: float, fw: Firmware, p1: list[float]
-) -> list[MissionItem]:
-    """_nav at each position (Python floats, as numpy's tolist gives them), with its own p1."""
-    yaw, alt, zero = fw.yaw(command), float(alt), repeat(0.0)
-    params = zip(p1, zero, zero, repeat(yaw), lat, lon, repeat(alt))
-    return MissionItem.many(command, FRAME_GLOBAL_RELATIVE_ALT, params)
+    params = (float(p1), 0.0, 0.0, fw.yaw(command), float(lat), float(lon), float(alt))
+    return MissionItem(command, FRAME_GLOBAL_RELATIVE_ALT, params)
 
 
 def end_items(
@@ -285,16 +276,17 @@ def mission_items(
     flight: FlightSettings,
     end: str,
     firmware: str = "ardupilot",
-) -> tuple[MissionItem, ...]:
+) -> ItemTable:
     """Takeoff over home, set the cruise speed, fly the stops, end. Lat/lon through `frame`;
-    the yaw of each NAV item as `firmware` takes it (mission.firmware.Firmware.yaw)."""
+    the yaw of each NAV item as `firmware` takes it (mission.firmware.Firmware.yaw). Columns
+    built whole: the waypoints (nearly every item) are never objects."""
     fw = FIRMWARES[firmware]
     xy = np.vstack(
         [np.asarray(home_xy, dtype=float), np.asarray(stops.xy, dtype=float).reshape(-1, 2)]
     )
     lon, lat = frame.to_wgs84(xy[:, 0], xy[:, 1])
-    lat, lon, alt = lat.tolist(), lon.tolist(), flight.altitude
-    items = [
+    alt = flight.altitude
+    head = (
         _nav(cmd.NAV_TAKEOFF, lat[0], lon[0], alt, fw),
         # p1 1 = ground speed, p3 -1 = throttle unchanged
         MissionItem(
@@ -302,15 +294,31 @@ def mission_items(
             FRAME_MISSION,
             (1.0, float(flight.speed), -1.0, 0.0, 0.0, 0.0, 0.0),
         ),
-    ]
-    waypoints = _navs(
-        cmd.NAV_WAYPOINT, lat[1:], lon[1:], alt, fw, np.asarray(stops.hold, dtype=float).tolist()
     )
-    done = 0
-    for k in sorted(stops.then):
-        items += waypoints[done : k + 1]
-        items += stops.then[k]
-        done = k + 1
-    items += waypoints[done:]
-    items.extend(end_items(end, lat[-1], lon[-1], alt, fw))
-    return tuple(items)
+    after = sorted(stops.then)  # the DO items follow their waypoint, in waypoint order
+    extra = [it for k in after for it in stops.then[k]]
+    anchor = np.repeat(np.array(after, dtype=np.int64), [len(stops.then[k]) for k in after])
+    last = end_items(end, lat[-1], lon[-1], alt, fw)
+    fixed = ItemTable.of([*head, *extra, *last])
+    n = len(lat) - 1
+    total = n + len(fixed)
+    wp = np.empty((n, 7))
+    wp[:, 0] = np.asarray(stops.hold, dtype=float)
+    wp[:, 1:3] = 0.0
+    wp[:, 3] = fw.yaw(cmd.NAV_WAYPOINT)
+    wp[:, 4], wp[:, 5], wp[:, 6] = lat[1:], lon[1:], float(alt)
+    # Where each row lands: waypoint j after the head and the DO items of waypoints before j;
+    # DO item i (of waypoint anchor[i]) after its waypoint and the DO items before it.
+    at_wp = 2 + np.arange(n) + np.searchsorted(anchor, np.arange(n), side="left")
+    at_fixed = np.r_[0, 1, 2 + anchor + 1 + np.arange(len(anchor)), total - len(last) : total]
+    columns = []
+    for wp_column, fixed_column in (
+        (np.full(n, cmd.NAV_WAYPOINT), fixed.command),
+        (np.full(n, FRAME_GLOBAL_RELATIVE_ALT), fixed.frame),
+        (wp, fixed.params),
+        (np.ones(n, dtype=bool), fixed.autocontinue),
+    ):
+        out = np.empty((total, *wp_column.shape[1:]), dtype=wp_column.dtype)
+        out[at_wp], out[at_fixed] = wp_column, fixed_column
+        columns.append(out)
+    return ItemTable(*columns)

@@ -15,7 +15,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 from geo.errors import InputError
-from mission.atomic import check_writable, replace_set
+from mission.atomic import Data, check_writable, replace_set
 
 FORMATS = {"plan": ".plan", "waypoints": ".waypoints", "geojson": ".mission.geojson"}
 # The other kinds of file a format writes, with their extensions; and the kinds of one file a plan.
@@ -64,7 +64,7 @@ def stale_files(base: Path, outputs: dict[str, list[Path]]) -> list[Path]:
     return sorted(stale)
 
 
-def write_all(files: Sequence[tuple[Path, str]], remove: Sequence[Path] = ()) -> None:
+def write_all(files: Sequence[tuple[Path, Data]], remove: Sequence[Path] = ()) -> None:
     """Check every name before writing one, then replace the set in one change: afterwards the
     directory holds all the new files and none of `remove`, or (on any failure) the old set."""
     for path, _text in files:

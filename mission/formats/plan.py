@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from itertools import chain
 from operator import attrgetter
 from typing import Any
@@ -21,7 +22,7 @@ from mission import commands as cmd
 from mission.commands import GLOBAL_FRAMES
 from mission.firmware import FIRMWARES
 from mission.formats._checks import check_count, check_position
-from mission.model import FencePolygon, Mission, MissionItem
+from mission.model import FencePolygon, ItemTable, Mission, MissionItem
 
 GROUND_STATION = "mission-gen"
 _FIRMWARE_BY_AUTOPILOT = {fw.mav_autopilot: name for name, fw in FIRMWARES.items()}
@@ -139,9 +140,12 @@ def _unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return ranked[new], of_row
 
 
-def _columns(items: tuple[MissionItem, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """(n, 3) int command, frame and autoContinue, (n, 7) float params: iterators into numpy,
-    several times faster than arrays of tuples."""
+def _columns(items: Sequence[MissionItem]) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 3) int command, frame and autoContinue, (n, 7) float params: an ItemTable's own
+    columns, else iterators into numpy, several times faster than arrays of tuples."""
+    if isinstance(items, ItemTable):
+        heads = (items.command, items.frame, items.autocontinue.astype(np.int64))
+        return np.column_stack(heads), items.params
     n = len(items)
     heads = [np.fromiter(map(attrgetter(a), items), np.int64, n) for a in _HEADS]
     params = np.fromiter(chain.from_iterable(map(attrgetter("params"), items)), float, 7 * n)
@@ -157,7 +161,7 @@ def _coordinates(values: np.ndarray) -> list[float | str]:
     return out
 
 
-def _items_text(items: tuple[MissionItem, ...]) -> str:
+def _items_text(items: Sequence[MissionItem]) -> str:
     """The items of _item_json as compact JSON, without the dicts and the encoder: the items
     of one kind (command, frame, autoContinue and the bits of every param but the position)
     share one text, so a float repr per latitude and longitude is nearly all the work."""
