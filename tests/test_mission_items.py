@@ -67,6 +67,18 @@ def test_a_merge_that_would_cut_an_obstacle_is_undone() -> None:
     assert len(r) == 3
 
 
+def test_only_the_merges_that_would_cut_an_obstacle_get_their_points_back() -> None:
+    """Three merged legs (broadcast changes pin points 3 and 6): the first and the last would
+    cross a post their points fly over, so they are undone; the middle one stays merged."""
+    pts = [(0, 0), (10, 0.3), (20, 0.3), (30, 0), (40, 0.3), (50, 0.3), (60, 0), (70, 0.3), (80, 0)]
+    posts = [shapely.box(14.9, -1, 15.1, 0.1), shapely.box(69.9, -1, 70.1, 0.1)]
+    free = shapely.difference(FREE, shapely.union_all(posts))
+    on = [True] * 3 + [False] * 3 + [True] * 2
+    r = build_route(traj(pts, on), BeaconSettings(mode="none"), 0.5, free)
+    assert r.points.tolist() == [list(map(float, p)) for k, p in enumerate(pts) if k not in (4, 5)]
+    assert r.broadcast.tolist() == [True, True, True, False, True, True]
+
+
 def test_zero_length_legs_are_dropped_keeping_the_broadcast_flag() -> None:
     r = build_route(
         traj([(0, 0), (0, 0), (0, 10), (10, 10)], [False, True, False]),

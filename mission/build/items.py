@@ -216,8 +216,13 @@ def simplify(route: Route, tolerance: float, free: shapely.Geometry | None) -> R
             ends = np.stack([pts[kept[merged]], pts[kept[merged + 1]]], axis=1)
             lines = shapely.linestrings(ends)
             bad = merged[~shapely.covers(free, lines)]
-            restore = [np.arange(kept[i] + 1, kept[i + 1]) for i in bad]
-            kept = np.union1d(kept, np.concatenate(restore)) if restore else kept
+            if len(bad):  # every point strictly inside a bad merged leg, by a difference array
+                inside = np.zeros(m + 1, dtype=np.int64)
+                np.add.at(inside, kept[bad] + 1, 1)
+                np.add.at(inside, kept[bad + 1], -1)
+                keep = np.cumsum(inside[:m]) > 0
+                keep[kept] = True
+                kept = np.flatnonzero(keep)
     broadcast = _merged_broadcast(route.broadcast, kept)
     return Route(pts[kept], route.cells[kept], broadcast, route.beacon[kept])
 

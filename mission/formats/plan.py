@@ -65,9 +65,12 @@ def _item_json(item: MissionItem, jump_id: int) -> dict[str, Any]:
     return out
 
 
-def _plan_altitude_mode(items: tuple[MissionItem, ...]) -> int:
+def _plan_altitude_mode(items: Sequence[MissionItem]) -> int:
     """globalPlanAltitudeMode: the one mode every item with an altitude shares, else Mixed."""
-    frames = set(map(attrgetter("frame"), items))  # a few, however many items
+    if isinstance(items, ItemTable):  # its frame column, not an item object per row
+        frames = set(np.unique(items.frame).tolist())
+    else:
+        frames = set(map(attrgetter("frame"), items))  # a few, however many items
     modes = {_ALT_MODES[f] for f in frames if f in _ALT_MODES}
     return modes.pop() if len(modes) == 1 else _ALT_MODE_MIXED
 
