@@ -29,7 +29,7 @@ _PAIRS_PER_BLOCK = 2_000_000  # node pairs tested at once (memory, not speed)
 # nodes on a 10 km x 10 km scene), so each path is searched among the nodes of an ellipse round
 # its ends instead (FreePaths._windowed); at or below it, one graph and one tree serve all.
 WINDOW_NODES = 2000
-_WINDOW_SLACK = 0.05  # the first ellipse: paths up to 5 % longer than the straight line
+_WINDOW_SLACK = 0.01  # the first ellipse: paths up to 1 % longer than the straight line
 
 
 def _cross(d: np.ndarray, v: np.ndarray) -> np.ndarray:
