@@ -25,9 +25,10 @@ _EPS = 1e-6  # metres a query segment is shortened by, so that an end on the bou
 # round-off) is searched from its nearest point of the space.
 _SNAP_M = 0.1
 _PAIRS_PER_BLOCK = 2_000_000  # node pairs tested at once (memory, not speed)
-# Above this many nodes the whole visibility graph costs minutes (its pairs grow as nodes^2: 5,639
-# nodes on a 10 km x 10 km scene), so each path is searched among the nodes of an ellipse round
-# its ends instead (FreePaths._windowed); at or below it, one graph and one tree serve all.
+# Above this many nodes the whole visibility graph costs minutes (its pairs grow as nodes^2:
+# 17,095 nodes on the 10 km x 10 km bench scene at 3 m clearance), so each path is searched among
+# the nodes of an ellipse round its ends instead (FreePaths._windowed); at or below it, one graph
+# and one tree serve all.
 WINDOW_NODES = 2000
 _WINDOW_SLACK = 0.01  # the first ellipse: paths up to 1 % longer than the straight line
 
