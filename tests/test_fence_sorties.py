@@ -59,6 +59,25 @@ def test_sorties_beyond_one_batch_get_the_fences_of_a_single_batch(monkeypatch) 
             assert all(p.equals_exact(q, 0.0) for p, q in pairs)
 
 
+def test_sorties_fenced_in_worker_processes_get_the_fences_fenced_here(monkeypatch) -> None:
+    import mission.pool
+
+    obstacles = np.array(scattered_triangles(), dtype=object)
+    room = shapely.difference(AREA, shapely.union_all(obstacles))
+    paths = _paths() * 2  # eight sorties, eight batches of one: two workers
+    here = sortie_fences(paths, room, obstacles, CLEARANCE)
+    monkeypatch.setattr(fence_module, "_BATCH_SORTIES", 1)
+    monkeypatch.setattr(mission.pool, "MIN_BATCHES", 4)
+    monkeypatch.setattr(mission.pool, "cores", lambda: 2)
+    pooled = sortie_fences(paths, room, obstacles, CLEARANCE)
+    assert len(pooled) == len(paths) and pooled[-1] is None
+    for a, b in zip(here, pooled, strict=True):
+        assert (a is None) == (b is None)
+        if a is not None:
+            pairs = zip([*a.inclusion, *a.exclusion], [*b.inclusion, *b.exclusion], strict=True)
+            assert all(p.equals_exact(q, 0.0) for p, q in pairs)
+
+
 def test_paths_touch_as_the_legs_one_by_one_do_even_at_the_reach() -> None:
     """Polygons at the reach of a path to within a nanometre, and far inside or beyond it: the
     pieces decide the sure ones, the legs one by one those at the reach; every answer is the one

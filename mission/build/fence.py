@@ -27,6 +27,7 @@ from geo.errors import InputError
 from geo.frame import LocalFrame
 from mission.firmware import FIRMWARES, FenceCapacity
 from mission.model import FencePolygon
+from mission.pool import map_batches
 from mission.report import FenceReport
 from planning.clearance import leg_ends
 from planning.workspace import Workspace
@@ -649,12 +650,17 @@ def sortie_fences(
     between those obstacles and the margin; obstacles outside the outline need none.
     margin = min(FENCE_MARGIN_M, 2/3 of the clearance) leaves room to simplify. All sorties at
     once: a few dozen numpy and GEOS calls a simplification pass, whatever their number."""
-    obstacles = _prepared_copies(obstacles)
-    return [  # each sortie's fence is its own: batches give the same
-        fence
-        for k in range(0, len(paths), _BATCH_SORTIES)
-        for fence in _batch_fences(paths[k : k + _BATCH_SORTIES], room, obstacles, clearance)
-    ]
+    batches = [paths[k : k + _BATCH_SORTIES] for k in range(0, len(paths), _BATCH_SORTIES)]
+    # each sortie's fence is its own: batches, here or in worker processes, give the same
+    done = map_batches(_batch_fences, batches, (room, obstacles, clearance), _with_prepared)
+    return [fence for batch in done for fence in batch]
+
+
+def _with_prepared(
+    room: BaseGeometry, obstacles: np.ndarray, clearance: float
+) -> tuple[BaseGeometry, np.ndarray, float]:
+    """_batch_fences' shared arguments, the obstacles as prepared copies (once per process)."""
+    return room, _prepared_copies(obstacles), clearance
 
 
 def _prepared_copies(geometries: np.ndarray) -> np.ndarray:
@@ -667,7 +673,7 @@ def _prepared_copies(geometries: np.ndarray) -> np.ndarray:
 
 
 def _batch_fences(
-    paths: list[np.ndarray], room: BaseGeometry, obstacles: np.ndarray, clearance: float
+    room: BaseGeometry, obstacles: np.ndarray, clearance: float, paths: list[np.ndarray]
 ) -> list[Fence | None]:
     """The fences of a batch of sorties (sortie_fences), `obstacles` prepared."""
     margin = min(FENCE_MARGIN_M, 2.0 * clearance / 3.0)
