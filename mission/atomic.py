@@ -11,6 +11,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from geo.errors import InputError
+from mission.pool import map_batches
 
 # Threads that fsync a set's files: concurrent syncs share the file system's journal commits,
 # where one sync after another waits for a commit each (a thousand sorties, a thousand commits).
@@ -39,6 +40,22 @@ def _write(path: Path, data: Data) -> None:
     with open(path, "wb") as fh:
         fh.write(data.encode("utf-8") if isinstance(data, str) else data)
     os.chmod(path, 0o644)
+
+
+# Files written by one task: a plan of thousands of sorties makes and writes its texts on every
+# core (mission.pool; each text is made from its mission where it is written).
+_WRITE_BATCH = 64
+
+
+def _write_batch(directory: str, files: list[tuple[int, Data]]) -> tuple[int, OSError] | None:
+    """Write each (k, data) as directory/k; the first that fails and its error, or None. The
+    data must pickle when the batches go to workers (strings, partials of module functions)."""
+    for k, data in files:
+        try:
+            _write(Path(directory) / str(k), data)
+        except OSError as exc:
+            return k, exc
+    return None
 
 
 def _sync(path: Path) -> OSError | None:
@@ -96,11 +113,11 @@ def replace_set(files: Sequence[tuple[Path, Data]], remove: Sequence[Path] = ())
     try:
         new.mkdir()
         old.mkdir()
-        for k, (path, data) in enumerate(files):
-            try:
-                _write(new / str(k), data)
-            except OSError as exc:
-                raise _cannot(path, exc) from None
+        numbered = [(k, data) for k, (_, data) in enumerate(files)]
+        batches = [numbered[k : k + _WRITE_BATCH] for k in range(0, len(files), _WRITE_BATCH)]
+        for failed in map_batches(_write_batch, batches, (str(new),)):
+            if failed is not None:
+                raise _cannot(paths[failed[0]], failed[1]) from None
         _sync_all([new / str(k) for k in range(len(files))], paths)
         for path in dict.fromkeys([*paths, *map(Path, remove)]):
             if path.exists():

@@ -1,15 +1,20 @@
 """Independent batches of heavy work spread over the machine's cores.
 
 A 10^6-cell plan fences 94 batches of 64 sorties, each batch its own: on two cores they take half
-the time. The workers are forkserver processes (forked from a clean server, not from this
-process: no copy of its threads or locks; spawned where there is no forkserver), so the function
-and its shared arguments travel by pickle, once per worker, and each result comes back so.
+the time. The workers are forked from this process, so they start at once with everything it
+holds (the shared arguments are not pickled, and the caller's main module is not imported again,
+which spawned or forkserver workers do: a script without a main guard would plan again in each);
+each batch and its result travel by pickle. A fork copies one thread only, so a process that runs
+other threads (whose locks the copy would hold forever), or a platform that does not fork
+cleanly, runs the batches here.
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import os
+import sys
+import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any, TypeVar
@@ -17,8 +22,8 @@ from typing import Any, TypeVar
 T = TypeVar("T")
 R = TypeVar("R")
 
-# Below this many batches per worker the workers' start (an interpreter and the imports, about
-# half a second each) costs more than it saves.
+# Below this many batches per worker, starting the workers and sending batches and results costs
+# about as much as it saves (the 4 km bench scene's 15 batches of fences gained nothing).
 MIN_BATCHES = 8
 
 
@@ -27,6 +32,11 @@ def cores() -> int:
     if hasattr(os, "sched_getaffinity"):
         return len(os.sched_getaffinity(0))
     return os.cpu_count() or 1
+
+
+def can_fork() -> bool:
+    """Whether forking this process is safe: Linux, and no thread but this one."""
+    return sys.platform == "linux" and threading.active_count() == 1
 
 
 def map_batches(
@@ -38,14 +48,12 @@ def map_batches(
     """[fn(*shared, batch) for batch in batches], in that order, `shared` first made
     prepare(*shared) once in each process that runs batches (what does not pickle, such as
     prepared geometries, is made there). In worker processes when there are MIN_BATCHES or more
-    for each of at least two, else here. `fn` and `prepare` must be module-level functions (the
-    workers import them)."""
+    for each of at least two, else here. Batches and results must pickle."""
     workers = min(cores(), len(batches) // MIN_BATCHES)
-    if workers < 2:
+    if workers < 2 or not can_fork():
         shared = prepare(*shared) if prepare else shared
         return [fn(*shared, batch) for batch in batches]
-    methods = multiprocessing.get_all_start_methods()
-    context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+    context = multiprocessing.get_context("fork")
     with ProcessPoolExecutor(
         workers, mp_context=context, initializer=_receive, initargs=(fn, shared, prepare)
     ) as pool:

@@ -69,6 +69,7 @@ def test_sorties_fenced_in_worker_processes_get_the_fences_fenced_here(monkeypat
     monkeypatch.setattr(fence_module, "_BATCH_SORTIES", 1)
     monkeypatch.setattr(mission.pool, "MIN_BATCHES", 4)
     monkeypatch.setattr(mission.pool, "cores", lambda: 2)
+    monkeypatch.setattr(mission.pool, "can_fork", lambda: True)  # pytest-xdist runs threads
     pooled = sortie_fences(paths, room, obstacles, CLEARANCE)
     assert len(pooled) == len(paths) and pooled[-1] is None
     for a, b in zip(here, pooled, strict=True):

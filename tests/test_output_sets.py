@@ -145,3 +145,32 @@ def test_texts_are_made_one_at_a_time_and_a_failing_one_leaves_the_old_set(tmp_p
     with pytest.raises(InputError, match="infinite"):
         mission.atomic.replace_set(new)
     assert _snapshot(tmp_path) == {p.name: f"sortie {k}\n".encode() for k, p in enumerate(paths)}
+
+
+def _numbered(k: int) -> str:
+    return f"sortie {k}\n"
+
+
+def _infinite(k: int) -> str:
+    raise InputError(f"out_{k}.plan: a value is infinite; cannot write a .plan")
+
+
+def test_a_set_written_by_worker_processes_is_the_set_written_here(tmp_path, monkeypatch):
+    """Many files go to workers (mission.pool), each text made there; a text that fails in a
+    worker leaves the old set, as here."""
+    import functools
+
+    import mission.pool
+
+    monkeypatch.setattr(mission.atomic, "_WRITE_BATCH", 1)
+    monkeypatch.setattr(mission.pool, "MIN_BATCHES", 4)
+    monkeypatch.setattr(mission.pool, "cores", lambda: 2)
+    monkeypatch.setattr(mission.pool, "can_fork", lambda: True)  # pytest-xdist runs threads
+    paths = [tmp_path / f"out_{k}.plan" for k in range(8)]
+    mission.atomic.replace_set([(p, functools.partial(_numbered, k)) for k, p in enumerate(paths)])
+    assert [p.read_text() for p in paths] == [f"sortie {k}\n" for k in range(8)]
+    new = [(p, f"new {k}\n") for k, p in enumerate(paths)]
+    new[5] = (paths[5], functools.partial(_infinite, 5))
+    with pytest.raises(InputError, match="out_5.plan: a value is infinite"):
+        mission.atomic.replace_set(new)
+    assert _snapshot(tmp_path) == {p.name: f"sortie {k}\n".encode() for k, p in enumerate(paths)}

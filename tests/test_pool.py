@@ -25,6 +25,7 @@ def test_few_batches_run_here_with_shared_prepared_once() -> None:
 
 def test_many_batches_run_in_workers_in_order(monkeypatch) -> None:
     monkeypatch.setattr(pool, "cores", lambda: 2)
+    monkeypatch.setattr(pool, "can_fork", lambda: True)  # pytest-xdist runs threads
     batches = list(range(2 * pool.MIN_BATCHES))
     out = pool.map_batches(pid_and_square, batches, (10,), prepare)
     assert [r[2] for r in out] == [10 + k * k for k in batches]
