@@ -23,8 +23,9 @@ T = TypeVar("T")
 R = TypeVar("R")
 
 # Below this many batches per worker, starting the workers and sending batches and results costs
-# about as much as it saves (the 4 km bench scene's 15 batches of fences gained nothing).
-MIN_BATCHES = 8
+# about what it saves. The 4 km bench scene's 949 sorties fence as 15 batches: 2.6 s here, 1.5 s
+# on two workers (/work/prof/fence_ab.py).
+MIN_BATCHES = 4
 
 
 def cores() -> int:
