@@ -216,16 +216,22 @@ def test_split_works_however_many_cells_lie_on_the_way_home() -> None:
     assert reached[:, 0].max() > 290  # the far end is flown
 
 
+@pytest.mark.parametrize("pooled", [False, True])
 @pytest.mark.parametrize("mode", ["distance", "points"])
-def test_sorties_drafted_in_batches_are_the_same(scene, monkeypatch, mode) -> None:
-    """Drafting a few sorties at a time (memory) changes nothing: items, paths, beacons, and the
-    virtual beacons' numbers carried from one batch to the next."""
+def test_sorties_drafted_in_batches_are_the_same(scene, monkeypatch, mode, pooled) -> None:
+    """Drafting a few sorties at a time (memory), here or in worker processes, changes nothing:
+    items, paths, beacons, and the virtual beacons' numbers carried from one batch to the next."""
     import mission.build.sorties as built
+    import mission.pool
 
     # "script" carries each virtual beacon's number (p2): it must run on across batches
     beacon = BeaconSettings(mode=mode, every=10.0, command="script")
     whole = sorties(scene, Limits(max_items=60), fence=False, beacon=beacon)
     monkeypatch.setattr(built, "_DRAFT_BATCH", 2)
+    if pooled:
+        monkeypatch.setattr(mission.pool, "MIN_BATCHES", 1)
+        monkeypatch.setattr(mission.pool, "cores", lambda: 2)
+        monkeypatch.setattr(mission.pool, "can_fork", lambda: True)  # pytest-xdist runs threads
     batched = sorties(scene, Limits(max_items=60), fence=False, beacon=beacon)
     assert len(whole) > 4  # several batches of 2
     for a, b in zip(whole, batched, strict=True):

@@ -40,6 +40,7 @@ from mission.build.items import FlightSettings, Route, Stops, build_route, missi
 from mission.firmware import FIRMWARES
 from mission.fly.dynamics import VehicleParams
 from mission.model import FencePolygon, Mission
+from mission.pool import map_batches
 from planning.clearance import cut_turns
 from planning.graph import ConnectivityGraph
 from planning.trajectory import Trajectory, true_runs
@@ -338,8 +339,8 @@ class _Draft:
 
 
 # Sorties drafted at once: the trigger walk's lockstep pays off from a few dozen polylines, and
-# 256 sorties are a quarter of the 4 km plan (949), a twenty-third of the 10^6-cell one (5,998).
-_DRAFT_BATCH = 256
+# batches are what mission.pool hands its workers (the 4 km plan's 949 sorties make 15).
+_DRAFT_BATCH = 64
 
 
 @dataclass(frozen=True)
@@ -375,15 +376,20 @@ class _Builder:
     def sorties(self, slices: list[Slice], fired_before: int) -> list[Sortie]:
         """The sorties of consecutive slices, the first after `fired_before` virtual beacons:
         _DRAFT_BATCH at a time, as the drafts and their trigger walk hold several arrays per
-        route point (3.3 GB at 10^6 cells when all 5,998 sorties were drafted at once)."""
-        out: list[Sortie] = []
-        for k in range(0, len(slices), _DRAFT_BATCH):
-            drafts = []
-            for sl in slices[k : k + _DRAFT_BATCH]:
-                drafts.append(self._draft(sl, fired_before))
-                fired_before += len(drafts[-1].beacons)
-            out += self._finish_all(drafts)
-        return out
+        route point (3.3 GB at 10^6 cells when all 5,998 sorties were drafted at once), each
+        batch on its own (mission.pool: in worker processes when there are many)."""
+        fired = np.array([int(self._fires(sl).sum()) for sl in slices], dtype=np.int64)
+        before = (fired_before + np.cumsum(fired) - fired).tolist()
+        pairs = list(zip(slices, before))
+        batches = [pairs[k : k + _DRAFT_BATCH] for k in range(0, len(pairs), _DRAFT_BATCH)]
+        return [s for done in map_batches(_draft_batch, batches, (self,)) for s in done]
+
+    def _fires(self, sl: Slice) -> np.ndarray:
+        """Which points of the slice fire a virtual beacon: a resumed sortie re-flies its first
+        point, whose beacon the previous one fired."""
+        fire = self.fires[sl.first : sl.last + 1].copy()
+        fire[0] &= sl.first == 0
+        return fire
 
     def _finish_all(self, drafts: list[_Draft]) -> list[Sortie]:
         """The sorties of drafts, their distance-mode broadcasts placed in one lockstep walk."""
@@ -403,8 +409,7 @@ class _Builder:
         points = self.route.points[sl.first : sl.last + 1]
         offset = len(way_in[1:-1])  # stops[offset] is route point sl.first
         xy = np.vstack([way_in[1:-1], points, way_out[1:-1]])
-        # A resumed sortie re-flies its first point, whose beacon the previous one fired.
-        fire = self.fires[sl.first : sl.last + 1] & ((np.arange(len(points)) > 0) | (sl.first == 0))
+        fire = self._fires(sl)
         at = np.flatnonzero(fire) + offset
         then = {int(k): (beacon_item(beacon, fired_before + n),) for n, k in enumerate(at)}
         runs = np.zeros((0, 2), dtype=np.int64)
@@ -440,6 +445,11 @@ class _Builder:
             source=ctx.workspace.source,
         )
         return Sortie(mission, path, draft.transit_m, time_s, beacons)
+
+
+def _draft_batch(builder: _Builder, batch: list[tuple[Slice, int]]) -> list[Sortie]:
+    """The sorties of a batch of (slice, virtual beacons fired before it)."""
+    return builder._finish_all([builder._draft(sl, fired) for sl, fired in batch])
 
 
 def check_settings(
