@@ -35,6 +35,9 @@ _ENTRY_CANDIDATES = 16  # nearest empty cells an outside home tries to reach
 MAX_HOME_DISTANCE_M = 1000.0
 # String pulling tests every later point within this many, and points at doubling steps beyond.
 TAUT_WINDOW = 64
+# Route points tested at once by bounds: their temporaries (a cell box, flags and indices per
+# point) took 430 MB above the route at 10^6 cells (3.9 million points) when tested all at once.
+_BOUNDS_BLOCK = 250_000
 # A cell grown by this much inside C_free needs no sight test from its centre (round-off).
 CELL_SLACK_M = 1e-3
 TAUT_CHUNK = 4  # tried points tested at once, farthest first
@@ -235,7 +238,10 @@ class Transits:
         points = np.asarray(points, dtype=float)
         extra = np.hypot(*(points - self.centres[v]).T)
         hops = np.zeros(len(v), dtype=np.int64)
-        detours = self._detours(v, points)
+        detours = {}
+        for lo in range(0, len(v), _BOUNDS_BLOCK):  # each point on its own: blocks cap memory
+            part = self._detours(v[lo : lo + _BOUNDS_BLOCK], points[lo : lo + _BOUNDS_BLOCK])
+            detours.update({lo + k: w for k, w in part.items()})
         for k, w in detours.items():
             extra[k], hops[k] = length(w), len(w) - 2
         self._remember_last_legs(cells, points, detours)
