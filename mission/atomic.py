@@ -11,7 +11,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from geo.errors import InputError
-from mission.pool import map_batches
+from mission.pool import batches, map_batches
 
 # Threads that fsync a set's files: concurrent syncs share the file system's journal commits,
 # where one sync after another waits for a commit each (a thousand sorties, a thousand commits).
@@ -114,8 +114,7 @@ def replace_set(files: Sequence[tuple[Path, Data]], remove: Sequence[Path] = ())
         new.mkdir()
         old.mkdir()
         numbered = [(k, data) for k, (_, data) in enumerate(files)]
-        batches = [numbered[k : k + _WRITE_BATCH] for k in range(0, len(files), _WRITE_BATCH)]
-        for failed in map_batches(_write_batch, batches, (str(new),)):
+        for failed in map_batches(_write_batch, batches(numbered, _WRITE_BATCH), (str(new),)):
             if failed is not None:
                 raise _cannot(paths[failed[0]], failed[1]) from None
         _sync_all([new / str(k) for k in range(len(files))], paths)

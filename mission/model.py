@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
+from itertools import chain
+from operator import attrgetter
 from typing import overload
 
 import numpy as np
@@ -69,14 +71,18 @@ class ItemTable(Sequence[MissionItem]):
 
     @classmethod
     def of(cls, items: Iterable[MissionItem]) -> ItemTable:
+        """The items as a table (a table as it is): iterators into numpy, several times faster
+        than arrays of tuples."""
+        if isinstance(items, ItemTable):
+            return items
         items = list(items)
-        params = np.array([it.params for it in items], dtype=float).reshape(-1, 7)
-        return cls(
-            np.array([it.command for it in items], dtype=np.int64),
-            np.array([it.frame for it in items], dtype=np.int64),
-            params,
-            np.array([it.autocontinue for it in items], dtype=bool),
+        n = len(items)
+        command, frame, auto = (
+            np.fromiter(map(attrgetter(a), items), np.int64, n)
+            for a in ("command", "frame", "autocontinue")
         )
+        params = np.fromiter(chain.from_iterable(map(attrgetter("params"), items)), float, 7 * n)
+        return cls(command, frame, params, auto.astype(bool))
 
     def __len__(self) -> int:
         return len(self.command)
@@ -106,10 +112,11 @@ class ItemTable(Sequence[MissionItem]):
         """Column by column, NaN equal to NaN (an unset yaw is NaN in every item)."""
         if not isinstance(other, Sequence) or isinstance(other, (str, bytes)):
             return NotImplemented
-        if not isinstance(other, ItemTable):
-            if not all(isinstance(it, MissionItem) for it in other):
-                return False
-            other = ItemTable.of(other)
+        if not isinstance(other, ItemTable) and not all(
+            isinstance(it, MissionItem) for it in other
+        ):
+            return False
+        other = ItemTable.of(other)
         return len(self) == len(other) and all(
             np.array_equal(a, b, equal_nan=True)
             for a, b in zip(

@@ -27,7 +27,7 @@ from geo.errors import InputError
 from geo.frame import LocalFrame
 from mission.firmware import FIRMWARES, FenceCapacity
 from mission.model import FencePolygon
-from mission.pool import map_batches
+from mission.pool import batches, map_batches
 from mission.report import FenceReport
 from planning.clearance import leg_ends
 from planning.workspace import Workspace
@@ -650,9 +650,13 @@ def sortie_fences(
     between those obstacles and the margin; obstacles outside the outline need none.
     margin = min(FENCE_MARGIN_M, 2/3 of the clearance) leaves room to simplify. All sorties at
     once: a few dozen numpy and GEOS calls a simplification pass, whatever their number."""
-    batches = [paths[k : k + _BATCH_SORTIES] for k in range(0, len(paths), _BATCH_SORTIES)]
     # each sortie's fence is its own: batches, here or in worker processes, give the same
-    done = map_batches(_batch_fences, batches, (room, obstacles, clearance), _with_prepared)
+    done = map_batches(
+        _batch_fences,
+        batches(paths, _BATCH_SORTIES),
+        (room, obstacles, clearance),
+        _with_prepared,
+    )
     return [fence for batch in done for fence in batch]
 
 

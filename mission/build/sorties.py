@@ -40,7 +40,7 @@ from mission.build.items import FlightSettings, Route, Stops, build_route, missi
 from mission.firmware import FIRMWARES
 from mission.fly.dynamics import VehicleParams
 from mission.model import FencePolygon, Mission
-from mission.pool import map_batches
+from mission.pool import batches, map_batches
 from planning.clearance import cut_turns
 from planning.graph import ConnectivityGraph
 from planning.trajectory import Trajectory, true_runs
@@ -380,9 +380,8 @@ class _Builder:
         batch on its own (mission.pool: in worker processes when there are many)."""
         fired = np.array([int(self._fires(sl).sum()) for sl in slices], dtype=np.int64)
         before = (fired_before + np.cumsum(fired) - fired).tolist()
-        pairs = list(zip(slices, before))
-        batches = [pairs[k : k + _DRAFT_BATCH] for k in range(0, len(pairs), _DRAFT_BATCH)]
-        return [s for done in map_batches(_draft_batch, batches, (self,)) for s in done]
+        work = batches(list(zip(slices, before)), _DRAFT_BATCH)
+        return [s for done in map_batches(_draft_batch, work, (self,)) for s in done]
 
     def _fires(self, sl: Slice) -> np.ndarray:
         """Which points of the slice fire a virtual beacon: a resumed sortie re-flies its first

@@ -11,8 +11,6 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Sequence
-from itertools import chain
-from operator import attrgetter
 from typing import Any
 
 import numpy as np
@@ -38,7 +36,6 @@ _ALT_MODES = {
     **dict.fromkeys(cmd.AMSL_FRAMES, 2),
     **dict.fromkeys(cmd.TERRAIN_FRAMES, 4),
 }
-_HEADS = ("command", "frame", "autocontinue")
 _REST = [0, 1, 2, 3, 6]  # the params but latitude and longitude (MissionItem's 4 and 5)
 
 
@@ -67,10 +64,7 @@ def _item_json(item: MissionItem, jump_id: int) -> dict[str, Any]:
 
 def _plan_altitude_mode(items: Sequence[MissionItem]) -> int:
     """globalPlanAltitudeMode: the one mode every item with an altitude shares, else Mixed."""
-    if isinstance(items, ItemTable):  # its frame column, not an item object per row
-        frames = set(np.unique(items.frame).tolist())
-    else:
-        frames = set(map(attrgetter("frame"), items))  # a few, however many items
+    frames = set(np.unique(ItemTable.of(items).frame).tolist())  # a few, however many items
     modes = {_ALT_MODES[f] for f in frames if f in _ALT_MODES}
     return modes.pop() if len(modes) == 1 else _ALT_MODE_MIXED
 
@@ -144,15 +138,10 @@ def _unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _columns(items: Sequence[MissionItem]) -> tuple[np.ndarray, np.ndarray]:
-    """(n, 3) int command, frame and autoContinue, (n, 7) float params: an ItemTable's own
-    columns, else iterators into numpy, several times faster than arrays of tuples."""
-    if isinstance(items, ItemTable):
-        heads = (items.command, items.frame, items.autocontinue.astype(np.int64))
-        return np.column_stack(heads), items.params
-    n = len(items)
-    heads = [np.fromiter(map(attrgetter(a), items), np.int64, n) for a in _HEADS]
-    params = np.fromiter(chain.from_iterable(map(attrgetter("params"), items)), float, 7 * n)
-    return np.column_stack(heads), params.reshape(n, 7)
+    """(n, 3) int command, frame and autoContinue, (n, 7) float params: the items' table."""
+    table = ItemTable.of(items)
+    heads = (table.command, table.frame, table.autocontinue.astype(np.int64))
+    return np.column_stack(heads), table.params
 
 
 def _coordinates(values: np.ndarray) -> list[float | str]:
